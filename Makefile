@@ -1,0 +1,28 @@
+# Each target creates its own virtual environment (.venv) from PyPI, so a fresh
+# machine with Python 3.11 and pip needs nothing else.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+OUT    ?= results
+
+.PHONY: demo test venv bench clean
+
+$(BIN)/activate: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --upgrade pip
+	$(BIN)/pip install -e '.[test]'
+	touch $@
+
+venv: $(BIN)/activate
+
+demo: venv
+	$(BIN)/dualarm demo --out $(OUT)
+
+test: venv
+	$(BIN)/python -m pytest
+
+bench: venv
+	$(BIN)/python benchmarks/bench_core.py
+
+clean:
+	rm -rf $(VENV) $(OUT) build

@@ -1,0 +1,188 @@
+"""Sliding-mode control law with the estimated equivalent control (model.md section 6).
+
+    sigma_i = lambda_i e_i + e_i'                                     (Eq. 17)
+    u       = u_eq_hat + M_nom(th) diag(Gamma) sigma                  (Eq. 27)
+    T u_eq_hat' + u_eq_hat = u                                        (Eq. 26)
+
+Classical SMC uses fixed lambda_i, Gamma_i; MIMO-FSMC takes them from the fuzzy
+unit per joint (section 7). ``M_nom`` is the mass matrix of the controller's own
+nominal robot parameters. The filter comes in two forms: continuous (for the
+monolithic continuous reference) and its exact discretization under a zero-order
+hold (the sampled-data controller of the FMU).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+from plant._checks import check_finite, check_positive, check_vector
+from plant.dynamics import arm_inertia
+from plant.kinematics import arm_bases
+from plant.parameters import ArmConstants
+
+from .fuzzy import FuzzyParameters, FuzzyUnit
+
+_ZERO4 = (0.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class ControllerParameters:
+    """Parameters of SMC and MIMO-FSMC; names are the controller FMU's (interfaces.md).
+
+    Parameters
+    ----------
+    fuzzy : bool
+        True: MIMO-FSMC (lambda, Gamma from the fuzzy unit); False: classical SMC.
+    lambda_smc, Gamma_smc : float
+        The fixed slope [1/s] and gain [1/s] of classical SMC (appendix iii: 1, 200).
+    T_filter : float
+        Time constant of the u_eq estimator [s] (appendix iii: 0.0011).
+    SF_e, SF_de, lambda_centers, Gamma_centers :
+        The fuzzy unit's scale factors and output membership centres.
+    m_nom, I_nom, L_nom, k_nom : 4-tuples
+        The nominal robot parameters of M_nom (default: the plant's).
+    """
+
+    fuzzy: bool = True
+    lambda_smc: float = 1.0
+    Gamma_smc: float = 200.0
+    T_filter: float = 0.0011
+    SF_e: float = 100.0
+    SF_de: float = 5.0
+    lambda_centers: tuple[float, ...] = (0.5, 1.0, 2.0, 4.0, 8.0)
+    Gamma_centers: tuple[float, ...] = (100.0, 150.0, 200.0, 300.0, 400.0)
+    m_nom: tuple[float, ...] = (1.5, 1.5, 1.5, 1.5)
+    I_nom: tuple[float, ...] = (0.18, 0.18, 0.18, 0.18)
+    L_nom: tuple[float, ...] = (1.2, 1.2, 1.2, 1.2)
+    k_nom: tuple[float, ...] = (0.48, 0.48, 0.48, 0.48)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "fuzzy", bool(self.fuzzy))
+        for name in ("lambda_smc", "Gamma_smc", "T_filter"):
+            check_positive(name, getattr(self, name))
+        for name in ("m_nom", "I_nom", "L_nom", "k_nom"):
+            object.__setattr__(self, name, check_vector(name, getattr(self, name), 4, positive=True))
+        # the fuzzy unit validates its own parameters (scale factors, centres)
+        object.__setattr__(self, "lambda_centers", tuple(self.lambda_centers))
+        object.__setattr__(self, "Gamma_centers", tuple(self.Gamma_centers))
+        self.fuzzy_parameters()
+
+    def fuzzy_parameters(self) -> FuzzyParameters:
+        return FuzzyParameters(SF_e=self.SF_e, SF_de=self.SF_de,
+                               lambda_centers=self.lambda_centers, Gamma_centers=self.Gamma_centers)
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """The law's output at one instant (names as the controller FMU's outputs)."""
+
+    u: tuple[float, ...]
+    u_eq: tuple[float, ...]
+    sigma: tuple[float, ...]
+    lambda_: tuple[float, ...]
+    Gamma: tuple[float, ...]
+    e: tuple[float, ...]
+    de: tuple[float, ...]
+    V: tuple[float, float]
+
+    def named(self, Vdot: Sequence[float]) -> dict:
+        """The values under the MimoFsmcController FMU's output names (interfaces.md)."""
+        out = {}
+        for name, values in (("u", self.u), ("u_eq", self.u_eq), ("sigma", self.sigma),
+                             ("lambda", self.lambda_), ("Gamma", self.Gamma), ("e", self.e),
+                             ("V", self.V), ("Vdot", Vdot)):
+            out.update({f"{name}[{i}]": v for i, v in enumerate(values, start=1)})
+        return out
+
+
+class SlidingModeLaw:
+    """The memoryless part of the controller: (references, measurements, u_eq_hat) -> u."""
+
+    def __init__(self, params: ControllerParameters):
+        self.params = params
+        base1, base2 = arm_bases(0.0)
+        b0 = (0.0,) * 4
+        self._arms = (ArmConstants.of_arm(params.m_nom, params.I_nom, params.L_nom, params.k_nom, b0, base1, 0),
+                      ArmConstants.of_arm(params.m_nom, params.I_nom, params.L_nom, params.k_nom, b0, base2, 1))
+        self._fuzzy = FuzzyUnit(params.fuzzy_parameters()) if params.fuzzy else None
+
+    def gains(self, e: Sequence[float], de: Sequence[float]):
+        """(lambda, Gamma) per joint: from the fuzzy unit, or the fixed SMC values."""
+        if self._fuzzy is not None:
+            return self._fuzzy.evaluate_joints(e, de)
+        p = self.params
+        return (p.lambda_smc,) * 4, (p.Gamma_smc,) * 4
+
+    def evaluate(self, theta_ref, omega_ref, theta, omega, u_eq_hat) -> ControlOutput:
+        e = tuple(r - y for r, y in zip(theta_ref, theta))
+        de = tuple(r - y for r, y in zip(omega_ref, omega))
+        lam, gam = self.gains(e, de)
+        sigma = tuple(l * ei + dei for l, ei, dei in zip(lam, e, de))        # Eq. 17
+        s = [g * si for g, si in zip(gam, sigma)]                             # diag(Gamma) sigma
+        u = list(u_eq_hat)
+        for arm, i in zip(self._arms, (0, 2)):                                # Eq. 27, M_nom block by block
+            m11, m12, m22 = arm_inertia(arm, theta[i + 1])
+            u[i] += m11 * s[i] + m12 * s[i + 1]
+            u[i + 1] += m12 * s[i] + m22 * s[i + 1]
+        V = (0.5 * (sigma[0] ** 2 + sigma[1] ** 2), 0.5 * (sigma[2] ** 2 + sigma[3] ** 2))  # Eq. 18 per arm
+        return ControlOutput(u=tuple(u), u_eq=tuple(u_eq_hat), sigma=sigma, lambda_=lam, Gamma=gam,
+                             e=e, de=de, V=V)
+
+
+def filter_step(u_eq_hat: Sequence[float], u: Sequence[float], h: float, T: float) -> tuple[float, ...]:
+    """Exact discretization of Eq. 26 over a step h with u held: u + (u_eq_hat - u) exp(-h/T)."""
+    decay = math.exp(-h / T)
+    return tuple(ui + (qi - ui) * decay for qi, ui in zip(u_eq_hat, u))
+
+
+def filter_rate(u_eq_hat: Sequence[float], u: Sequence[float], T: float) -> tuple[float, ...]:
+    """Continuous Eq. 26: u_eq_hat' = (u - u_eq_hat) / T (= M_nom Gamma sigma / T)."""
+    return tuple((ui - qi) / T for qi, ui in zip(u_eq_hat, u))
+
+
+class SampledController:
+    """The sampled-data controller: the library behind the MimoFsmcController FMU.
+
+    At a communication point t_k, :meth:`output` computes u_k from the inputs at t_k
+    and the filter state (direct feedthrough); :meth:`advance` then moves the filter
+    over [t_k, t_k + h] with u_k held. ``Vdot`` is the backward difference of V
+    between the last two communication points (0 at the first one).
+    """
+
+    def __init__(self, params: ControllerParameters, start_time: float = 0.0):
+        self.law = SlidingModeLaw(params)
+        self.params = params
+        self.time = float(start_time)
+        self.u_eq_hat = _ZERO4
+        self._previous_V: tuple[float, float] | None = None   # V at the previous point
+        self._previous_time = float(start_time)
+
+    def state(self) -> dict:
+        return {"time": self.time, "u_eq_hat": self.u_eq_hat, "previous_V": self._previous_V,
+                "previous_time": self._previous_time}
+
+    def restore(self, state: dict) -> None:
+        self.time = state["time"]
+        self.u_eq_hat = tuple(state["u_eq_hat"])
+        pv = state["previous_V"]
+        self._previous_V = None if pv is None else tuple(pv)
+        self._previous_time = state["previous_time"]
+
+    def output(self, theta_ref, omega_ref, theta, omega) -> tuple[ControlOutput, tuple[float, float]]:
+        """(ControlOutput, Vdot) at the current time from the current inputs."""
+        out = self.law.evaluate(theta_ref, omega_ref, theta, omega, self.u_eq_hat)
+        if self._previous_V is None or self.time <= self._previous_time:
+            vdot = (0.0, 0.0)
+        else:
+            dt = self.time - self._previous_time
+            vdot = tuple((v - pv) / dt for v, pv in zip(out.V, self._previous_V))
+        return out, vdot
+
+    def advance(self, h: float, out: ControlOutput) -> None:
+        """Move the filter over [t, t + h] with ``out.u`` (computed at t) held."""
+        if not (h > 0.0 and math.isfinite(h)):
+            raise ValueError(f"step size must be positive and finite, got {h!r} at t={self.time!r}")
+        self.u_eq_hat = filter_step(self.u_eq_hat, out.u, h, self.params.T_filter)
+        self._previous_V = out.V
+        self._previous_time = self.time
+        self.time = self.time + h

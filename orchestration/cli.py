@@ -1,0 +1,102 @@
+"""The ``dualarm`` command line (interfaces.md)."""
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import sys
+import time
+from pathlib import Path
+
+from controller.sliding_mode import ControllerParameters
+from controller.trajectory import TrajectoryParameters
+from plant import PlantParameters
+
+from . import reference as reference_mod
+from .results import write_csv
+from .settings import apply_settings, check_instances, parse_settings
+
+log = logging.getLogger("dualarm")
+
+CONTROLLERS = ("fsmc", "smc")
+
+
+def _controllers(choice: str) -> list[str]:
+    return list(CONTROLLERS) if choice == "both" else [choice]
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text!r}")
+    return value
+
+
+def _add_run_options(p: argparse.ArgumentParser, default_controller: str) -> None:
+    p.add_argument("--controller", choices=("fsmc", "smc", "both"), default=default_controller,
+                   help=f"MIMO-FSMC, classical SMC, or both (default {default_controller})")
+    p.add_argument("--stop", type=_positive, default=6.0, help="stop time [s] (default 6)")
+    p.add_argument("--step", type=_positive, default=1e-3, help="communication step h [s] (default 0.001)")
+    p.add_argument("--set", dest="settings", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
+                   help="set a parameter, e.g. plant.noise_std=0 or controller.lambda_smc=2 (repeatable)")
+    p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default results/)")
+
+
+def _library_parameters(settings, controller: str):
+    check_instances(settings)
+    for s in settings:
+        if s.instance == "controller" and s.name == "fuzzy":
+            raise ValueError("--set controller.fuzzy: choose the controller with --controller fsmc|smc")
+    plant = apply_settings(PlantParameters(), settings, "plant")
+    ctl = apply_settings(ControllerParameters(fuzzy=(controller == "fsmc")), settings, "controller")
+    traj = apply_settings(TrajectoryParameters(), settings, "trajectory")
+    return plant, ctl, traj
+
+
+def cmd_reference(args) -> int:
+    settings = parse_settings(args.settings)
+    for controller in _controllers(args.controller):
+        plant, ctl, traj = _library_parameters(settings, controller)
+        path = args.out / f"reference-{args.mode}-{controller}.csv"
+        recorder = reference_mod._Recorder()
+        started = time.perf_counter()
+        try:
+            reference_mod.simulate(args.mode, plant, ctl, traj, stop=args.stop, step=args.step,
+                                   recorder=recorder)
+        finally:
+            if recorder.rows:   # a failed run still writes what it computed
+                write_csv(path, recorder.columns, recorder.rows)
+        print(f"{controller}: {len(recorder.rows)} rows in {time.perf_counter() - started:.2f} s -> {path}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="dualarm", description=__doc__)
+    parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("reference", help="run the monolithic reference (no FMUs)")
+    p.add_argument("--mode", choices=reference_mod.MODES, default="sampled",
+                   help="sampled-data controller (as in the co-simulation) or continuous")
+    _add_run_options(p, "both")
+    p.set_defaults(func=cmd_reference)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return args.func(args)
+    except (ValueError, RuntimeError) as exc:
+        print(f"dualarm {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,62 @@
+"""The joint noise torque T_d(t) (model.md section 5, [choice] of Fig. 5b).
+
+Each joint gets an independent normal torque with mean 0 and standard deviation
+``std``, held constant over intervals of ``period`` seconds. The value on
+``[j P, (j+1) P)`` is row ``j`` of the ``(.., 4)`` stream that
+``numpy.random.default_rng(seed).standard_normal`` draws, scaled by ``std``.
+Rows are drawn in chunks and cached; drawing in chunks gives the same rows.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: Relative tolerance (in periods) when mapping a time to an interval index:
+#: a communication point k h is not always an exact multiple of P in floating point.
+INDEX_TOLERANCE = 1e-7
+
+_CHUNK_ROWS = 4096
+_ZERO = (0.0, 0.0, 0.0, 0.0)
+
+
+class NoiseTorque:
+    """Piecewise-constant normal noise torque on the four joints."""
+
+    def __init__(self, std: float, period: float, seed: int):
+        if not (math.isfinite(std) and std >= 0):
+            raise ValueError(f"noise_std must be finite and non-negative, got {std!r}")
+        if not (math.isfinite(period) and period > 0):
+            raise ValueError(f"noise_period must be finite and positive, got {period!r}")
+        self.std = float(std)
+        self.period = float(period)
+        self.seed = int(seed)
+        self._rng = np.random.default_rng(self.seed)
+        self._rows: list[tuple[float, float, float, float]] = []
+
+    @property
+    def enabled(self) -> bool:
+        return self.std > 0.0
+
+    def index(self, t: float) -> int:
+        """Interval index j with j P <= t < (j+1) P, tolerant to rounding of t."""
+        return math.floor(t / self.period + INDEX_TOLERANCE)
+
+    def boundary(self, j: int) -> float:
+        """Start time j P of interval j."""
+        return j * self.period
+
+    def row(self, j: int) -> tuple[float, float, float, float]:
+        """The torque on interval j [N m]."""
+        if not self.enabled:
+            return _ZERO
+        if j < 0:
+            raise ValueError(f"noise interval index must be non-negative, got {j} (time before 0?)")
+        while j >= len(self._rows):
+            chunk = self._rng.standard_normal((_CHUNK_ROWS, 4)) * self.std
+            self._rows.extend(tuple(float(v) for v in r) for r in chunk)
+        return self._rows[j]
+
+    def at(self, t: float) -> tuple[float, float, float, float]:
+        """T_d(t) [N m], right-continuous at interval boundaries."""
+        return self.row(self.index(t)) if self.enabled else _ZERO
