@@ -79,11 +79,17 @@ def _tight(model: DualArmModel):
 
 def simulate_sampled(plant: PlantParameters, controller: ControllerParameters,
                      trajectory: TrajectoryParameters, stop: float = 6.0, step: float = 1e-3,
-                     start: float = 0.0, recorder: _Recorder | None = None) -> ReferenceResult:
-    """The sampled-data loop with the plant integrated tightly between the points."""
+                     start: float = 0.0, recorder: _Recorder | None = None,
+                     plant_integrator: str = "tight") -> ReferenceResult:
+    """The sampled-data loop with the plant integrated tightly between the points.
+
+    ``plant_integrator="rk4"`` uses the plant FMU's own RK4 step instead (to measure it).
+    """
     grid = _grid(start, stop, step)
     model = DualArmModel(plant)
-    sim = PlantSimulator(model, start, integrate=_tight(model))
+    if plant_integrator not in ("tight", "rk4"):
+        raise ValueError(f"plant_integrator must be 'tight' or 'rk4', got {plant_integrator!r}")
+    sim = PlantSimulator(model, start, integrate=_tight(model) if plant_integrator == "tight" else None)
     ctl = SampledController(controller, start)
     traj = Trajectory(trajectory)
     rec = recorder or _Recorder()
