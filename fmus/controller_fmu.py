@@ -1,0 +1,105 @@
+"""MimoFsmcController: MIMO-FSMC or classical SMC as an FMI 2.0 co-simulation FMU.
+
+A thin adapter over :mod:`controller.sliding_mode` (model.md sections 6-7). ``u`` has
+direct feedthrough: at a communication point it is computed from the inputs set at that
+point; doStep then advances the u_eq filter over the step with that u held.
+"""
+from controller.sliding_mode import ControllerParameters, SampledController
+
+from fmus.adapter import AdapterSlave
+from fmus.parameters import parameter_variables, read_parameters
+from fmus.variables import FIXED, INPUT, OUTPUT, REAL, TUNABLE, Variable, vector
+
+_PARAMETERS = {
+    "fuzzy": (None, "true: MIMO-FSMC (lambda, Gamma from the fuzzy unit); false: classical SMC"),
+    "lambda_smc": ("1/s", "sliding-surface slope of classical SMC"),
+    "Gamma_smc": ("1/s", "control gain of classical SMC"),
+    "T_filter": ("s", "time constant of the equivalent-control estimator (Eq. 26)"),
+    "SF_e": ("1/rad", "scale factor of the error input of the fuzzy unit"),
+    "SF_de": ("s/rad", "scale factor of the error-rate input of the fuzzy unit"),
+    "lambda_centers": ("1/s", "centre {i} of the output membership functions VS..VB of lambda"),
+    "Gamma_centers": ("1/s", "centre {i} of the output membership functions VS..VB of Gamma"),
+    "m_nom": ("kg", "nominal mass of link {i} (for M_nom)"),
+    "I_nom": ("kg.m2", "nominal moment of inertia of link {i}"),
+    "L_nom": ("m", "nominal length of link {i}"),
+    "k_nom": ("m", "nominal centre-of-mass distance of link {i}"),
+}
+# Every gain can be changed between steps: the law is rebuilt, the filter state kept.
+_VARIABILITY = {name: TUNABLE for name in _PARAMETERS} | {"fuzzy": FIXED}
+
+
+def _arm_inputs(i: int) -> tuple[str, ...]:
+    """The inputs of both joints of joint i's arm (u of an arm depends on its two joints)."""
+    first = 1 if i <= 2 else 3
+    return tuple(f"{name}[{j}]" for j in (first, first + 1)
+                 for name in ("theta_ref", "omega_ref", "theta", "omega"))
+
+
+def _joint_inputs(i: int) -> tuple[str, ...]:
+    return tuple(f"{name}[{i}]" for name in ("theta_ref", "omega_ref", "theta", "omega"))
+
+
+class MimoFsmcController(AdapterSlave):
+    """Sliding-mode control with u_eq estimation; lambda, Gamma by a MIMO fuzzy unit or fixed."""
+
+    description = "MIMO fuzzy sliding-mode controller (or classical SMC) of a planar dual-arm robot"
+    author = "dualarm-fsmc"
+    version = "0.1.0"
+    variables = (
+        *parameter_variables(ControllerParameters(), _PARAMETERS, _VARIABILITY),
+        *vector("theta_ref", 4, REAL, INPUT, unit="rad", start=0.0, description="reference angle of joint {i}"),
+        *vector("omega_ref", 4, REAL, INPUT, unit="rad/s", start=0.0, description="reference rate of joint {i}"),
+        *vector("theta", 4, REAL, INPUT, unit="rad", start=0.0, description="measured angle of joint {i}"),
+        *vector("omega", 4, REAL, INPUT, unit="rad/s", start=0.0, description="measured rate of joint {i}"),
+        *vector("u", 4, REAL, OUTPUT, unit="N.m", depends_on=_arm_inputs,
+                description="control torque of joint {i} (Eq. 27)"),
+        *vector("u_eq", 4, REAL, OUTPUT, unit="N.m", depends_on=(),
+                description="estimated equivalent control of joint {i} (Eq. 26 filter state)"),
+        *vector("sigma", 4, REAL, OUTPUT, unit="rad/s", depends_on=_joint_inputs,
+                description="sliding function lambda e + de of joint {i} (Eq. 17)"),
+        *vector("lambda", 4, REAL, OUTPUT, unit="1/s", depends_on=_joint_inputs,
+                description="sliding-surface slope of joint {i}"),
+        *vector("Gamma", 4, REAL, OUTPUT, unit="1/s", depends_on=_joint_inputs,
+                description="control gain of joint {i}"),
+        *vector("e", 4, REAL, OUTPUT, unit="rad", depends_on=("theta_ref[{i}]", "theta[{i}]"),
+                description="tracking error theta_ref - theta of joint {i}"),
+        *vector("V", 2, REAL, OUTPUT, unit="rad2/s2", depends_on=lambda j: _arm_inputs(2 * j - 1),
+                description="Lyapunov function (sigma^T sigma)/2 of arm {i} (Eq. 18)"),
+        *vector("Vdot", 2, REAL, OUTPUT, unit="rad2/s3", depends_on=lambda j: _arm_inputs(2 * j - 1),
+                description="rate of V of arm {i}, backward difference over the last step"),
+    )
+
+    def setup_model(self):
+        self.ctl = SampledController(read_parameters(self, ControllerParameters), self.start_time)
+        self._in_refs = [self.refs(name) for name in ("theta_ref", "omega_ref", "theta", "omega")]
+        self._out_refs = None
+
+    def _inputs(self):
+        values = self.values
+        return [[values[vr] for vr in refs] for refs in self._in_refs]
+
+    def compute_outputs(self):
+        self.ctl.time = self.time
+        out, vdot = self.ctl.output(*self._inputs())
+        named = out.named(vdot)
+        if self._out_refs is None:
+            self._out_refs = [(name, self.ref(name)) for name in named]
+        values = self.values
+        for name, vr in self._out_refs:
+            values[vr] = named[name]
+
+    def advance(self, t, h):
+        self.ctl.time = t
+        out, _ = self.ctl.output(*self._inputs())
+        self.ctl.advance(h, out)
+
+    def get_model_state(self):
+        return self.ctl.state()
+
+    def set_model_state(self, state):
+        self.ctl.restore(state)
+
+    def parameters_changed(self, names):
+        state = self.ctl.state()
+        self.ctl = SampledController(read_parameters(self, ControllerParameters), self.start_time)
+        self.ctl.restore(state)

@@ -1,0 +1,89 @@
+"""DualArmPlant: the robot arms and the load as an FMI 2.0 co-simulation FMU.
+
+A thin adapter over :mod:`plant` (model.md sections 1-5, interfaces.md). The plant's
+outputs are its state and functions of time: none depends directly on an input.
+"""
+from plant import DualArmModel, ForceSolveError, PlantParameters, PlantSimulator
+from plant.model import PlantState
+
+from fmus.adapter import AdapterSlave
+from fmus.parameters import parameter_variables, read_parameters
+from fmus.variables import BOOLEAN, INPUT, OUTPUT, REAL, Variable, vector
+
+_PARAMETERS = {
+    "m": ("kg", "mass of link {i}"),
+    "I": ("kg.m2", "moment of inertia of link {i} about its centre of mass"),
+    "L": ("m", "length of link {i}"),
+    "k": ("m", "distance of the centre of mass of link {i} from its joint"),
+    "b": ("N.m.s/rad", "viscous friction of joint {i}"),
+    "mu": ("1", "coefficient of dry friction between the tips and the load"),
+    "d1": ("m", "width of the load"),
+    "d2": ("m", "distance between the arm bases"),
+    "g": ("m/s2", "gravitational acceleration (along -z; enters the grip forces only)"),
+    "load_mass_initial": ("kg", "load mass before the change"),
+    "load_mass_final": ("kg", "load mass after the change"),
+    "load_mass_change_time": ("s", "time of the sudden load change"),
+    "noise_std": ("N.m", "standard deviation of the joint noise torque (0 switches it off)"),
+    "noise_period": ("s", "hold interval of the joint noise torque"),
+    "noise_seed": (None, "seed of numpy.random.default_rng for the noise stream"),
+    "theta_start": ("rad", "initial angle of joint {i}"),
+    "omega_start": ("rad/s", "initial rate of joint {i}"),
+    "load_start_x": ("m", "x of the load centre before it is gripped"),
+    "load_start_y": ("m", "y of the load centre before it is gripped"),
+    "max_substep": ("s", "largest RK4 substep inside a communication step"),
+}
+
+_OUTPUTS = (
+    *vector("theta", 4, REAL, OUTPUT, unit="rad", depends_on=(), description="angle of joint {i}"),
+    *vector("omega", 4, REAL, OUTPUT, unit="rad/s", depends_on=(), description="rate of joint {i}"),
+    *vector("F", 4, REAL, OUTPUT, unit="N", depends_on=(),
+            description="interaction force {i} of (F1, Fs1y, F2, Fs2y) at the end of the last step"),
+    Variable("load_mass", REAL, OUTPUT, unit="kg", depends_on=(), description="load mass m(t)"),
+    *vector("Td", 4, REAL, OUTPUT, unit="N.m", depends_on=(), description="noise torque on joint {i}"),
+    Variable("tip1_x", REAL, OUTPUT, unit="m", depends_on=(), description="x of the tip of arm 1"),
+    Variable("tip1_y", REAL, OUTPUT, unit="m", depends_on=(), description="y of the tip of arm 1"),
+    Variable("tip2_x", REAL, OUTPUT, unit="m", depends_on=(), description="x of the tip of arm 2"),
+    Variable("tip2_y", REAL, OUTPUT, unit="m", depends_on=(), description="y of the tip of arm 2"),
+    Variable("load_x", REAL, OUTPUT, unit="m", depends_on=(), description="x of the load centre"),
+    Variable("load_y", REAL, OUTPUT, unit="m", depends_on=(), description="y of the load centre"),
+    Variable("grasp_error", REAL, OUTPUT, unit="m", depends_on=(),
+             description="|tip1 - tip2 - (d1, 0)| while the load is held, else 0"),
+)
+
+
+class DualArmPlant(AdapterSlave):
+    """Two planar two-link arms carrying a load by friction (Bal et al., Eqs. 1-11)."""
+
+    description = "Planar dual-arm robot carrying a load by friction grip, with joint noise (MIMO-FSMC paper)"
+    author = "dualarm-fsmc"
+    version = "0.1.0"
+    discard_on = (ForceSolveError,)
+    variables = (
+        *parameter_variables(PlantParameters(), _PARAMETERS),
+        *vector("u", 4, REAL, INPUT, unit="N.m", start=0.0, description="torque of joint {i}"),
+        Variable("grip", BOOLEAN, INPUT, start=False, description="the load is held"),
+        *_OUTPUTS,
+    )
+
+    def setup_model(self):
+        self.sim = PlantSimulator(DualArmModel(read_parameters(self, PlantParameters)), self.start_time)
+        self._u_refs = self.refs("u")
+        self._grip_ref = self.ref("grip")
+        self._out_refs = [(name, self.ref(name)) for name in self.sim.outputs().named()]
+
+    def compute_outputs(self):
+        named = self.sim.outputs().named()
+        values = self.values
+        for name, vr in self._out_refs:
+            values[vr] = named[name]
+
+    def advance(self, t, h):
+        values = self.values
+        self.sim.state.time = t
+        self.sim.step([values[vr] for vr in self._u_refs], bool(values[self._grip_ref]), h)
+
+    def get_model_state(self):
+        return self.sim.state
+
+    def set_model_state(self, state: PlantState):
+        self.sim.state = state

@@ -1,0 +1,66 @@
+"""LoadTrajectory: the reference trajectory with inverse kinematics as an FMI 2.0 FMU.
+
+A thin adapter over :mod:`controller.trajectory` (model.md section 4). Its outputs are
+functions of time: after a doStep they are the values at the new time.
+"""
+from controller.trajectory import Trajectory, TrajectoryParameters
+
+from fmus.adapter import AdapterSlave
+from fmus.parameters import parameter_variables, read_parameters
+from fmus.variables import BOOLEAN, OUTPUT, REAL, Variable, vector
+
+_PARAMETERS = {
+    "tip1_start_x": ("m", "x of tip 1 at t = 0"), "tip1_start_y": ("m", "y of tip 1 at t = 0"),
+    "tip2_start_x": ("m", "x of tip 2 at t = 0"), "tip2_start_y": ("m", "y of tip 2 at t = 0"),
+    "tip1_final_x": ("m", "x of tip 1 at the end of the approach"),
+    "tip1_final_y": ("m", "y of tip 1 at the end of the approach"),
+    "tip2_final_x": ("m", "x of tip 2 at the end of the approach"),
+    "tip2_final_y": ("m", "y of tip 2 at the end of the approach"),
+    "circle_x": ("m", "x of the centre of the transport arc"),
+    "circle_y": ("m", "y of the centre of the transport arc"),
+    "circle_r": ("m", "radius of the transport arc"),
+    "psi_start": ("rad", "angle on the arc at the start of the transport"),
+    "psi_final": ("rad", "angle on the arc at the end of the transport"),
+    "t_grasp": ("s", "end of the approach: the load is gripped"),
+    "d1": ("m", "width of the load"),
+    "d2": ("m", "distance between the arm bases"),
+    "L": ("m", "length of link {i} (for the inverse kinematics)"),
+}
+
+_M_OUTPUTS = [(f"{name}_{axis}_ref", f"reference {axis} of {what}")
+              for name, what in (("load", "the load centre"), ("tip1", "tip 1"), ("tip2", "tip 2"))
+              for axis in ("x", "y")]
+
+
+class LoadTrajectory(AdapterSlave):
+    """Approach and circular transport of the load; joint references by closed-form IK."""
+
+    description = "Reference trajectory of a dual-arm load transport with closed-form inverse kinematics"
+    author = "dualarm-fsmc"
+    version = "0.1.0"
+    variables = (
+        *parameter_variables(TrajectoryParameters(), _PARAMETERS),
+        *vector("theta_ref", 4, REAL, OUTPUT, unit="rad", depends_on=(), description="reference angle of joint {i}"),
+        *vector("omega_ref", 4, REAL, OUTPUT, unit="rad/s", depends_on=(), description="reference rate of joint {i}"),
+        *(Variable(name, REAL, OUTPUT, unit="m", depends_on=(), description=text) for name, text in _M_OUTPUTS),
+        Variable("grip", BOOLEAN, OUTPUT, depends_on=(), description="the load is to be held (t >= t_grasp)"),
+    )
+
+    def setup_model(self):
+        self.trajectory = Trajectory(read_parameters(self, TrajectoryParameters))
+        self._out_refs = [(name, self.ref(name)) for name in self.trajectory.evaluate(self.start_time).named()]
+
+    def compute_outputs(self):
+        named = self.trajectory.evaluate(self.time).named()
+        values = self.values
+        for name, vr in self._out_refs:
+            values[vr] = named[name]
+
+    def advance(self, t, h):
+        pass   # a function of time: compute_outputs evaluates it at the new time
+
+    def get_model_state(self):
+        return None
+
+    def set_model_state(self, state):
+        pass
