@@ -16,7 +16,7 @@ $(BIN)/activate: pyproject.toml
 venv: $(BIN)/activate
 
 demo: venv
-	$(BIN)/dualarm demo --out $(OUT)
+	$(BIN)/dualarm simulate --controller both --out $(OUT)
 
 test: venv
 	$(BIN)/python -m pytest

@@ -73,14 +73,24 @@ class MimoFsmcController(AdapterSlave):
         self.ctl = SampledController(read_parameters(self, ControllerParameters), self.start_time)
         self._in_refs = [self.refs(name) for name in ("theta_ref", "omega_ref", "theta", "omega")]
         self._out_refs = None
+        self._last = None   # (time, inputs, ControlOutput) of the last evaluation
 
     def _inputs(self):
         values = self.values
         return [[values[vr] for vr in refs] for refs in self._in_refs]
 
-    def compute_outputs(self):
+    def _law(self, inputs):
+        """The law's output for ``inputs`` at the current time (reused if nothing changed)."""
+        last = self._last
+        if last is not None and last[0] == self.time and last[1] == inputs:
+            return last[2], last[3]
         self.ctl.time = self.time
-        out, vdot = self.ctl.output(*self._inputs())
+        out, vdot = self.ctl.output(*inputs)
+        self._last = (self.time, inputs, out, vdot)
+        return out, vdot
+
+    def compute_outputs(self):
+        out, vdot = self._law(self._inputs())
         named = out.named(vdot)
         if self._out_refs is None:
             self._out_refs = [(name, self.ref(name)) for name in named]
@@ -89,17 +99,19 @@ class MimoFsmcController(AdapterSlave):
             values[vr] = named[name]
 
     def advance(self, t, h):
-        self.ctl.time = t
-        out, _ = self.ctl.output(*self._inputs())
+        out, _ = self._law(self._inputs())   # t is self.time: the base steps from its own time
         self.ctl.advance(h, out)
+        self._last = None
 
     def get_model_state(self):
         return self.ctl.state()
 
     def set_model_state(self, state):
         self.ctl.restore(state)
+        self._last = None
 
     def parameters_changed(self, names):
+        self._last = None
         state = self.ctl.state()
         self.ctl = SampledController(read_parameters(self, ControllerParameters), self.start_time)
         self.ctl.restore(state)

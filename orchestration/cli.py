@@ -15,6 +15,7 @@ from plant import PlantParameters
 from . import reference as reference_mod
 from .results import write_csv
 from .settings import apply_settings, check_instances, parse_settings
+from .summary import format_summary, summarize
 
 log = logging.getLogger("dualarm")
 
@@ -73,10 +74,78 @@ def cmd_reference(args) -> int:
     return 0
 
 
+def _build(out: Path) -> Path:
+    from fmus.build import build_all   # the builder; the master itself only needs fmpy
+
+    started = time.perf_counter()
+    built = build_all(out)
+    for path in built.values():
+        print(f"built {path}")
+    log.info("built %d FMUs in %.2f s", len(built), time.perf_counter() - started)
+    return out
+
+
+def cmd_build(args) -> int:
+    _build(args.out)
+    return 0
+
+
+def _table(result) -> dict:
+    return {name: result[name] for name in result.dtype.names}
+
+
+def cmd_simulate(args) -> int:
+    from .closed_loop import closed_loop
+    from .execution import Execution
+    from .figures import write_figures
+    from .observers import ProgressObserver, TimeSeriesRecorder
+
+    settings = parse_settings(args.settings)
+    fmu_dir = args.fmus if args.fmus is not None else _build(args.out / "fmus")
+    tables, summaries = {}, []
+    failure = None
+    for controller in _controllers(args.controller):
+        system = closed_loop(fmu_dir, controller, settings)
+        path = args.out / f"{controller}.csv"
+        recorder = TimeSeriesRecorder(path=path)
+        started = time.perf_counter()
+        try:
+            with Execution(system, 0.0, args.step, args.algorithm, [recorder, ProgressObserver()]) as execution:
+                execution.run(args.stop)
+        except Exception as exc:   # the recorder has written the rows before the failure
+            failure = exc
+            print(f"{controller}: failed: {exc}\n  the rows computed before the failure are in {path}",
+                  file=sys.stderr)
+            break
+        wall = time.perf_counter() - started
+        tables[controller] = _table(recorder.result())
+        print(f"{controller}: wrote {path}")
+        summaries.append(format_summary(controller, summarize(tables[controller], wall)))
+    if tables:
+        for figure in write_figures(tables, args.out):
+            print(f"wrote {figure}")
+    print("\n".join(summaries))
+    if failure is not None:
+        raise RuntimeError(f"simulation failed: {failure}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dualarm", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("build", help="build the three FMUs")
+    p.add_argument("--out", type=Path, default=Path("fmus-build"), help="folder for the .fmu files")
+    p.set_defaults(func=cmd_build)
+
+    p = sub.add_parser("simulate", help="co-simulate the closed loop of the FMUs (fmpy master)")
+    _add_run_options(p, "fsmc")
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
+                   help="master algorithm (default gauss-seidel)")
+    p.add_argument("--fmus", type=Path, default=None,
+                   help="folder with the three .fmu files (default: build them into OUT/fmus)")
+    p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("reference", help="run the monolithic reference (no FMUs)")
     p.add_argument("--mode", choices=reference_mod.MODES, default="sampled",
@@ -93,7 +162,7 @@ def main(argv=None) -> int:
                         format="%(levelname)s %(name)s: %(message)s")
     try:
         return args.func(args)
-    except (ValueError, RuntimeError) as exc:
+    except (ValueError, RuntimeError, OSError) as exc:
         print(f"dualarm {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

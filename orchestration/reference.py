@@ -140,7 +140,7 @@ def simulate_continuous(plant: PlantParameters, controller: ControllerParameters
             ref = traj.evaluate(t)
             out = law.evaluate(ref.theta, ref.omega, y[0:4], y[4:8], y[8:12])
             tau = [ui + ni for ui, ni in zip(out.u, tau_noise)]
-            alpha, _ = accelerations(model.arm1, model.arm2, y[0:4], y[4:8], tau, mass, p.mu, p.g)
+            alpha = accelerations(model.arm1, model.arm2, y[0:4], y[4:8], tau, mass, p.mu, p.g)[0]
             return [*y[4:8], *alpha, *filter_rate(y[8:12], out.u, T)]
         return rhs
 

@@ -25,14 +25,27 @@ def write_csv(path: str | os.PathLike, columns: Sequence[str], rows: Iterable[Se
         raise ValueError(f"the first result column must be 'time', got {columns[:1]!r}")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    formatters = None
     with open(path, "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(columns)
+        f.write(",".join(columns) + "\n")
         for row in rows:
             if len(row) != len(columns):
                 raise ValueError(f"a result row has {len(row)} values for {len(columns)} columns")
-            writer.writerow([_format(v) for v in row])
+            if formatters is None:   # one formatter a column, chosen from the first row
+                formatters = [_formatter(v) for v in row]
+            try:
+                f.write(",".join([fmt(v) for fmt, v in zip(formatters, row)]) + "\n")
+            except (TypeError, ValueError):
+                f.write(",".join([_format(v) for v in row]) + "\n")
     return path
+
+
+def _formatter(value):
+    if isinstance(value, (bool, np.bool_)):
+        return _format
+    if isinstance(value, float):
+        return float.__repr__
+    return _format
 
 
 def _format(value) -> str:

@@ -98,16 +98,24 @@ def _arm_free_motion(c: ArmConstants, qa, qb, wa, wb, ta, tb):
     """Per-arm pieces of the implicit solve.
 
     Returns the inverse mass block, the tip Jacobian, the unloaded joint
-    acceleration and the unloaded tip acceleration.
+    acceleration and the unloaded tip acceleration. (The hot path: the arm's
+    inertia, Coriolis term, tip Jacobian and J' q' inlined, each sine once.)
     """
-    m11, m12, m22 = arm_inertia(c, qb)
+    sb, cb = math.sin(qb), math.cos(qb)
+    k3c, k3s = c.K3 * cb, c.K3 * sb
+    m11, m12, m22 = c.K1 + c.K2 + 2.0 * k3c, c.K2 + k3c, c.K2         # arm_inertia
     det = m11 * m22 - m12 * m12
     i11, i12, i22 = m22 / det, -m12 / det, m11 / det
-    ca, cb = arm_coriolis(c, qb, wa, wb)
-    ra, rb = ta - ca, tb - cb
+    ra = ta + k3s * (wb * wb + 2.0 * wa * wb) - c.ba * wa              # tau - arm_coriolis
+    rb = tb - k3s * wa * wa - c.bb * wb
     alpha_a, alpha_b = i11 * ra + i12 * rb, i12 * ra + i22 * rb
-    j11, j12, j21, j22 = tip_jacobian(c.la, c.lb, qa, qb)
-    bx, by = tip_bias_acceleration(c.la, c.lb, qa, qb, wa, wb)
+    la, lb = c.la, c.lb
+    sa, ca = math.sin(qa), math.cos(qa)
+    sab, cab = sa * cb + ca * sb, ca * cb - sa * sb
+    j11, j12, j21, j22 = -la * sa - lb * sab, -lb * sab, la * ca + lb * cab, lb * cab   # tip_jacobian
+    wab2, wa2 = (wa + wb) * (wa + wb), wa * wa
+    bx = -la * ca * wa2 - lb * cab * wab2                              # tip_bias_acceleration
+    by = -la * sa * wa2 - lb * sab * wab2
     return ((i11, i12, i22), (j11, j12, j21, j22), (alpha_a, alpha_b),
             (j11 * alpha_a + j12 * alpha_b + bx, j21 * alpha_a + j22 * alpha_b + by))
 
@@ -129,7 +137,7 @@ def _force_map(inv, jac, sx, sy):
 
 
 def accelerations(arm1: ArmConstants, arm2: ArmConstants, theta, omega, tau,
-                  mass: float, mu: float, g: float):
+                  mass: float, mu: float, g: float, guess=None):
     """Joint accelerations th'' and interaction forces F for joint torques ``tau``.
 
     Parameters
@@ -140,11 +148,13 @@ def accelerations(arm1: ArmConstants, arm2: ArmConstants, theta, omega, tau,
     mass : float
         The load mass while it is held; 0 when it is not (then F = 0).
     mu, g : float
+    guess : (ax, ay), optional
+        Where Newton's method starts (default (0, 0)); a nearby solution saves iterations.
 
     Returns
     -------
-    (alpha, F) : two 4-tuples
-        th'' [rad/s^2] and F = (F1, Fs1y, F2, Fs2y) [N].
+    (alpha, F, a) : two 4-tuples and a 2-tuple
+        th'' [rad/s^2], F = (F1, Fs1y, F2, Fs2y) [N] and the load acceleration [m/s^2].
 
     Raises
     ------
@@ -154,7 +164,7 @@ def accelerations(arm1: ArmConstants, arm2: ArmConstants, theta, omega, tau,
     inv1, jac1, al1, a01 = _arm_free_motion(arm1, theta[0], theta[1], omega[0], omega[1], tau[0], tau[1])
     inv2, jac2, al2, a02 = _arm_free_motion(arm2, theta[2], theta[3], omega[2], omega[3], tau[2], tau[3])
     if mass == 0.0:
-        return (al1[0], al1[1], al2[0], al2[1]), (0.0, 0.0, 0.0, 0.0)
+        return (al1[0], al1[1], al2[0], al2[1]), (0.0, 0.0, 0.0, 0.0), None
 
     p1, g1 = _force_map(inv1, jac1, 1.0, -1.0)    # arm 1: F1 along +x, Fs1y along -y
     p2, g2 = _force_map(inv2, jac2, -1.0, -1.0)   # arm 2: F2 along -x, Fs2y along -y
@@ -162,7 +172,8 @@ def accelerations(arm1: ArmConstants, arm2: ArmConstants, theta, omega, tau,
     h = 0.5 * mass
     wg = h * g
     mu2 = mu * mu
-    ax, ay = cx, cy
+    # loads accelerate gently: (0, 0) is a better start than the unloaded tip acceleration
+    ax, ay = (0.0, 0.0) if guess is None else guess
     for _ in range(MAX_NEWTON_ITERATIONS):
         q = math.sqrt((h * ay) ** 2 + wg * wg)
         grip = q / mu
@@ -191,7 +202,7 @@ def accelerations(arm1: ArmConstants, arm2: ArmConstants, theta, omega, tau,
             f1, f2, fs = interaction_forces(mass, ax, ay, mu, g)
             return ((al1[0] + p1[0] * f1 + p1[1] * fs, al1[1] + p1[2] * f1 + p1[3] * fs,
                      al2[0] + p2[0] * f2 + p2[1] * fs, al2[1] + p2[2] * f2 + p2[3] * fs),
-                    (f1, fs, f2, fs))
+                    (f1, fs, f2, fs), (ax, ay))
     raise ForceSolveError(
         f"implicit interaction-force solve did not converge in {MAX_NEWTON_ITERATIONS} Newton "
         f"iterations (load mass {mass!r} kg, last load acceleration ({ax!r}, {ay!r}) m/s^2, "

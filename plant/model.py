@@ -61,6 +61,10 @@ class DualArmModel:
         self.params = params
         self.arm1, self.arm2 = arm_constants(params)
         self.noise = NoiseTorque(params.noise_std, params.noise_period, params.noise_seed)
+        self._mu, self._g = params.mu, params.g
+        # Newton's start for the next force solve: the last solution within the current step
+        # (reset at every step, so a step's result depends on its arguments only).
+        self._guess = None
 
     # -- pieces -------------------------------------------------------------------------
     def initial_state(self) -> tuple[float, ...]:
@@ -72,14 +76,15 @@ class DualArmModel:
 
     def derivative(self, x: Sequence[float], tau: Sequence[float], mass: float):
         """dx/dt for state x under total joint torque ``tau`` = u + T_d."""
-        p = self.params
-        alpha, _ = accelerations(self.arm1, self.arm2, x[0:4], x[4:8], tau, mass, p.mu, p.g)
-        return (x[4], x[5], x[6], x[7], *alpha)
+        alpha, _, a = accelerations(self.arm1, self.arm2, x[0:4], x[4:8], tau, mass, self._mu, self._g,
+                                    self._guess)
+        self._guess = a
+        return (x[4], x[5], x[6], x[7], alpha[0], alpha[1], alpha[2], alpha[3])
 
     def forces(self, x: Sequence[float], tau: Sequence[float], mass: float) -> tuple[float, ...]:
         """Interaction forces F = (F1, Fs1y, F2, Fs2y) at state x."""
-        p = self.params
-        return accelerations(self.arm1, self.arm2, x[0:4], x[4:8], tau, mass, p.mu, p.g)[1]
+        return accelerations(self.arm1, self.arm2, x[0:4], x[4:8], tau, mass, self._mu, self._g,
+                             self._guess)[1]
 
     def segments(self, t: float, h: float) -> list[tuple[float, float]]:
         """Split [t, t + h] at every discontinuity strictly inside it.
@@ -138,6 +143,7 @@ class DualArmModel:
         if not (h > 0.0 and math.isfinite(h)):
             raise ValueError(f"step size must be positive and finite, got {h!r} at t={t!r}")
         integrate = integrate or self.rk4
+        self._guess = None
         x = tuple(x)
         tau = mass = None
         for a, b in self.segments(t, h):
@@ -153,14 +159,14 @@ class DualArmModel:
         span = b - a
         n = max(1, math.ceil(span / self.params.max_substep - 1e-9))
         dt = span / n
+        half, sixth = 0.5 * dt, dt / 6.0
         f = self.derivative
         for _ in range(n):
             k1 = f(x, tau, mass)
-            k2 = f([xi + 0.5 * dt * ki for xi, ki in zip(x, k1)], tau, mass)
-            k3 = f([xi + 0.5 * dt * ki for xi, ki in zip(x, k2)], tau, mass)
-            k4 = f([xi + dt * ki for xi, ki in zip(x, k3)], tau, mass)
-            x = tuple(xi + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d)
-                      for xi, a, b, c, d in zip(x, k1, k2, k3, k4))
+            k2 = f([a + half * b for a, b in zip(x, k1)], tau, mass)
+            k3 = f([a + half * b for a, b in zip(x, k2)], tau, mass)
+            k4 = f([a + dt * b for a, b in zip(x, k3)], tau, mass)
+            x = tuple([xi + sixth * (a + 2.0 * (b + c) + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4)])
         return x
 
     # -- outputs ----------------------------------------------------------------------------

@@ -90,7 +90,7 @@ def test_coriolis_has_lagrange_factor_two():
 def _residual(model, theta, omega, tau, mass):
     """Residual of Eq. 3 with F evaluated at the grasp-midpoint acceleration of th''."""
     p = model.params
-    alpha, F = accelerations(model.arm1, model.arm2, theta, omega, tau, mass, p.mu, p.g)
+    alpha, F, _ = accelerations(model.arm1, model.arm2, theta, omega, tau, mass, p.mu, p.g)
     ax, ay = load_acceleration(model.arm1, model.arm2, theta, omega, alpha)
     f1, f2, fs = interaction_forces(mass, ax, ay, p.mu, p.g)
     np.testing.assert_allclose(F, (f1, fs, f2, fs), rtol=1e-12, atol=1e-12)
@@ -145,6 +145,6 @@ def test_forces_are_continuous_across_ax_zero():
 
 def test_no_load_means_no_force():
     model = DualArmModel(PlantParameters())
-    alpha, F = accelerations(model.arm1, model.arm2, (0.1, 2.0, 3.0, -2.0), (0.0,) * 4, (1.0,) * 4,
+    alpha, F, _ = accelerations(model.arm1, model.arm2, (0.1, 2.0, 3.0, -2.0), (0.0,) * 4, (1.0,) * 4,
                              0.0, 0.35, 9.81)
     assert F == (0.0, 0.0, 0.0, 0.0)

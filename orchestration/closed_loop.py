@@ -1,0 +1,59 @@
+"""The paper's closed loop as a system of the three FMUs (interfaces.md).
+
+    trajectory.theta_ref[i] -> controller.theta_ref[i]
+    trajectory.omega_ref[i] -> controller.omega_ref[i]
+    plant.theta[i]          -> controller.theta[i]
+    plant.omega[i]          -> controller.omega[i]
+    controller.u[i]         -> plant.u[i]
+    trajectory.grip         -> plant.grip
+
+Only FMU files and variable names are used here: any FMUs with these interfaces fit.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .settings import Setting
+from .system import System
+
+#: Instance name -> model identifier (the .fmu file's stem).
+INSTANCES = {"trajectory": "LoadTrajectory", "controller": "MimoFsmcController", "plant": "DualArmPlant"}
+
+CONNECTIONS = tuple(
+    [(f"trajectory.{v}_ref[{i}]", f"controller.{v}_ref[{i}]") for v in ("theta", "omega") for i in range(1, 5)]
+    + [(f"plant.{v}[{i}]", f"controller.{v}[{i}]") for v in ("theta", "omega") for i in range(1, 5)]
+    + [(f"controller.u[{i}]", f"plant.u[{i}]") for i in range(1, 5)]
+    + [("trajectory.grip", "plant.grip")]
+)
+
+
+def fmu_paths(fmu_dir: str | Path) -> dict[str, Path]:
+    """The three FMU files in ``fmu_dir`` by instance name (a clear error if one is missing)."""
+    fmu_dir = Path(fmu_dir)
+    paths = {name: fmu_dir / f"{model}.fmu" for name, model in INSTANCES.items()}
+    missing = [str(p) for p in paths.values() if not p.is_file()]
+    if missing:
+        raise FileNotFoundError(f"FMU(s) not found: {', '.join(missing)} (build them with `dualarm build`)")
+    return paths
+
+
+def closed_loop(fmu_dir: str | Path, controller: str = "fsmc", settings: list[Setting] = ()) -> System:
+    """The closed loop of the FMUs in ``fmu_dir`` with MIMO-FSMC or SMC and start values."""
+    if controller not in ("fsmc", "smc"):
+        raise ValueError(f"controller must be 'fsmc' or 'smc', got {controller!r}")
+    system = System("dual_arm_closed_loop")
+    for name, path in fmu_paths(fmu_dir).items():
+        system.add_instance(name, path)
+    for source, target in CONNECTIONS:
+        system.connect(source, target)
+    system.set_start("controller.fuzzy", controller == "fsmc")
+    for s in settings:
+        if s.key == "controller.fuzzy":
+            raise ValueError("--set controller.fuzzy: choose the controller with --controller fsmc|smc")
+        if s.instance not in INSTANCES:
+            raise ValueError(f"--set {s.key}: unknown instance {s.instance!r} (one of {', '.join(INSTANCES)})")
+        try:
+            system.set_start(s.key, s.text)
+        except (KeyError, ValueError, TypeError) as exc:
+            raise ValueError(f"--set {s.key}={s.text}: {exc}") from None
+    return system
