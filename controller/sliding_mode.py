@@ -125,6 +125,11 @@ class SlidingModeLaw:
             u[i] += m11 * s[i] + m12 * s[i + 1]
             u[i + 1] += m12 * s[i] + m22 * s[i + 1]
         V = (0.5 * (sigma[0] ** 2 + sigma[1] ** 2), 0.5 * (sigma[2] ** 2 + sigma[3] ** 2))  # Eq. 18 per arm
+        total = sum(u)
+        if total - total != 0.0:   # a NaN or infinity anywhere in u: name the inputs, never return it
+            raise ValueError(f"non-finite control torque u={tuple(u)!r} from theta_ref={tuple(theta_ref)!r}, "
+                             f"omega_ref={tuple(omega_ref)!r}, theta={tuple(theta)!r}, omega={tuple(omega)!r}, "
+                             f"u_eq_hat={tuple(u_eq_hat)!r}")
         return ControlOutput(u=tuple(u), u_eq=tuple(u_eq_hat), sigma=sigma, lambda_=lam, Gamma=gam,
                              e=e, de=de, V=V)
 

@@ -77,3 +77,10 @@ def test_sampled_controller_filter_and_vdot():
 def test_invalid_controller_parameters_name_the_parameter(field, value):
     with pytest.raises(ValueError, match=field.split("_")[0]):
         ControllerParameters(**{field: value})
+
+
+@pytest.mark.parametrize("fuzzy", [True, False])
+def test_non_finite_inputs_raise_instead_of_giving_nan(fuzzy):
+    law = SlidingModeLaw(ControllerParameters(fuzzy=fuzzy))
+    with pytest.raises(ValueError, match="theta|e"):
+        law.evaluate((0.0,) * 4, (0.0,) * 4, (float("nan"), 0.0, 0.0, 0.0), (0.0,) * 4, (0.0,) * 4)
