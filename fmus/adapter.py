@@ -52,7 +52,8 @@ Hooks (the base calls them; each may raise, see *Errors* below):
 ``set_model_state(self, state) -> None``
     Restore a state returned by :meth:`get_model_state` (the base passes a private deep copy).
     The base has already restored :attr:`values` and the time, and has called
-    :meth:`setup_model` first if this instance had not (a state restored after fmi2Reset).
+    :meth:`setup_model` just before, so the library objects reflect the restored parameter
+    values (a parameter may have changed since the state was saved).
     A get/step/set/step sequence must reproduce the outputs bit for bit.
 ``parameters_changed(self, names: tuple[str, ...]) -> None``
     Required only if the table has ``tunable`` parameters: apply the new values (already in
@@ -668,15 +669,15 @@ class AdapterSlave(Fmi2Slave):
                 self._fail(_ERROR, f"setFMUstate at t={self._time!r}: not a state of "
                                    f"{self.model_identifier} ({type(state).__name__})")
                 return
-            was_ready = self._model_ready
             self.values = list(state.values)
             self._time, self._t_base, self._h, self._k = state.time, state.t_base, state.h, state.k
             self.start_time = state.start_time
             self._dirty, self._needs_setup = state.dirty, state.needs_setup
             self._model_ready, self._error = state.model_ready, state.error
             if state.model_ready:
-                if not was_ready:  # the library objects do not exist yet: build them first
-                    self.setup_model()
+                # Rebuild the library objects from the restored parameter values (a parameter
+                # may have changed since the state was saved), then restore their state.
+                self.setup_model()
                 self.set_model_state(copy.deepcopy(state.model))
             elif self._phase in (_INITIALIZATION, _STEP):
                 self._needs_setup = self._dirty = True

@@ -3,7 +3,7 @@
 A thin adapter over :mod:`plant` (model.md sections 1-5, interfaces.md). The plant's
 outputs are its state and functions of time: none depends directly on an input.
 """
-from plant import DualArmModel, ForceSolveError, PlantParameters, PlantSimulator
+from plant import DualArmModel, ForceSolveError, NonFiniteStateError, PlantParameters, PlantSimulator
 from plant.model import PlantState
 
 from fmus.adapter import AdapterSlave
@@ -79,8 +79,16 @@ class DualArmPlant(AdapterSlave):
 
     def advance(self, t, h):
         values = self.values
+        u = [values[vr] for vr in self._u_refs]
+        grip = bool(values[self._grip_ref])
         self.sim.state.time = t
-        self.sim.step([values[vr] for vr in self._u_refs], bool(values[self._grip_ref]), h)
+        try:
+            self.sim.step(u, grip, h)
+        except NonFiniteStateError as exc:
+            # name the state and the inputs by their FMU variables (the library says x, u)
+            raise NonFiniteStateError(
+                f"the state (theta[1..4], omega[1..4]) became non-finite over the step from t={t!r} "
+                f"to t={t + h!r} with u[1..4] = {tuple(u)!r}, grip = {grip}: {exc}") from exc
 
     def get_model_state(self):
         return self.sim.state

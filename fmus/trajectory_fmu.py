@@ -63,4 +63,4 @@ class LoadTrajectory(AdapterSlave):
         return None
 
     def set_model_state(self, state):
-        pass
+        pass   # stateless: the base has rebuilt the trajectory from the restored parameters
