@@ -3,7 +3,7 @@
 :func:`build_fmu` writes ``<modelIdentifier>.fmu``::
 
     modelDescription.xml                 from the slave's to_xml (units, structure, GUID)
-    binaries/linux64/<id>.so             the status shim (fmus/status_shim.py) ...
+    binaries/linux64/<id>.so             the shim (fmus/status_shim.py) ...
     binaries/linux64/libpythonfmu-export.so   ... around pythonfmu's export library
     binaries/win64/<id>.dll              pythonfmu's export library (no shim)
     resources/slavemodule.txt            names the loader module below (pythonfmu's convention)
@@ -21,6 +21,11 @@ so two FMUs built from different versions of ``fmus`` or ``plant`` in one proces
 their own copy. Consequence for the embedded code: it must import what it needs at module
 level (a lazy ``import plant.x`` inside a function would find whatever ``sys.modules`` holds
 when it runs).
+
+Bound to the build's Python: in a host that runs no Python (a C++ FMI tool), the shim starts
+the interpreter that ran the build (its ``sys.executable`` and shared libpython, compiled into
+the shim), so the FMU finds the packages of the build environment; see
+:mod:`fmus.status_shim`. In a Python host the host's interpreter is used.
 
 Reproducible: the model description is produced by the embedded code itself (imported from
 a staging copy), the GUID is a hash of the description, no generation date is written, and the

@@ -1,47 +1,92 @@
-"""A small native library that lets a pythonfmu slave return fmi2Error, fmi2Discard, fmi2Warning.
+"""The FMU's native entry point: error statuses from Python, and Python for hosts without it.
 
-Why: pythonfmu 0.7.0's export library (C++) maps a Python exception in any FMI call to
-fmi2Fatal (and drops its reference to the Python instance), and it has no other way for the
-Python side to return a status: setReal and friends always return fmi2OK, doStep returns
-fmi2OK or, when ``do_step`` returns False, fmi2Discard. FMI 2.0 wants fmi2Error for a bad
-input, and fmi2Fatal means "all instances are corrupted": neither is acceptable.
+pythonfmu 0.7.0's export library (C++) has two shortcomings that this small library, compiled
+into each FMU as ``binaries/linux64/<modelIdentifier>.so``, makes up for. It exports the 34 FMI
+2.0 co-simulation functions and forwards each call to pythonfmu's library, shipped beside it as
+``libpythonfmu-export.so``.
 
-How: this library is the FMU's binary (``binaries/linux64/<modelIdentifier>.so``). It exports
-the 34 FMI 2.0 co-simulation functions and forwards each call to pythonfmu's library, shipped
-beside it as ``libpythonfmu-export.so``. During the call the Python slave may call
-``fmus_report_status(status)`` (through ctypes, see :mod:`fmus.adapter`); the forwarder then
-returns the worse of the two statuses. The reported status lives in a thread-local variable:
-pythonfmu runs the Python code on the calling thread, so the report and the call meet.
+Error statuses
+    pythonfmu maps a Python exception in any FMI call to fmi2Fatal (and drops its reference to
+    the Python instance), and it has no other way for the Python side to return a status:
+    setReal and friends always return fmi2OK, doStep returns fmi2OK or, when ``do_step``
+    returns False, fmi2Discard. FMI 2.0 wants fmi2Error for a bad input, and fmi2Fatal means
+    "all instances are corrupted": neither is acceptable. So during a call the Python slave may
+    call ``fmus_report_status(status)`` (through ctypes, see :mod:`fmus.adapter`); the
+    forwarder then returns the worse of the two statuses. The reported status lives in a
+    thread-local variable: pythonfmu runs the Python code on the calling thread, so the report
+    and the call meet.
+
+Hosts without Python (the ecos command line, FMI tools written in C, C++, Java...)
+    pythonfmu's library is not linked against libpython: it expects the host to be a Python
+    process. Loaded anywhere else, it fails (``undefined symbol: _Py_NoneStruct``) and some
+    hosts then crash. Linking it to libpython would not do either: C extension modules (math,
+    numpy) need libpython's symbols in the *global* scope, and an embedded interpreter
+    started with plain ``Py_Initialize()`` guesses its prefix from the first ``python3`` on the
+    ``PATH`` (Debian's, a pyenv shim...), not the environment the FMU was built in. Hence, on
+    the first FMI call (once per process) and only if no Python interpreter is running yet:
+
+    1. ``dlopen`` the build interpreter's shared libpython (its absolute path is compiled in)
+       with ``RTLD_GLOBAL``;
+    2. initialise it with a ``PyConfig`` whose ``executable`` is the build's
+       ``sys.executable`` (compiled in, not resolved: a virtual environment's ``pyvenv.cfg``
+       is found next to it), so ``sys.prefix``, the standard library and the site-packages
+       are those of the build environment, as when that python runs; no signal handlers are
+       installed (the host's SIGINT stays the host's), no argv is parsed;
+    3. release the GIL (pythonfmu takes it with ``PyGILState_Ensure`` on every call);
+
+    then load pythonfmu's library. In a Python host (fmpy, ecospy, the project's master) none
+    of this happens: the host's interpreter is used, as with pythonfmu alone. The interpreter
+    started here lives until the process exits (no ``Py_Finalize``). The price: an FMU is bound
+    to the Python environment it was built in (see :class:`PythonBinding`, and
+    docs/other-tools.md for what a foreign host needs).
 
 The library is compiled when an FMU is built, with the system C compiler (``$CC``, ``cc`` or
-``gcc``) from the source below; :func:`compile_shim` returns None where there is no compiler, and
-the builder then ships pythonfmu's library unchanged (the adapter falls back, see
-:mod:`fmus.adapter`). Linux only: pythonfmu's Windows DLL is shipped without a shim.
+``gcc``) from the source below; :func:`compile_shim` returns None where there is no compiler,
+and the builder then ships pythonfmu's library unchanged (the adapter falls back, see
+:mod:`fmus.adapter`). Without a shared libpython or Python's headers the shim is compiled
+without the second part (the FMU then needs a Python host, as plain pythonfmu). Linux only:
+pythonfmu's Windows DLL is shipped without a shim.
 """
 from __future__ import annotations
 
 import functools
+import logging
 import os
 import shutil
 import subprocess
 import sys
+import sysconfig
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
-__all__ = ["SHIM_SOURCE", "REAL_LIBRARY_NAME", "compile_shim", "shim_supported"]
+__all__ = ["SHIM_SOURCE", "REAL_LIBRARY_NAME", "PythonBinding", "python_binding", "compile_shim",
+           "shim_supported"]
+
+logger = logging.getLogger(__name__)
 
 #: File name of pythonfmu's export library inside binaries/<platform>/ when the shim is used.
 REAL_LIBRARY_NAME = "libpythonfmu-export.so"
 
 SHIM_SOURCE = r"""
-/* fmus status shim: forwards the FMI 2.0 co-simulation API to pythonfmu's export library and
- * returns the worst status that the Python slave reported during the call.
+/* fmus shim: forwards the FMI 2.0 co-simulation API to pythonfmu's export library, returns the
+ * worst status that the Python slave reported during the call, and, in a process without
+ * Python, first starts the interpreter the FMU was built with (FMUS_LIBPYTHON, FMUS_PYEXE).
  * Generated into each FMU by fmus/builder.py (source: fmus/status_shim.py). */
+#ifdef FMUS_LIBPYTHON
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>   /* first, as Python asks; for PyConfig's layout only: nothing is linked */
+#endif
+#ifndef _GNU_SOURCE     /* pyconfig.h defines it */
 #define _GNU_SOURCE
+#endif
 #include <dlfcn.h>
+#include <pthread.h>
 #include <stddef.h>
 #include <stdio.h>
 #include <string.h>
+#include <unistd.h>
 
 #define EXPORT __attribute__((visibility("default")))
 
@@ -72,7 +117,8 @@ enum { fmi2OK = 0, fmi2Fatal = 4 };
 
 static __thread int reported;   /* worst status reported by Python during the current call */
 static void *real;              /* pythonfmu's export library */
-static char load_error[1024];
+static char load_error[2048];
+static pthread_once_t load_once = PTHREAD_ONCE_INIT;
 
 EXPORT void fmus_report_status(int status)
 {
@@ -80,12 +126,93 @@ EXPORT void fmus_report_status(int status)
         reported = status;
 }
 
-__attribute__((constructor)) static void load_real(void)
+#ifdef FMUS_LIBPYTHON
+/* Start the build's Python if the process runs none. 0 on success (or nothing to do). */
+static int start_python(void)
+{
+    typedef int (*is_initialized_t)(void);
+    typedef const char *(*get_version_t)(void);
+    typedef void (*config_init_t)(PyConfig *);
+    typedef PyStatus (*config_set_t)(PyConfig *, wchar_t **, const char *);
+    typedef PyStatus (*initialize_t)(const PyConfig *);
+    typedef void (*config_clear_t)(PyConfig *);
+    typedef int (*status_exception_t)(PyStatus);
+    typedef PyThreadState *(*save_thread_t)(void);
+    char version[16];
+    void *python = RTLD_DEFAULT;
+    is_initialized_t is_initialized = (is_initialized_t)dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    get_version_t get_version;
+
+    if (is_initialized && is_initialized())
+        return 0;                               /* a Python host: use its interpreter */
+    if (!is_initialized) {                      /* no libpython in the global scope */
+        python = dlopen(FMUS_LIBPYTHON, RTLD_NOW | RTLD_GLOBAL);
+        if (!python) {
+            snprintf(load_error, sizeof load_error,
+                     "fmus shim: cannot load the Python library this FMU was built with: %s "
+                     "(the FMU needs that Python installation, see docs/other-tools.md)", dlerror());
+            return -1;
+        }
+        is_initialized = (is_initialized_t)dlsym(python, "Py_IsInitialized");
+        if (is_initialized && is_initialized())
+            return 0;
+    }
+    /* PyConfig's layout is that of the build's headers: only initialise that Python version */
+    get_version = (get_version_t)dlsym(python, "Py_GetVersion");
+    snprintf(version, sizeof version, "%d.%d.", PY_MAJOR_VERSION, PY_MINOR_VERSION);
+    if (!get_version || strncmp(get_version(), version, strlen(version)) != 0)
+        return 0;                               /* another Python: pythonfmu starts it, as ever */
+    if (access(FMUS_PYEXE, X_OK) != 0) {
+        snprintf(load_error, sizeof load_error,
+                 "fmus shim: the Python environment this FMU was built with is gone: %s is not an "
+                 "executable (see docs/other-tools.md)", FMUS_PYEXE);
+        return -1;
+    }
+    {
+        config_init_t config_init = (config_init_t)dlsym(python, "PyConfig_InitPythonConfig");
+        config_set_t config_set = (config_set_t)dlsym(python, "PyConfig_SetBytesString");
+        initialize_t initialize = (initialize_t)dlsym(python, "Py_InitializeFromConfig");
+        config_clear_t config_clear = (config_clear_t)dlsym(python, "PyConfig_Clear");
+        status_exception_t failed = (status_exception_t)dlsym(python, "PyStatus_Exception");
+        save_thread_t save_thread = (save_thread_t)dlsym(python, "PyEval_SaveThread");
+        PyConfig config;
+        PyStatus status;
+        if (!config_init || !config_set || !initialize || !config_clear || !failed || !save_thread) {
+            snprintf(load_error, sizeof load_error, "fmus shim: %s lacks the PyConfig API",
+                     FMUS_LIBPYTHON);
+            return -1;
+        }
+        config_init(&config);
+        config.install_signal_handlers = 0;     /* the host's signals stay the host's */
+        config.parse_argv = 0;
+        status = config_set(&config, &config.program_name, FMUS_PYEXE);
+        if (!failed(status))
+            status = config_set(&config, &config.executable, FMUS_PYEXE);
+        if (!failed(status))
+            status = initialize(&config);
+        config_clear(&config);
+        if (failed(status)) {
+            snprintf(load_error, sizeof load_error, "fmus shim: starting Python (%s) failed: %s%s%s",
+                     FMUS_PYEXE, status.func ? status.func : "", status.func ? ": " : "",
+                     status.err_msg ? status.err_msg : "");
+            return -1;
+        }
+        save_thread();                          /* pythonfmu takes the GIL on every call */
+    }
+    return 0;
+}
+#endif
+
+static void load(void)
 {
     Dl_info info;
     char path[4096];
     const char *slash;
     size_t n;
+#ifdef FMUS_LIBPYTHON
+    if (start_python() != 0)
+        return;
+#endif
     if (!dladdr((void *)&fmus_report_status, &info) || !info.dli_fname) {
         snprintf(load_error, sizeof load_error, "fmus shim: cannot locate its own file");
         return;
@@ -103,6 +230,13 @@ __attribute__((constructor)) static void load_real(void)
         snprintf(load_error, sizeof load_error, "fmus shim: %s", dlerror());
 }
 
+static void load_real(void)
+{
+    load();
+    if (!real)  /* also on stderr: some hosts show FMU messages only when debugging */
+        fprintf(stderr, "%s\n", load_error);
+}
+
 __attribute__((destructor)) static void unload_real(void)
 {
     if (real)
@@ -111,6 +245,7 @@ __attribute__((destructor)) static void unload_real(void)
 
 static void *resolve(const char *name)
 {
+    pthread_once(&load_once, load_real);  /* on the first call, not in dlopen: Python may dlopen */
     return real ? dlsym(real, name) : NULL;
 }
 
@@ -147,10 +282,10 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
                                const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean))
             resolve("fmi2Instantiate");
     if (!f) {
+        const char *why = load_error[0] ? load_error : "fmus shim: fmi2Instantiate not found";
         if (functions && functions->logger)
             functions->logger(functions->componentEnvironment, instanceName, fmi2Fatal,
-                              "logStatusFatal", "%s", load_error[0] ? load_error
-                              : "fmus shim: fmi2Instantiate not found");
+                              "logStatusFatal", "%s", why);
         return NULL;
     }
     return f(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible, loggingOn);
@@ -161,7 +296,7 @@ EXPORT void fmi2FreeInstance(fmi2Component c)
     static void (*f)(fmi2Component);
     if (!f)
         f = (void (*)(fmi2Component))resolve("fmi2FreeInstance");
-    if (f)
+    if (f && c)
         f(c);
 }
 
@@ -232,6 +367,52 @@ FORWARD(fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Strin
 """.replace('"REAL_LIBRARY_NAME"', f'"{REAL_LIBRARY_NAME}"')
 
 
+@dataclass(frozen=True)
+class PythonBinding:
+    """The Python environment a shim starts in a host that runs no Python.
+
+    Attributes
+    ----------
+    libpython : str
+        Absolute path of the shared libpython (``LIBDIR/INSTSONAME``), e.g.
+        ``/root/.pyenv/versions/3.11.7/lib/libpython3.11.so.1.0``.
+    executable : str
+        Absolute path of the interpreter whose environment the FMU uses: the build's
+        ``sys.executable``, not resolved, so a virtual environment's ``bin/python`` keeps its
+        ``pyvenv.cfg`` and site-packages.
+    include : tuple of str
+        Python's header folders (for ``PyConfig``'s layout; nothing is linked).
+    """
+
+    libpython: str
+    executable: str
+    include: tuple[str, ...]
+
+
+def python_binding() -> PythonBinding | None:
+    """The binding to the running interpreter, or None (with the reason logged) if it cannot be.
+
+    It needs a Python built with ``--enable-shared`` (a libpython ``.so`` to load), its
+    headers (``Python.h``) and an absolute ``sys.executable``.
+    """
+    libdir, soname = sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("INSTSONAME")
+    paths = sysconfig.get_paths()
+    include = tuple(dict.fromkeys(p for p in (paths.get("include"), paths.get("platinclude")) if p))
+    why = None
+    if not sysconfig.get_config_var("Py_ENABLE_SHARED") or not libdir or not soname:
+        why = "this Python was built without --enable-shared (no libpython .so)"
+    elif not Path(libdir, soname).is_file():
+        why = f"{Path(libdir, soname)} does not exist"
+    elif not any(Path(folder, "Python.h").is_file() for folder in include):
+        why = f"Python's headers (Python.h) are not installed in {', '.join(include) or '?'}"
+    elif not sys.executable or not os.path.isabs(sys.executable):
+        why = f"sys.executable is not an absolute path ({sys.executable!r})"
+    if why is not None:
+        logger.warning("the FMUs will need a Python host (they cannot start Python themselves): %s", why)
+        return None
+    return PythonBinding(str(Path(libdir, soname)), sys.executable, include)
+
+
 def shim_supported() -> bool:
     """True on the platforms the shim is written for (Linux, 64 bit)."""
     return sys.platform.startswith("linux") and sys.maxsize > 2 ** 32
@@ -241,13 +422,28 @@ def _compiler() -> str | None:
     return os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
 
 
+def _c_string(text: str) -> str:
+    """``text`` as a C string literal (for a -D definition)."""
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
 @functools.lru_cache(maxsize=None)
-def compile_shim() -> bytes | None:
+def compile_shim(binding: PythonBinding | None | Literal["auto"] = "auto") -> bytes | None:
     """The shim compiled for this machine, or None if it is unsupported or there is no compiler.
 
+    Parameters
+    ----------
+    binding
+        The Python the shim starts in a host without one: ``"auto"`` (default) the running
+        interpreter (:func:`python_binding`; None if it cannot be bound), None: none (the
+        FMU then needs a Python host, like plain pythonfmu).
+
+    Notes
+    -----
     The result is cached for the process (the three FMUs of one build share it). The
-    compiler runs in a temporary folder on a relative file name, so the bytes depend only on
-    the source and the compiler: two builds on one machine give the same library.
+    compiler runs in a temporary folder on a relative file name, without debug information,
+    so the bytes depend only on the source, the binding and the compiler: two builds with
+    one interpreter on one machine give the same library.
 
     Raises
     ------
@@ -257,11 +453,18 @@ def compile_shim() -> bytes | None:
     compiler = _compiler()
     if not shim_supported() or compiler is None:
         return None
+    if binding == "auto":
+        binding = python_binding()
+    defines = []
+    if binding is not None:
+        defines = [*(f"-I{folder}" for folder in binding.include),
+                   f"-DFMUS_LIBPYTHON={_c_string(binding.libpython)}",
+                   f"-DFMUS_PYEXE={_c_string(binding.executable)}"]
     with tempfile.TemporaryDirectory(prefix="fmus_shim_") as folder:
         source = Path(folder, "fmus_status_shim.c")
         source.write_text(SHIM_SOURCE, encoding="utf-8")
         command = [*compiler.split(), "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-Wall",
-                   "-o", "fmus_status_shim.so", source.name, "-ldl"]
+                   *defines, "-o", "fmus_status_shim.so", source.name, "-ldl", "-lpthread"]
         try:
             subprocess.run(command, cwd=folder, check=True, capture_output=True, text=True, timeout=120)
         except FileNotFoundError:

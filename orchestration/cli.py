@@ -130,6 +130,14 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def cmd_export_ssp(args) -> int:
+    from .export import PARAMETER_SET, export_ssp
+
+    path = export_ssp(args.out, args.fmus, args.controller, parse_settings(args.settings))
+    print(f"wrote {path} (parameter set {PARAMETER_SET!r}; see docs/other-tools.md)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dualarm", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
@@ -146,6 +154,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fmus", type=Path, default=None,
                    help="folder with the three .fmu files (default: build them into OUT/fmus)")
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("export-ssp", help="write the closed loop as an SSP 1.0 package for other FMI tools")
+    p.add_argument("--out", type=Path, required=True, metavar="FILE.ssp", help="the .ssp file to write")
+    p.add_argument("--controller", choices=CONTROLLERS, default="fsmc", help="MIMO-FSMC or SMC (default fsmc)")
+    p.add_argument("--set", dest="settings", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
+                   help="a start value other than the FMU's default (repeatable)")
+    p.add_argument("--fmus", type=Path, default=None,
+                   help="folder with the three .fmu files (default: build them)")
+    p.set_defaults(func=cmd_export_ssp)
 
     p = sub.add_parser("reference", help="run the monolithic reference (no FMUs)")
     p.add_argument("--mode", choices=reference_mod.MODES, default="sampled",

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .settings import Setting
+from .settings import Setting, parse_value
 from .system import System
 
 #: Instance name -> model identifier (the .fmu file's stem).
@@ -53,7 +53,19 @@ def closed_loop(fmu_dir: str | Path, controller: str = "fsmc", settings: list[Se
         if s.instance not in INSTANCES:
             raise ValueError(f"--set {s.key}: unknown instance {s.instance!r} (one of {', '.join(INSTANCES)})")
         try:
-            system.set_start(s.key, s.text)
+            system.set_start(s.key, _start_value(system, s))
         except (KeyError, ValueError, TypeError) as exc:
             raise ValueError(f"--set {s.key}={s.text}: {exc}") from None
     return system
+
+
+#: A value of each FMI type, for :func:`~orchestration.settings.parse_value` to convert text like.
+_LIKE = {"Real": 0.0, "Integer": 0, "Boolean": False}
+
+
+def _start_value(system: System, s: Setting):
+    """The text of ``--set`` as a value of the variable's FMI type (``set_start`` takes no text
+    for a Real or an Integer). Unknown variables are left to ``set_start``'s clear message."""
+    variable = system.find_variable(s.key)
+    like = _LIKE.get(variable.type) if variable is not None else None
+    return s.text if like is None else parse_value(s.text, like)

@@ -1,0 +1,165 @@
+"""The closed loop as an SSP 1.0 package, for other FMI tools (``dualarm export-ssp``).
+
+:func:`export_ssp` writes ``FILE.ssp``, a zip archive of
+
+``SystemStructure.ssd``
+    The system ``dual_arm_closed_loop``: the components ``trajectory``, ``controller`` and
+    ``plant`` (sources ``resources/<model identifier>.fmu``), every input and output as a
+    connector, the 25 connections of interfaces.md, and one inline parameter binding per
+    component holding the value of *every* parameter: the FMU's default, or the value chosen
+    with ``controller``/``settings``. The three bindings share the parameter set name
+    :data:`PARAMETER_SET`, so a tool that applies parameter sets by name (ecos:
+    ``--parameterSet start-values``) applies all of them at once. A DefaultExperiment gives
+    the start and stop time (0 s, 6 s); SSP 1.0 has no place for the step size (1 ms, in each
+    FMU's DefaultExperiment).
+``resources/DualArmPlant.fmu``, ``resources/MimoFsmcController.fmu``, ``resources/LoadTrajectory.fmu``
+    The FMUs, stored as they are.
+
+The .ssd is valid against the SSP 1.0 schema, uses the prefixes ``ssd:``, ``ssc:`` and
+``ssv:`` (tools such as ecos read the elements by those literal names) and the archive is
+reproducible (sorted entries, fixed dates): the same FMUs and values give the same bytes.
+
+:func:`fmpy_parameter_set` turns the bindings into the ``parameter_set`` argument of
+``fmpy.ssp.simulation.simulate_ssp``, which ignores the bindings of the .ssd itself.
+"""
+from __future__ import annotations
+
+import io
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Any, Sequence
+from xml.etree import ElementTree as ET
+
+from .closed_loop import closed_loop
+from .settings import Setting
+from .ssp import SSD, SSD_NAME, SSV, build_ssd, read_ssp
+from .system import System, VariableRef
+
+__all__ = ["PARAMETER_SET", "START_TIME", "STOP_TIME", "closed_loop_with_parameters", "export_ssp",
+           "fmpy_parameter_set"]
+
+#: Name of the parameter set that holds the start values of all three components.
+PARAMETER_SET = "start-values"
+#: The DefaultExperiment of the exported system [s].
+START_TIME, STOP_TIME = 0.0, 6.0
+
+_ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+
+
+def _default(variable) -> Any:
+    """The start value of a modelDescription variable as a Python value."""
+    text = variable.start
+    if variable.type == "Real":
+        return float(text)
+    if variable.type in ("Integer", "Enumeration"):
+        return int(text)
+    if variable.type == "Boolean":
+        return text in ("true", "1")
+    return text
+
+
+def closed_loop_with_parameters(fmu_dir: str | os.PathLike, controller: str = "fsmc",
+                                settings: Sequence[Setting] = ()) -> System:
+    """The closed loop of :func:`~orchestration.closed_loop.closed_loop` with every parameter set.
+
+    Each parameter of each FMU (causality ``parameter``, with a start value) gets a start
+    value: the FMU's default, unless ``controller`` or ``settings`` chose another. The values
+    are in modelDescription order, so the .ssd lists them as the FMUs do. Running the result
+    gives the same numbers as running ``closed_loop(fmu_dir, controller, settings)``: the
+    FMUs start from these very values anyway.
+    """
+    chosen = closed_loop(fmu_dir, controller, settings)
+    system = System(chosen.name)
+    for component in chosen.components():
+        system.add_instance(component.name, component.fmu_path)
+    for connection in chosen.connections:
+        system.connect(connection.source, connection.target)
+    for component in system.components():
+        for variable in component.variables_with("parameter"):
+            if variable.start is not None:
+                system.set_start(VariableRef(component.name, variable.name), _default(variable))
+    for ref, value in chosen.start_values.items():
+        system.set_start(ref, value)
+    return system
+
+
+def _ssd_bytes(system: System, sources: dict[str, str]) -> bytes:
+    tree = build_ssd(system, sources)
+    root = tree.getroot()
+    for parameter_set in root.iter(f"{{{SSV}}}ParameterSet"):
+        parameter_set.set("name", PARAMETER_SET)
+    # after ssd:System (SSP 1.0: System, Enumerations, Units, DefaultExperiment, ...)
+    ET.SubElement(root, f"{{{SSD}}}DefaultExperiment",
+                  {"startTime": repr(START_TIME), "stopTime": repr(STOP_TIME)})
+    ET.indent(tree)
+    buffer = io.BytesIO()
+    tree.write(buffer, encoding="UTF-8", xml_declaration=True)
+    return buffer.getvalue() + b"\n"
+
+
+def export_ssp(path: str | os.PathLike, fmu_dir: str | os.PathLike | None = None,
+               controller: str = "fsmc", settings: Sequence[Setting] = ()) -> Path:
+    """Write the closed loop as an SSP 1.0 package (see the module docstring).
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.ssp`` file to write (its folder is created; an existing file is replaced).
+    fmu_dir : path-like, optional
+        Folder holding ``DualArmPlant.fmu``, ``MimoFsmcController.fmu`` and
+        ``LoadTrajectory.fmu``. Default: build them (:func:`fmus.build.build_all`) into a
+        temporary folder; they are then bound to the Python environment running this
+        function (docs/other-tools.md).
+    controller : {"fsmc", "smc"}
+        Sets ``controller.fuzzy``.
+    settings : sequence of Setting
+        Further start values (``--set INSTANCE.VARIABLE=VALUE``).
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+    """
+    path = Path(path)
+    if fmu_dir is None:
+        from fmus.build import build_all  # the builder; the master itself only needs fmpy
+
+        with tempfile.TemporaryDirectory(prefix="dualarm_fmus_") as folder:
+            build_all(folder)
+            return export_ssp(path, folder, controller, settings)
+    system = closed_loop_with_parameters(fmu_dir, controller, settings)
+    sources = {c.name: f"resources/{Path(c.fmu_path).name}" for c in system.components()}
+    files = {SSD_NAME: _ssd_bytes(system, sources)}
+    for component in system.components():
+        files[sources[component.name]] = Path(component.fmu_path).read_bytes()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(path.name + ".partial")
+    with zipfile.ZipFile(partial, "w") as archive:
+        for name in sorted(files):
+            info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED if name == SSD_NAME else zipfile.ZIP_STORED
+            info.create_system = 3
+            info.external_attr = 0o100644 << 16
+            archive.writestr(info, files[name])
+    os.replace(partial, path)
+    return path
+
+
+def fmpy_parameter_set(ssp_path: str | os.PathLike):
+    """The parameter bindings of an exported .ssp as one ``fmpy.ssp.ssd.ParameterSet``.
+
+    ``fmpy.ssp.simulation.simulate_ssp`` reads the bindings of the .ssd but applies only its
+    ``parameter_set`` argument, whose names are ``component.variable`` and whose values it
+    passes to ``float``, ``int`` or ``value != 0.0`` (so the text ``"false"`` would become
+    True): the values here are typed accordingly.
+    """
+    from fmpy.ssp.ssd import Parameter, ParameterSet
+
+    system = read_ssp(ssp_path)  # our reader: the same values our master applies
+    parameters = []
+    for ref, value in system.start_values.items():
+        kind = system.variable(ref).type
+        parameters.append(Parameter(name=str(ref), type=kind, value=value))
+    return ParameterSet(name=PARAMETER_SET, parameters=parameters)

@@ -1,0 +1,173 @@
+"""Helpers of the interop tests: external tools, the master's runs, ecos and FMPy drivers.
+
+Not a conftest (fixtures live in tests/interop/conftest.py): the test modules import it by name.
+"""
+from __future__ import annotations
+
+import functools
+import os
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestration.algorithms import Jacobi
+from orchestration.closed_loop import closed_loop
+from orchestration.execution import simulate
+from orchestration.system import System, VariableRef
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[1]
+STOP, H = 6.0, 1e-3
+STEPS = 6000
+THETA = tuple(f"plant.theta[{i}]" for i in range(1, 5))
+OMEGA = tuple(f"plant.omega[{i}]" for i in range(1, 5))
+U = tuple(f"controller.u[{i}]" for i in range(1, 5))
+THETA_REF = tuple(f"trajectory.theta_ref[{i}]" for i in range(1, 5))
+#: The closed-loop variables the interop tests compare.
+COMPARED = THETA + OMEGA + U + THETA_REF
+
+
+def require_or_skip(reason: str):
+    """Skip the test for a missing external tool; in CI (``CI`` set) fail instead.
+
+    CI installs every tool these tests need (.ci/run), so there a missing one is a broken
+    set-up, not a reason to pass silently.
+    """
+    if os.environ.get("CI"):
+        pytest.fail(f"CI: {reason}", pytrace=False)
+    pytest.skip(reason)
+
+
+def import_ecospy():
+    """The ecospy package, or skip (fail in CI) if it or Debian's libtbb12 is missing."""
+    try:
+        import ecospy
+    except ModuleNotFoundError:
+        require_or_skip("ecospy is not installed (pip install ecospy, or the project's [test] extra)")
+    except OSError as exc:  # libecosc.so cannot be loaded: libtbb.so.12 missing
+        require_or_skip(f"ecospy's native library does not load ({exc}); install libtbb12 "
+                        "(apt-get install libtbb12)")
+    ecospy.EcosLib.set_log_level("warn")
+    return ecospy
+
+
+def ecos_binary(folder: Path) -> Path:
+    """A runnable copy of the ``ecos`` command line shipped in the ecospy wheel.
+
+    The wheel installs ``binaries/ecos`` without the exec bit, so it is copied into
+    ``folder`` and made executable (the installed package is left as it is).
+    """
+    ecospy = import_ecospy()
+    shipped = Path(ecospy.__file__).parent / "binaries" / "ecos"
+    if not shipped.is_file():
+        require_or_skip(f"the ecospy wheel has no ecos binary at {shipped}")
+    target = folder / "ecos"
+    shutil.copyfile(shipped, target)
+    target.chmod(0o755)
+    return target
+
+
+@functools.lru_cache(maxsize=None)
+def master_result(fmu_dir: Path, algorithm, controller: str = "fsmc") -> np.ndarray:
+    """Our master on the closed loop of ``fmu_dir``, 6 s at 1 ms, the COMPARED columns (cached)."""
+    return simulate(closed_loop(fmu_dir, controller), STOP, step=H, algorithm=algorithm,
+                    variables=COMPARED, progress=False)
+
+
+class JacobiThenRefresh(Jacobi):
+    """Our Jacobi exchange, then every variable read once more after the inputs are set.
+
+    The dynamics are Jacobi's (the second read reaches no input before the step); only the
+    recorded feedthrough outputs change: they show the inputs set at t_k. This is the
+    exchange of ecos (``simulation::step``: transfer, then ``apply_sets`` and ``apply_gets``
+    on every instance), so it reproduces every column ecos reports.
+    """
+
+    name = "jacobi-then-refresh"
+
+    def setup(self, network) -> None:
+        super().setup(network)
+        self._step = self._step + [t for t in self._step if t.kind == "get"]
+
+
+def ecos_id(ref) -> str:
+    """``instance::variable``, ecos's name of ``instance.variable``."""
+    ref = VariableRef.parse(ref)
+    return f"{ref.instance}::{ref.name}"
+
+
+def ecos_structure(ecospy, system: System):
+    """An ecospy structure with the instances and connections of ``system`` (no parameters)."""
+    structure = ecospy.EcosSimulationStructure()
+    for component in system.components():
+        structure.add_model(component.name, str(component.fmu_path))
+    connect = {"Real": structure.make_real_connection, "Boolean": structure.make_bool_connection,
+               "Integer": structure.make_int_connection, "String": structure.make_string_connection}
+    for connection in system.connections:
+        connect[system.variable(connection.source).type](ecos_id(connection.source),
+                                                          ecos_id(connection.target))
+    return structure
+
+
+def run_ecos(ecospy, names, steps: int, step_size: float, *, structure=None, ssp_path=None,
+             parameter_set: str | None = None) -> dict[str, np.ndarray]:
+    """Run ecos in this process; the Real ``names`` after init and after every step.
+
+    The values are read with ``get_real`` in a listener's post-step callback: full doubles
+    (ecos's CSV has 6 decimals). Returns ``{"time": ..., name: ...}``, ``steps + 1`` rows.
+    """
+    rows = []
+    ids = [ecos_id(n) for n in names]
+
+    with ecospy.EcosSimulation(step_size=step_size, structure=structure,
+                               ssp_path=None if ssp_path is None else str(ssp_path)) as simulation:
+
+        class Recorder(ecospy.SimulationListener):
+            def post(self, info):
+                rows.append([info.time] + [simulation.get_real(i) for i in ids])
+
+        simulation.add_listener("recorder", Recorder())
+        if simulation.init(parameter_set=parameter_set) is False:
+            raise RuntimeError(f"ecos init failed: {ecospy.EcosLib.get_last_error()}")
+        rows.append([simulation.get_time()] + [simulation.get_real(i) for i in ids])
+        simulation.step(steps)
+        simulation.terminate()
+    table = np.array(rows)
+    return {"time": table[:, 0], **{n: table[:, j + 1] for j, n in enumerate(names)}}
+
+
+def max_difference(a, b, names) -> dict[str, float]:
+    """``{name: max |a[name] - b[name]|}``."""
+    return {n: float(np.max(np.abs(np.asarray(a[n]) - np.asarray(b[n])))) for n in names}
+
+
+def tiny_fmus(dest: Path) -> dict[str, Path]:
+    """The master's tiny pythonfmu FMUs (tests/orchestration/tiny_fmus), built into ``dest``."""
+    folder = str(ROOT / "tests" / "orchestration")
+    if folder not in sys.path:
+        sys.path.insert(0, folder)
+    from tiny_fmus import build_tiny_fmus
+
+    return build_tiny_fmus(dest)
+
+
+def tiny_chain(fmus: dict[str, Path]) -> System:
+    """src -> g1 (k=2) -> g2 (k=3) -> int, src.y = 1 + t; gains computed when read (getters)."""
+    system = System("chain")
+    system.add_instance("src", fmus["source"])
+    system.add_instance("g1", fmus["gain"])
+    system.add_instance("g2", fmus["gain"])
+    system.add_instance("int", fmus["integrator"])
+    system.set_start("src.offset", 1.0)
+    system.set_start("g1.k", 2.0)
+    system.set_start("g2.k", 3.0)
+    system.connect("src.y", "g1.u")
+    system.connect("g1.y", "g2.u")
+    system.connect("g2.y", "int.u")
+    return system
+
+
+CHAIN = ("src.y", "g1.y", "g2.y", "int.x")
