@@ -23,6 +23,7 @@ test: venv
 
 bench: venv
 	$(BIN)/python benchmarks/bench_core.py
+	$(BIN)/python benchmarks/bench_cosim.py
 
 clean:
 	rm -rf $(VENV) $(OUT) build

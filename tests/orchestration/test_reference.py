@@ -1,65 +1,38 @@
 """The monolithic reference reproduces the paper's claims (model.md section 8)."""
-import math
-
 import numpy as np
 import pytest
 
+import claims
 from controller.sliding_mode import ControllerParameters
 from controller.trajectory import TrajectoryParameters
 from orchestration import cli, reference
 from orchestration.results import read_csv
 from plant import PlantParameters
 
-BOUND = math.radians(0.5)
-
-
-def _errors(run):
-    return [np.abs(run.array(f"controller.e[{i}]")) for i in range(1, 5)]
-
 
 @pytest.mark.parametrize("controller", ["fsmc", "smc"])
 def test_every_joint_error_stays_below_half_a_degree(reference_run, controller):
     run = reference_run(controller)
-    assert run.array("time")[-1] == pytest.approx(6.0) and len(run.rows) == 6001
-    for i, e in enumerate(_errors(run), start=1):
-        assert e.max() < BOUND, f"joint {i}: {math.degrees(e.max()):.3f} deg"
+    claims.check_default_grid(run)
+    claims.check_errors_below_half_a_degree(run)
 
 
 def test_fsmc_beats_smc_joint_by_joint(reference_run):
-    fsmc, smc = _errors(reference_run("fsmc")), _errors(reference_run("smc"))
-    for i in range(4):
-        assert fsmc[i].max() < smc[i].max(), f"joint {i + 1}: max"
-        assert np.sqrt(np.mean(fsmc[i] ** 2)) < np.sqrt(np.mean(smc[i] ** 2)), f"joint {i + 1}: RMS"
+    claims.check_fsmc_beats_smc(reference_run("fsmc"), reference_run("smc"))
 
 
 @pytest.mark.parametrize("controller", ["fsmc", "smc"])
 def test_final_grip_forces_balance_the_weight_without_noise(reference_run, controller):
-    run = reference_run(controller, noise_std=0.0)
-    F1, F2 = run.array("plant.F[1]")[-1], run.array("plant.F[3]")[-1]
-    p = PlantParameters()
-    assert F1 + F2 == pytest.approx(p.load_mass_final * p.g / p.mu, rel=1e-3)
+    claims.check_grip_forces_balance_the_weight(reference_run(controller, noise_std=0.0))
 
 
 def test_no_visible_jump_after_the_load_change(reference_run):
     """The errors just after t = 3 s stay at the size they had just before it."""
-    run = reference_run("fsmc")
-    t = run.array("time")
-    before, after = (t > 2.8) & (t < 3.0), (t >= 3.0) & (t < 3.2)
-    for e in _errors(run):
-        assert e[after].max() < 2.0 * e[before].max() + math.radians(0.01)
+    claims.check_no_visible_jump_after_the_load_change(reference_run("fsmc"))
 
 
 def test_non_chattering_and_lyapunov_decay(reference_run):
-    run = reference_run("fsmc")
-    t = run.array("time")
-    late = t > 5.0
-    for i in range(1, 5):
-        u, ueq = run.array(f"controller.u[{i}]"), run.array(f"controller.u_eq[{i}]")
-        assert np.abs(u - ueq)[late].max() < 0.1 * np.abs(u)[late].max() + 1.0
-    for j in (1, 2):
-        V = run.array(f"controller.V[{j}]")
-        assert V[(t > 0.0) & (t < 0.5)].max() > 10 * V[late].max()
-        assert V[(t > 2.0) & (t < 2.5)].max() > 10 * V[late].max()
+    claims.check_non_chattering_and_lyapunov_decay(reference_run("fsmc"))
 
 
 def test_continuous_mode_is_near_the_sampled_one():
