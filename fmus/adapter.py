@@ -37,8 +37,10 @@ Hooks (the base calls them; each may raise, see *Errors* below):
 ``compute_outputs(self) -> None``
     Write every output for the current time, model state and inputs with :meth:`set` /
     :meth:`set_vector` (or straight into :attr:`values` by value reference). Called after
-    :meth:`setup_model`, after every :meth:`advance`, after :meth:`parameters_changed`, and
-    before an output is read if an input it depends on (``depends_on``) changed since.
+    :meth:`setup_model`, after every :meth:`advance` (or, with the class attribute
+    ``outputs_after_step = False``, when an output is first read after the step), after
+    :meth:`parameters_changed`, and before an output is read if an input it depends on
+    (``depends_on``) changed since.
 ``advance(self, t: float, h: float) -> None``
     Advance the model from ``t`` to ``t + h`` with the current inputs held (read them from
     :attr:`values`; do not rely on :meth:`compute_outputs` having run since they changed).
@@ -185,6 +187,11 @@ class AdapterSlave(Fmi2Slave):
     discard_on: ClassVar[tuple[type[BaseException], ...]] = ()
     #: Relative tolerance of the check that doStep's currentCommunicationPoint is the FMU's time.
     time_tolerance: ClassVar[float] = 1e-9
+    #: False: doStep leaves the outputs to be computed when they are first read. For an FMU
+    #: whose outputs depend on its inputs, which a master sets anew before reading them, the
+    #: computation right after the step would be thrown away. ``advance`` must then itself
+    #: detect what would make the step fail (the outputs' checks run at the read).
+    outputs_after_step: ClassVar[bool] = True
 
     # Filled from the table by __init_subclass__.
     _table: ClassVar[tuple[Variable, ...] | None] = None
@@ -461,6 +468,10 @@ class AdapterSlave(Fmi2Slave):
         try:
             self.advance(t, h)
             self._time = t_end  # compute_outputs sees the time at the end of the step
+            if not self.outputs_after_step:
+                self._t_base, self._h, self._k = base, h, k
+                self._dirty = True
+                return True
             self.compute_outputs()
         except self._discard_types as exc:
             self._time = t

@@ -45,6 +45,9 @@ class MimoFsmcController(AdapterSlave):
     description = "MIMO fuzzy sliding-mode controller (or classical SMC) of a planar dual-arm robot"
     author = "dualarm-fsmc"
     version = "0.1.0"
+    # u is recomputed from the inputs the master sets at the next point; advance has already
+    # evaluated the law (and so failed on anything non-finite) with the current inputs.
+    outputs_after_step = False
     variables = (
         *parameter_variables(ControllerParameters(), _PARAMETERS, _VARIABILITY),
         *vector("theta_ref", 4, REAL, INPUT, unit="rad", start=0.0, description="reference angle of joint {i}"),

@@ -223,9 +223,7 @@ class PlantSimulator:
     def step(self, u: Sequence[float], grip: bool, h: float) -> None:
         s = self.state
         x, F = self.model.step(s.time, s.x, u, grip, h, self.integrate)
-        t = s.time + h
         load_position = s.load_position
-        if grip:
-            out = self.model.outputs(t, x, F, True, load_position)
-            load_position = out.load
-        self.state = PlantState(time=t, x=x, F=F, held=bool(grip), load_position=load_position)
+        if s.held and not grip:   # released: the load stays where the grasp left it
+            load_position = self.model.outputs(s.time, s.x, s.F, True, load_position).load
+        self.state = PlantState(time=s.time + h, x=x, F=F, held=bool(grip), load_position=load_position)
