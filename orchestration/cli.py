@@ -62,7 +62,7 @@ def cmd_reference(args) -> int:
     for controller in _controllers(args.controller):
         plant, ctl, traj = _library_parameters(settings, controller)
         path = args.out / f"reference-{args.mode}-{controller}.csv"
-        recorder = reference_mod._Recorder()
+        recorder = reference_mod.RowRecorder()
         started = time.perf_counter()
         try:
             reference_mod.simulate(args.mode, plant, ctl, traj, stop=args.stop, step=args.step,

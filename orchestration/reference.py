@@ -45,7 +45,9 @@ class ReferenceResult:
         return np.array([r[i] for r in self.rows], dtype=float)
 
 
-class _Recorder:
+class RowRecorder:
+    """Collects rows of named values; the columns are fixed by the first row."""
+
     def __init__(self):
         self.columns: list[str] | None = None
         self.rows: list[list[float]] = []
@@ -79,7 +81,7 @@ def _tight(model: DualArmModel):
 
 def simulate_sampled(plant: PlantParameters, controller: ControllerParameters,
                      trajectory: TrajectoryParameters, stop: float = 6.0, step: float = 1e-3,
-                     start: float = 0.0, recorder: _Recorder | None = None,
+                     start: float = 0.0, recorder: RowRecorder | None = None,
                      plant_integrator: str = "tight") -> ReferenceResult:
     """The sampled-data loop with the plant integrated tightly between the points.
 
@@ -92,7 +94,7 @@ def simulate_sampled(plant: PlantParameters, controller: ControllerParameters,
     sim = PlantSimulator(model, start, integrate=_tight(model) if plant_integrator == "tight" else None)
     ctl = SampledController(controller, start)
     traj = Trajectory(trajectory)
-    rec = recorder or _Recorder()
+    rec = recorder or RowRecorder()
     try:
         for k, t in enumerate(grid):
             ref = traj.evaluate(t)
@@ -125,7 +127,7 @@ def _discontinuities(model: DualArmModel, traj: TrajectoryParameters, start: flo
 
 def simulate_continuous(plant: PlantParameters, controller: ControllerParameters,
                         trajectory: TrajectoryParameters, stop: float = 6.0, step: float = 1e-3,
-                        start: float = 0.0, recorder: _Recorder | None = None) -> ReferenceResult:
+                        start: float = 0.0, recorder: RowRecorder | None = None) -> ReferenceResult:
     """The continuous loop (continuous controller and filter) sampled on the grid."""
     grid = _grid(start, stop, step)
     model = DualArmModel(plant)
@@ -133,7 +135,7 @@ def simulate_continuous(plant: PlantParameters, controller: ControllerParameters
     traj = Trajectory(trajectory)
     p = plant
     T = controller.T_filter
-    rec = recorder or _Recorder()
+    rec = recorder or RowRecorder()
 
     def rhs_factory(tau_noise, mass):
         def rhs(t, y):
@@ -188,7 +190,7 @@ def simulate_continuous(plant: PlantParameters, controller: ControllerParameters
 
 def simulate(mode: str, plant: PlantParameters, controller: ControllerParameters,
              trajectory: TrajectoryParameters, stop: float = 6.0, step: float = 1e-3,
-             recorder: _Recorder | None = None) -> ReferenceResult:
+             recorder: RowRecorder | None = None) -> ReferenceResult:
     """Run the monolithic reference in ``mode`` ('sampled' or 'continuous')."""
     if mode == "sampled":
         return simulate_sampled(plant, controller, trajectory, stop, step, recorder=recorder)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import csv
 import os
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
+from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -68,6 +68,3 @@ def read_csv(path: str | os.PathLike) -> dict[str, np.ndarray]:
     array = np.array(data, dtype=float).reshape(len(data), len(header))
     return {name: array[:, i] for i, name in enumerate(header)}
 
-
-def columns_of(table: Mapping[str, np.ndarray]) -> list[str]:
-    return list(table.keys())

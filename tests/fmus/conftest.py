@@ -5,10 +5,10 @@ from pathlib import Path
 
 import pytest
 
-from fmus.build import build_all
+from fmus.build import FMUS
 
 
 @pytest.fixture(scope="session")
-def project_fmus(tmp_path_factory) -> dict[str, Path]:
-    """DualArmPlant, MimoFsmcController and LoadTrajectory built by fmus.build.build_all: name -> .fmu."""
-    return build_all(tmp_path_factory.mktemp("project_fmus"))
+def project_fmus(fmu_dir) -> dict[str, Path]:
+    """DualArmPlant, MimoFsmcController and LoadTrajectory (built once, tests/conftest.py): name -> .fmu."""
+    return {name: fmu_dir / f"{name}.fmu" for name in FMUS}

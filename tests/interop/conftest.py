@@ -1,17 +1,8 @@
-"""Session fixtures of the interop tests: the three FMUs and the exported SSP, built once."""
+"""Session fixtures of the interop tests: the exported SSP (the FMUs: tests/conftest.py::fmu_dir)."""
 import pytest
 
-from fmus.build import build_all
 from interop_support import tiny_fmus
 from orchestration.export import export_ssp
-
-
-@pytest.fixture(scope="session")
-def fmu_dir(tmp_path_factory):
-    """The project's three FMUs, built by this interpreter (so bound to its environment)."""
-    folder = tmp_path_factory.mktemp("interop_fmus")
-    build_all(folder)
-    return folder
 
 
 @pytest.fixture(scope="session")
