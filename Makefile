@@ -19,6 +19,7 @@ demo: venv
 	$(BIN)/dualarm simulate --controller both --out $(OUT)
 
 test: venv
+	bash scripts/system-deps.sh
 	$(BIN)/python -m pytest
 
 bench: venv
@@ -26,4 +27,4 @@ bench: venv
 	$(BIN)/python benchmarks/bench_cosim.py
 
 clean:
-	rm -rf $(VENV) $(OUT) build
+	rm -rf $(VENV) $(OUT) build fmus-build
