@@ -155,19 +155,10 @@ def tiny_fmus(dest: Path) -> dict[str, Path]:
 
 
 def tiny_chain(fmus: dict[str, Path]) -> System:
-    """src -> g1 (k=2) -> g2 (k=3) -> int, src.y = 1 + t; gains computed when read (getters)."""
-    system = System("chain")
-    system.add_instance("src", fmus["source"])
-    system.add_instance("g1", fmus["gain"])
-    system.add_instance("g2", fmus["gain"])
-    system.add_instance("int", fmus["integrator"])
-    system.set_start("src.offset", 1.0)
-    system.set_start("g1.k", 2.0)
-    system.set_start("g2.k", 3.0)
-    system.connect("src.y", "g1.u")
-    system.connect("g1.y", "g2.u")
-    system.connect("g2.y", "int.u")
-    return system
+    """The master tests' chain src -> g1 (k=2) -> g2 (k=3) -> int (tiny_fmus.chain)."""
+    from tiny_fmus import chain   # on sys.path once tiny_fmus() has run
+
+    return chain(fmus)
 
 
 CHAIN = ("src.y", "g1.y", "g2.y", "int.x")

@@ -12,7 +12,7 @@ from orchestration.errors import AlgebraicLoopError, OrchestrationError
 from orchestration.execution import Execution, simulate
 from orchestration.observers import ProgressObserver, TimeSeriesRecorder, write_csv
 from orchestration.system import System, VariableRef
-from tiny_fmus import build_tiny_fmus
+from tiny_fmus import build_tiny_fmus, chain
 
 H = 0.1
 
@@ -20,22 +20,6 @@ H = 0.1
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory):
     return build_tiny_fmus(tmp_path_factory.mktemp("tiny_fmus_algorithms"))
-
-
-def chain(fmus, integrator="integrator"):
-    """src -> g1 (k=2) -> g2 (k=3) -> int, src.y = 1 + t."""
-    system = System("chain")
-    system.add_instance("src", fmus["source"])
-    system.add_instance("g1", fmus["gain"])
-    system.add_instance("g2", fmus["gain"])
-    system.add_instance("int", fmus[integrator])
-    system.set_start("src.offset", 1.0)
-    system.set_start("g1.k", 2.0)
-    system.set_start("g2.k", 3.0)
-    system.connect("src.y", "g1.u")
-    system.connect("g1.y", "g2.u")
-    system.connect("g2.y", "int.u")
-    return system
 
 
 def run(system, stop=1.0, **kwargs):

@@ -14,6 +14,8 @@ from pathlib import Path
 
 from pythonfmu import FmuBuilder
 
+from orchestration.system import System
+
 HERE = Path(__file__).parent
 SOURCES = {
     "source": ("tiny_source.py", ()),
@@ -30,3 +32,19 @@ def build_tiny_fmus(dest: Path) -> dict[str, Path]:
         project_files = [HERE / "_structure.py", *(HERE / f for f in extra)]
         fmus[key] = Path(FmuBuilder.build_FMU(HERE / script, dest=dest, project_files=project_files))
     return fmus
+
+
+def chain(fmus: dict[str, Path], integrator: str = "integrator") -> System:
+    """src -> g1 (k=2) -> g2 (k=3) -> int, src.y = 1 + t: two feedthrough links and a state."""
+    system = System("chain")
+    system.add_instance("src", fmus["source"])
+    system.add_instance("g1", fmus["gain"])
+    system.add_instance("g2", fmus["gain"])
+    system.add_instance("int", fmus[integrator])
+    system.set_start("src.offset", 1.0)
+    system.set_start("g1.k", 2.0)
+    system.set_start("g2.k", 3.0)
+    system.connect("src.y", "g1.u")
+    system.connect("g1.y", "g2.u")
+    system.connect("g2.y", "int.u")
+    return system
