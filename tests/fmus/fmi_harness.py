@@ -14,6 +14,7 @@ import subprocess
 import sys
 import tempfile
 import zipfile
+import xml.etree.ElementTree as ET
 from ctypes import byref
 from pathlib import Path
 
@@ -33,6 +34,17 @@ DEMOS = {
     "lag": (HERE / "demo_slave.py", HERE / "demolib_v1" / "demolib"),
     "counter": (HERE / "demo_slave_b.py", HERE / "demolib_v2" / "demolib"),
 }
+
+
+def model_description(fmu: Path) -> ET.Element:
+    """The parsed modelDescription.xml of an .fmu file."""
+    with zipfile.ZipFile(fmu) as archive:
+        return ET.fromstring(archive.read("modelDescription.xml"))
+
+
+def variables_by_name(root: ET.Element) -> dict[str, ET.Element]:
+    """The ScalarVariable elements of a modelDescription by name."""
+    return {v.get("name"): v for v in root.iter("ScalarVariable")}
 
 
 def temporary_folder(prefix: str) -> Path:

@@ -16,20 +16,15 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
-from fmi_harness import DEMOS, HERE, demo_fmu, run_in_fresh_venv
+from fmi_harness import DEMOS, HERE, demo_fmu, run_in_fresh_venv, model_description, variables_by_name
 from fmus.builder import build_fmu
 from fmus.status_shim import compile_shim
 
 ROOT = HERE.parents[1]
 
 
-def _description(fmu: Path) -> ET.Element:
-    with zipfile.ZipFile(fmu) as archive:
-        return ET.fromstring(archive.read("modelDescription.xml"))
 
 
-def _by_name(root: ET.Element) -> dict[str, ET.Element]:
-    return {v.get("name"): v for v in root.iter("ScalarVariable")}
 
 
 def _index(root: ET.Element) -> dict[str, str]:
@@ -49,7 +44,7 @@ def test_fmpy_validate_command_line_passes():
 
 
 def test_every_variable_has_a_description_and_every_real_a_defined_si_unit():
-    root = _description(demo_fmu())
+    root = model_description(demo_fmu())
     units = {u.get("name"): u.find("BaseUnit").attrib for u in root.iter("Unit")}
     assert units == {"1": {}, "1/s": {"s": "-1"}, "m": {"m": "1"}}
     for v in root.iter("ScalarVariable"):
@@ -60,7 +55,7 @@ def test_every_variable_has_a_description_and_every_real_a_defined_si_unit():
 
 
 def test_causality_variability_initial_and_start_values():
-    variables = _by_name(_description(demo_fmu()))
+    variables = variables_by_name(model_description(demo_fmu()))
     k, gain, u, enable, x = (variables[n] for n in ("k", "gain[1]", "u", "enable", "x"))
     assert (k.get("causality"), k.get("variability"), k.get("initial")) == ("parameter", "fixed", "exact")
     assert gain.get("variability") == "tunable"
@@ -73,7 +68,7 @@ def test_causality_variability_initial_and_start_values():
 
 
 def test_model_structure_states_the_true_dependencies():
-    root = _description(demo_fmu())
+    root = model_description(demo_fmu())
     index = _index(root)
     outputs = {u.get("index"): u.get("dependencies") for u in root.find("ModelStructure/Outputs")}
     assert outputs == {index["x"]: "", index["y[1]"]: index["u"], index["y[2]"]: index["u"],
@@ -88,7 +83,7 @@ def test_model_structure_states_the_true_dependencies():
 
 
 def test_capability_flags_default_experiment_and_header():
-    root = _description(demo_fmu())
+    root = model_description(demo_fmu())
     cs = root.find("CoSimulation").attrib
     assert cs["modelIdentifier"] == "DemoLag"
     assert cs["canGetAndSetFMUstate"] == "true"
@@ -103,9 +98,9 @@ def test_capability_flags_default_experiment_and_header():
 
 
 def test_the_guid_is_a_hash_of_the_description():
-    first = _description(demo_fmu()).get("guid")
-    assert first == _description(demo_fmu(status_shim=False)).get("guid")  # same interface
-    assert first != _description(demo_fmu("counter")).get("guid")
+    first = model_description(demo_fmu()).get("guid")
+    assert first == model_description(demo_fmu(status_shim=False)).get("guid")  # same interface
+    assert first != model_description(demo_fmu("counter")).get("guid")
 
 
 def test_the_fmu_is_self_contained_and_follows_pythonfmu_conventions():

@@ -33,7 +33,7 @@ from fmpy.validation import validate_fmu
 
 from controller.sliding_mode import ControllerParameters, SampledController
 from controller.trajectory import Trajectory, TrajectoryParameters
-from fmi_harness import DISCARD, ERROR, OK, Instance, run_in_fresh_venv, status_of
+from fmi_harness import DISCARD, ERROR, OK, Instance, run_in_fresh_venv, status_of, model_description, variables_by_name
 from fmus import docs
 from plant import DualArmModel, PlantParameters, PlantSimulator
 
@@ -46,13 +46,8 @@ TIGHT = dict(rtol=1e-12, atol=1e-12)
 # ----------------------------------------------------------------------------- helpers
 
 
-def _root(fmu: Path) -> ET.Element:
-    with zipfile.ZipFile(fmu) as archive:
-        return ET.fromstring(archive.read("modelDescription.xml"))
 
 
-def _variables(root: ET.Element) -> dict[str, ET.Element]:
-    return {v.get("name"): v for v in root.iter("ScalarVariable")}
 
 
 def _names_by_index(root: ET.Element) -> dict[str, str]:
@@ -216,7 +211,7 @@ def test_the_fmpy_validate_command_passes(project_fmus):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_the_variables_are_those_of_interfaces_md(project_fmus, name):
-    variables = _variables(_root(project_fmus[name]))
+    variables = variables_by_name(model_description(project_fmus[name]))
     for spec, (causality, type_, unit) in CONTRACT[name].items():
         for scalar in _expand(spec):
             assert scalar in variables, f"{name} lacks {scalar}"
@@ -232,7 +227,7 @@ def test_the_variables_are_those_of_interfaces_md(project_fmus, name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_every_variable_has_a_description_and_every_real_an_si_unit(project_fmus, name):
-    root = _root(project_fmus[name])
+    root = model_description(project_fmus[name])
     definitions = {}
     for unit in root.iter("Unit"):
         base = unit.find("BaseUnit")
@@ -259,7 +254,7 @@ def test_causality_variability_initial_and_starts_are_legal_and_the_libraries_de
     if name == CONTROLLER:  # everything but the choice of the law
         tunable_expected = {"lambda_smc", "Gamma_smc", "T_filter", "SF_e", "SF_de", "lambda_centers",
                             "Gamma_centers", "m_nom", "I_nom", "L_nom", "k_nom"}
-    for v in _variables(_root(project_fmus[name])).values():
+    for v in variables_by_name(model_description(project_fmus[name])).values():
         causality, variability, initial = v.get("causality"), v.get("variability"), v.get("initial")
         typed = _type_of(v)
         base = v.get("name").split("[")[0]
@@ -303,8 +298,8 @@ def _expected_controller_dependencies() -> dict[str, set[str]]:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_model_structure_states_the_true_dependencies(project_fmus, name):
-    root = _root(project_fmus[name])
-    variables = _variables(root)
+    root = model_description(project_fmus[name])
+    variables = variables_by_name(root)
     outputs = [n for n, v in variables.items() if v.get("causality") == "output"]
     listed = _unknowns(root, "Outputs")
     assert list(listed) == outputs  # every output, in index order
@@ -325,7 +320,7 @@ def test_model_structure_states_the_true_dependencies(project_fmus, name):
 
 def test_capability_flags_and_default_experiment(project_fmus):
     for name in NAMES:
-        root = _root(project_fmus[name])
+        root = model_description(project_fmus[name])
         cs = root.find("CoSimulation").attrib
         assert cs["modelIdentifier"] == name and root.get("modelName") == name
         assert cs["canGetAndSetFMUstate"] == "true"
@@ -361,7 +356,7 @@ def _controller_inputs(n: int, offset: float = 0.0) -> dict[str, float]:
 
 @pytest.mark.parametrize("fuzzy", [True, False])
 def test_each_controller_output_changes_with_exactly_its_declared_inputs(project_fmus, fuzzy):
-    root = _root(project_fmus[CONTROLLER])
+    root = model_description(project_fmus[CONTROLLER])
     declared = _unknowns(root, "Outputs")
     fmu = Instance(project_fmus[CONTROLLER]).start({"fuzzy": fuzzy})
     for n in range(5):
