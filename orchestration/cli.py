@@ -107,17 +107,21 @@ def cmd_simulate(args) -> int:
     for controller in _controllers(args.controller):
         system = closed_loop(fmu_dir, controller, settings)
         path = args.out / f"{controller}.csv"
-        recorder = TimeSeriesRecorder(path=path)
+        recorder = TimeSeriesRecorder()
         started = time.perf_counter()
         try:
             with Execution(system, 0.0, args.step, args.algorithm, [recorder, ProgressObserver()]) as execution:
                 execution.run(args.stop)
-        except Exception as exc:   # the recorder has written the rows before the failure
+        except Exception as exc:
             failure = exc
-            print(f"{controller}: failed: {exc}\n  the rows computed before the failure are in {path}",
+        finally:   # written also after a failure or Ctrl-C: the rows before it are kept
+            wall = time.perf_counter() - started
+            if recorder.result().size:
+                recorder.write_csv(path)
+        if failure is not None:
+            print(f"{controller}: failed: {failure}\n  the rows computed before the failure are in {path}",
                   file=sys.stderr)
             break
-        wall = time.perf_counter() - started
         tables[controller] = _table(recorder.result())
         print(f"{controller}: wrote {path}")
         summaries.append(format_summary(controller, summarize(tables[controller], wall)))

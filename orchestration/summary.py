@@ -37,5 +37,6 @@ def format_summary(name: str, s: dict) -> str:
              f"{100 * (s['final_grip_force'] / s['final_weight_over_mu'] - 1):+.3f} %)"]
     if "wall_time" in s:
         lines.append(f"  wall time        {s['wall_time']:.2f} s for {s['simulated_time']:g} s simulated "
-                     f"(real-time factor {s['real_time_factor']:.2f})")
+                     f"(real-time factor {s['real_time_factor']:.2f}; loading, initializing and "
+                     f"stepping the FMUs)")
     return "\n".join(lines)
