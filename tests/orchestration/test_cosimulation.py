@@ -149,3 +149,14 @@ def test_dualarm_simulate_builds_cosimulates_both_and_writes_the_figures(tmp_pat
         assert (tmp_path / f"{name}.png").stat().st_size > 0
     out = capsys.readouterr().out
     assert "fsmc:" in out and "smc:" in out and "real-time factor" in out
+
+
+def test_a_failed_simulation_keeps_the_rows_before_the_failure(fmu_dir, tmp_path, capsys):
+    """An unreachable transport circle makes the trajectory FMU fail at t = 2 s."""
+    code = cli.main(["simulate", "--controller", "smc", "--fmus", str(fmu_dir), "--stop", "2.5",
+                     "--set", "trajectory.circle_r=3", "--out", str(tmp_path)])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "trajectory" in err and "cannot reach" in err and "t = 2.0" in err
+    table = read_csv(tmp_path / "smc.csv")
+    assert len(table["time"]) == 2000 and table["time"][-1] == pytest.approx(1.999)
