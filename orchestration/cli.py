@@ -143,7 +143,13 @@ def cmd_export_ssp(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="dualarm", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="dualarm",
+        description="FMI co-simulation of a MIMO fuzzy sliding-mode controlled dual-arm robot carrying a "
+                    "load: build the FMUs, co-simulate them with the fmpy-based master, run the monolithic "
+                    "reference, export the closed loop as SSP.",
+        epilog="Examples: dualarm simulate --controller both --out results; "
+               "dualarm reference --mode continuous --set plant.noise_std=0")
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     sub = parser.add_subparsers(dest="command", required=True)
 
