@@ -82,7 +82,8 @@ Once an error has been reported, the instance is in the error state (FMI 2.0, se
 every later doStep fails until fmi2SetFMUstate restores a state saved before, or fmi2Reset.
 A discarded step leaves the time where it was, and the instance in the error state too (the
 library may have advanced part of the way). An exception in a hook is an error (or a
-discard, see ``discard_on``), logged with its traceback; an output that is NaN or infinite,
+discard, see ``discard_on``), logged with its message (and its traceback, unless it is a
+ValueError or a discard: those name what was wrong); an output that is NaN or infinite,
 or not a float, after a hook is an error too.
 
 pythonfmu passes log messages to the master only if it instantiated the FMU with
@@ -349,7 +350,11 @@ class AdapterSlave(Fmi2Slave):
             self._error = message
 
     def _fail_hook(self, status: int, what: str, exc: BaseException) -> None:
-        detail = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__)).rstrip()
+        # A ValueError (a bad value, named by its message) or a discard is the model's own
+        # verdict: the message says it all. Anything else may be a bug: add the traceback.
+        expected = isinstance(exc, (ValueError, *self._discard_types))
+        detail = None if expected else "".join(
+            traceback.format_exception(type(exc), exc, exc.__traceback__)).rstrip()
         self._fail(status, f"{what} failed at t={self._time!r}: {type(exc).__name__}: {exc}", detail)
 
     def _check_outputs(self, what) -> bool:

@@ -119,8 +119,9 @@ def cmd_simulate(args) -> int:
             if recorder.result().size:
                 recorder.write_csv(path)
         if failure is not None:
-            print(f"{controller}: failed: {failure}\n  the rows computed before the failure are in {path}",
-                  file=sys.stderr)
+            rows = recorder.result().size
+            kept = f"the {rows} rows computed before it are in {path}" if rows else "no row was computed"
+            failure = f"{controller}: {failure}\n({kept})"
             break
         tables[controller] = _table(recorder.result())
         print(f"{controller}: wrote {path}")
@@ -130,7 +131,8 @@ def cmd_simulate(args) -> int:
             print(f"wrote {figure}")
     print("\n".join(summaries))
     if failure is not None:
-        raise RuntimeError(f"simulation failed: {failure}")
+        print(f"dualarm simulate: the co-simulation failed: {failure}", file=sys.stderr)
+        return 2
     return 0
 
 

@@ -291,7 +291,8 @@ def test_a_feedthrough_output_that_becomes_non_finite_returns_error():
     fmu.close()
 
 
-def test_an_exception_in_a_hook_returns_error_with_the_time_and_traceback():
+def test_an_exception_in_a_hook_returns_error_with_the_time():
+    """A ValueError names the bad value itself: its message is logged, without a traceback."""
     fmu = Instance(demo_fmu())
     fmu.fmu.setupExperiment(startTime=0.0)
     fmu.fmu.enterInitializationMode()
@@ -299,7 +300,7 @@ def test_an_exception_in_a_hook_returns_error_with_the_time_and_traceback():
     assert status_of(fmu.fmu.exitInitializationMode) == ERROR
     text = fmu.log_text()
     assert "failed at t=0.0: ValueError: k must be positive, not -1.0" in text
-    assert "Traceback" in text and "lag.py" in text
+    assert "Traceback" not in text
     fmu.close()
 
 
