@@ -76,7 +76,7 @@ class MimoFsmcController(AdapterSlave):
         self.ctl = SampledController(read_parameters(self, ControllerParameters), self.start_time)
         self._in_refs = [self.refs(name) for name in ("theta_ref", "omega_ref", "theta", "omega")]
         self._out_refs = None
-        self._last = None   # (time, inputs, ControlOutput) of the last evaluation
+        self._last = None   # (time, inputs, ControlOutput, Vdot) of the last evaluation
 
     def _inputs(self):
         values = self.values

@@ -14,7 +14,7 @@ from plant import PlantParameters
 
 from . import reference as reference_mod
 from .results import write_csv
-from .settings import apply_settings, check_instances, parse_settings
+from .settings import apply_settings, check_settings, parse_settings
 from .summary import format_summary, summarize
 
 log = logging.getLogger("dualarm")
@@ -47,10 +47,7 @@ def _add_run_options(p: argparse.ArgumentParser, default_controller: str) -> Non
 
 
 def _library_parameters(settings, controller: str):
-    check_instances(settings)
-    for s in settings:
-        if s.instance == "controller" and s.name == "fuzzy":
-            raise ValueError("--set controller.fuzzy: choose the controller with --controller fsmc|smc")
+    check_settings(settings)
     plant = apply_settings(PlantParameters(), settings, "plant")
     ctl = apply_settings(ControllerParameters(fuzzy=(controller == "fsmc")), settings, "controller")
     traj = apply_settings(TrajectoryParameters(), settings, "trajectory")
@@ -99,6 +96,7 @@ def cmd_simulate(args) -> int:
     from .execution import Execution
     from .figures import write_figures
     from .observers import ProgressObserver, TimeSeriesRecorder
+    from .observers import write_csv as write_result
 
     settings = parse_settings(args.settings)
     fmu_dir = args.fmus if args.fmus is not None else _build(args.out / "fmus")
@@ -116,14 +114,14 @@ def cmd_simulate(args) -> int:
             failure = exc
         finally:   # written also after a failure or Ctrl-C: the rows before it are kept
             wall = time.perf_counter() - started
-            if recorder.result().size:
-                recorder.write_csv(path)
+            result = recorder.result()
+            if result.size:
+                write_result(path, result)
         if failure is not None:
-            rows = recorder.result().size
-            kept = f"the {rows} rows computed before it are in {path}" if rows else "no row was computed"
+            kept = f"the {result.size} rows computed before it are in {path}" if result.size else "no row was computed"
             failure = f"{controller}: {failure}\n({kept})"
             break
-        tables[controller] = _table(recorder.result())
+        tables[controller] = _table(result)
         print(f"{controller}: wrote {path}")
         summaries.append(format_summary(controller, summarize(tables[controller], wall)))
     if tables:

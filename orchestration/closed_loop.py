@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .settings import Setting, parse_value
+from .settings import Setting, check_settings, parse_value
 from .system import System
 
 #: Instance name -> model identifier (the .fmu file's stem).
@@ -47,11 +47,8 @@ def closed_loop(fmu_dir: str | Path, controller: str = "fsmc", settings: list[Se
     for source, target in CONNECTIONS:
         system.connect(source, target)
     system.set_start("controller.fuzzy", controller == "fsmc")
+    check_settings(settings, tuple(INSTANCES))
     for s in settings:
-        if s.key == "controller.fuzzy":
-            raise ValueError("--set controller.fuzzy: choose the controller with --controller fsmc|smc")
-        if s.instance not in INSTANCES:
-            raise ValueError(f"--set {s.key}: unknown instance {s.instance!r} (one of {', '.join(INSTANCES)})")
         try:
             system.set_start(s.key, _start_value(system, s))
         except (KeyError, ValueError, TypeError) as exc:

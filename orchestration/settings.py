@@ -100,7 +100,13 @@ def apply_settings(params, settings: list[Setting], instance: str):
         raise ValueError(f"--set for {instance}: {exc}") from None
 
 
-def check_instances(settings: list[Setting], instances=INSTANCES) -> None:
+def check_settings(settings: list[Setting], instances=INSTANCES) -> None:
+    """Reject settings of unknown instances and of ``controller.fuzzy`` (``--controller`` chooses it).
+
+    The same checks for ``simulate`` and ``reference``, so both say the same about a bad key.
+    """
     for s in settings:
         if s.instance not in instances:
             raise ValueError(f"--set {s.key}: unknown instance {s.instance!r} (one of {', '.join(instances)})")
+        if s.key == "controller.fuzzy":
+            raise ValueError("--set controller.fuzzy: choose the controller with --controller fsmc|smc")
