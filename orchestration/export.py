@@ -8,7 +8,7 @@
     connector, the 25 connections of interfaces.md, and one inline parameter binding per
     component holding the value of *every* parameter: the FMU's default, or the value chosen
     with ``controller``/``settings``. The three bindings share the parameter set name
-    :data:`PARAMETER_SET`, so a tool that applies parameter sets by name (ecos:
+    :data:`~orchestration.ssp.PARAMETER_SET`, so a tool that applies parameter sets by name (ecos:
     ``--parameterSet start-values``) applies all of them at once. A DefaultExperiment gives
     the start and stop time (0 s, 6 s); SSP 1.0 has no place for the step size (1 ms, in each
     FMU's DefaultExperiment).
@@ -34,14 +34,12 @@ from xml.etree import ElementTree as ET
 
 from .closed_loop import closed_loop
 from .settings import Setting
-from .ssp import SSD, SSD_NAME, SSV, build_ssd, read_ssp
+from .ssp import PARAMETER_SET, SSD, SSD_NAME, build_ssd, read_ssp
 from .system import System, VariableRef
 
 __all__ = ["PARAMETER_SET", "START_TIME", "STOP_TIME", "closed_loop_with_parameters", "export_ssp",
            "fmpy_parameter_set"]
 
-#: Name of the parameter set that holds the start values of all three components.
-PARAMETER_SET = "start-values"
 #: The DefaultExperiment of the exported system [s].
 START_TIME, STOP_TIME = 0.0, 6.0
 
@@ -88,8 +86,6 @@ def closed_loop_with_parameters(fmu_dir: str | os.PathLike, controller: str = "f
 def _ssd_bytes(system: System, sources: dict[str, str]) -> bytes:
     tree = build_ssd(system, sources)
     root = tree.getroot()
-    for parameter_set in root.iter(f"{{{SSV}}}ParameterSet"):
-        parameter_set.set("name", PARAMETER_SET)
     # after ssd:System (SSP 1.0: System, Enumerations, Units, DefaultExperiment, ...)
     ET.SubElement(root, f"{{{SSD}}}DefaultExperiment",
                   {"startTime": repr(START_TIME), "stopTime": repr(STOP_TIME)})

@@ -46,6 +46,9 @@ SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
 NS = {"ssd": SSD, "ssc": SSC, "ssv": SSV}
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
+#: The name of every component's inline parameter set written here: one name for the whole
+#: system, so a tool that applies parameter sets by name (ecos: ``--parameterSet``) takes all.
+PARAMETER_SET = "start-values"
 SSD_NAME = "SystemStructure.ssd"
 
 for _prefix, _uri in NS.items():
@@ -293,7 +296,7 @@ def build_ssd(system: System, sources: dict[str, str]) -> ET.ElementTree:
             binding = ET.SubElement(bindings, f"{{{SSD}}}ParameterBinding")
             holder = ET.SubElement(binding, f"{{{SSD}}}ParameterValues")
             parameter_set = ET.SubElement(
-                holder, f"{{{SSV}}}ParameterSet", {"version": "1.0", "name": f"{component.name}-start-values"}
+                holder, f"{{{SSV}}}ParameterSet", {"version": "1.0", "name": PARAMETER_SET}
             )
             parameters = ET.SubElement(parameter_set, f"{{{SSV}}}Parameters")
             for ref, value in values:
