@@ -5,7 +5,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 OUT    ?= results
 
-.PHONY: demo test venv bench clean
+.PHONY: demo test test-fast venv bench clean
 
 $(BIN)/activate: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -18,9 +18,16 @@ venv: $(BIN)/activate
 demo: venv
 	$(BIN)/dualarm simulate --controller both --out $(OUT)
 
+# The import contracts of pyproject.toml (the architecture), then every test.
 test: venv
 	bash scripts/system-deps.sh
+	$(BIN)/lint-imports
 	$(BIN)/python -m pytest
+
+# The contracts and the tests not marked slow (no long co-simulation, no render): a minute or two.
+test-fast: venv
+	$(BIN)/lint-imports
+	$(BIN)/python -m pytest -m "not slow"
 
 bench: venv
 	$(BIN)/python benchmarks/bench_core.py

@@ -28,9 +28,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from fmus.build import build_all  # noqa: E402
-from orchestration.closed_loop import closed_loop  # noqa: E402
-from orchestration.execution import Execution  # noqa: E402
-from orchestration.observers import TimeSeriesRecorder  # noqa: E402
+from orchestration.dualarm.closed_loop import closed_loop  # noqa: E402
+from orchestration.master import Execution, TimeSeriesRecorder  # noqa: E402
 
 CONTROLLERS = ("fsmc", "smc")
 

@@ -6,9 +6,10 @@
 
 Classical SMC uses fixed lambda_i, Gamma_i; MIMO-FSMC takes them from the fuzzy
 unit per joint (section 7). ``M_nom`` is the mass matrix of the controller's own
-nominal robot parameters. The filter comes in two forms: continuous (for the
-monolithic continuous reference) and its exact discretization under a zero-order
-hold (the sampled-data controller of the FMU).
+nominal robot parameters (one :class:`plant.arm.TwoLinkArm` an arm). The filter comes
+in two forms: continuous (for the monolithic continuous reference) and its exact
+discretization under a zero-order hold (the sampled-data controller,
+:mod:`controller.sampled`).
 """
 from __future__ import annotations
 
@@ -16,14 +17,14 @@ import math
 from dataclasses import dataclass
 from typing import Sequence
 
-from plant._checks import check_finite, check_positive, check_vector
-from plant.dynamics import arm_inertia
-from plant.kinematics import arm_bases
-from plant.parameters import ArmConstants
+from plant.arm import TwoLinkArm
+from plant.parameters import PlantParameters
+from plant.validate import check_positive, check_vector
 
 from .fuzzy import FuzzyParameters, FuzzyUnit
 
-_ZERO4 = (0.0, 0.0, 0.0, 0.0)
+_FUZZY_DEFAULTS = FuzzyParameters()
+_PLANT_DEFAULTS = PlantParameters()
 
 
 @dataclass(frozen=True)
@@ -39,23 +40,24 @@ class ControllerParameters:
     T_filter : float
         Time constant of the u_eq estimator [s] (appendix iii: 0.0011).
     SF_e, SF_de, lambda_centers, Gamma_centers :
-        The fuzzy unit's scale factors and output membership centres.
+        The fuzzy unit's scale factors and output membership centres (default: those of
+        :class:`~controller.fuzzy.FuzzyParameters`).
     m_nom, I_nom, L_nom, k_nom : 4-tuples
-        The nominal robot parameters of M_nom (default: the plant's).
+        The nominal robot parameters of M_nom (default: the plant's, :class:`plant.parameters.PlantParameters`).
     """
 
     fuzzy: bool = True
     lambda_smc: float = 1.0
     Gamma_smc: float = 200.0
     T_filter: float = 0.0011
-    SF_e: float = 100.0
-    SF_de: float = 5.0
-    lambda_centers: tuple[float, ...] = (0.5, 1.0, 2.0, 4.0, 8.0)
-    Gamma_centers: tuple[float, ...] = (100.0, 150.0, 200.0, 300.0, 400.0)
-    m_nom: tuple[float, ...] = (1.5, 1.5, 1.5, 1.5)
-    I_nom: tuple[float, ...] = (0.18, 0.18, 0.18, 0.18)
-    L_nom: tuple[float, ...] = (1.2, 1.2, 1.2, 1.2)
-    k_nom: tuple[float, ...] = (0.48, 0.48, 0.48, 0.48)
+    SF_e: float = _FUZZY_DEFAULTS.SF_e
+    SF_de: float = _FUZZY_DEFAULTS.SF_de
+    lambda_centers: tuple[float, ...] = _FUZZY_DEFAULTS.lambda_centers
+    Gamma_centers: tuple[float, ...] = _FUZZY_DEFAULTS.Gamma_centers
+    m_nom: tuple[float, ...] = _PLANT_DEFAULTS.m
+    I_nom: tuple[float, ...] = _PLANT_DEFAULTS.I
+    L_nom: tuple[float, ...] = _PLANT_DEFAULTS.L
+    k_nom: tuple[float, ...] = _PLANT_DEFAULTS.k
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "fuzzy", bool(self.fuzzy))
@@ -100,10 +102,9 @@ class SlidingModeLaw:
 
     def __init__(self, params: ControllerParameters):
         self.params = params
-        base1, base2 = arm_bases(0.0)
-        b0 = (0.0,) * 4
-        self._arms = (ArmConstants.of_arm(params.m_nom, params.I_nom, params.L_nom, params.k_nom, b0, base1, 0),
-                      ArmConstants.of_arm(params.m_nom, params.I_nom, params.L_nom, params.k_nom, b0, base2, 1))
+        p = params
+        self._arms = tuple(TwoLinkArm.from_links(p.m_nom[j:j + 2], p.I_nom[j:j + 2], p.L_nom[j:j + 2],
+                                                 p.k_nom[j:j + 2]) for j in (0, 2))
         self._fuzzy = FuzzyUnit(params.fuzzy_parameters()) if params.fuzzy else None
 
     def gains(self, e: Sequence[float], de: Sequence[float]):
@@ -121,7 +122,7 @@ class SlidingModeLaw:
         s = [g * si for g, si in zip(gam, sigma)]                             # diag(Gamma) sigma
         u = list(u_eq_hat)
         for arm, i in zip(self._arms, (0, 2)):                                # Eq. 27, M_nom block by block
-            m11, m12, m22 = arm_inertia(arm, theta[i + 1])
+            m11, m12, m22 = arm.inertia(theta[i + 1])
             u[i] += m11 * s[i] + m12 * s[i + 1]
             u[i + 1] += m12 * s[i] + m22 * s[i + 1]
         V = (0.5 * (sigma[0] ** 2 + sigma[1] ** 2), 0.5 * (sigma[2] ** 2 + sigma[3] ** 2))  # Eq. 18 per arm
@@ -143,51 +144,3 @@ def filter_step(u_eq_hat: Sequence[float], u: Sequence[float], h: float, T: floa
 def filter_rate(u_eq_hat: Sequence[float], u: Sequence[float], T: float) -> tuple[float, ...]:
     """Continuous Eq. 26: u_eq_hat' = (u - u_eq_hat) / T (= M_nom Gamma sigma / T)."""
     return tuple((ui - qi) / T for qi, ui in zip(u_eq_hat, u))
-
-
-class SampledController:
-    """The sampled-data controller: the library behind the MimoFsmcController FMU.
-
-    At a communication point t_k, :meth:`output` computes u_k from the inputs at t_k
-    and the filter state (direct feedthrough); :meth:`advance` then moves the filter
-    over [t_k, t_k + h] with u_k held. ``Vdot`` is the backward difference of V
-    between the last two communication points (0 at the first one).
-    """
-
-    def __init__(self, params: ControllerParameters, start_time: float = 0.0):
-        self.law = SlidingModeLaw(params)
-        self.params = params
-        self.time = float(start_time)
-        self.u_eq_hat = _ZERO4
-        self._previous_V: tuple[float, float] | None = None   # V at the previous point
-        self._previous_time = float(start_time)
-
-    def state(self) -> dict:
-        return {"time": self.time, "u_eq_hat": self.u_eq_hat, "previous_V": self._previous_V,
-                "previous_time": self._previous_time}
-
-    def restore(self, state: dict) -> None:
-        self.time = state["time"]
-        self.u_eq_hat = tuple(state["u_eq_hat"])
-        pv = state["previous_V"]
-        self._previous_V = None if pv is None else tuple(pv)
-        self._previous_time = state["previous_time"]
-
-    def output(self, theta_ref, omega_ref, theta, omega) -> tuple[ControlOutput, tuple[float, float]]:
-        """(ControlOutput, Vdot) at the current time from the current inputs."""
-        out = self.law.evaluate(theta_ref, omega_ref, theta, omega, self.u_eq_hat)
-        if self._previous_V is None or self.time <= self._previous_time:
-            vdot = (0.0, 0.0)
-        else:
-            dt = self.time - self._previous_time
-            vdot = tuple((v - pv) / dt for v, pv in zip(out.V, self._previous_V))
-        return out, vdot
-
-    def advance(self, h: float, out: ControlOutput) -> None:
-        """Move the filter over [t, t + h] with ``out.u`` (computed at t) held."""
-        if not (h > 0.0 and math.isfinite(h)):
-            raise ValueError(f"step size must be positive and finite, got {h!r} at t={self.time!r}")
-        self.u_eq_hat = filter_step(self.u_eq_hat, out.u, h, self.params.T_filter)
-        self._previous_V = out.V
-        self._previous_time = self.time
-        self.time = self.time + h

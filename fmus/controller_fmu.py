@@ -1,14 +1,14 @@
 """MimoFsmcController: MIMO-FSMC or classical SMC as an FMI 2.0 co-simulation FMU.
 
-A thin adapter over :mod:`controller.sliding_mode` (model.md sections 6-7). ``u`` has
-direct feedthrough: at a communication point it is computed from the inputs set at that
-point; doStep then advances the u_eq filter over the step with that u held.
+A thin adapter over :class:`controller.sampled.SampledController` (model.md sections 6-7).
+``u`` has direct feedthrough: at a communication point it is computed from the inputs set at
+that point; doStep then advances the u_eq filter over the step with that u held.
 """
-from controller.sliding_mode import ControllerParameters, SampledController
+from controller.sampled import ControllerState, SampledController
+from controller.sliding_mode import ControllerParameters
 
-from fmus.adapter import AdapterSlave
-from fmus.parameters import parameter_variables, read_parameters
-from fmus.variables import FIXED, INPUT, OUTPUT, REAL, TUNABLE, Variable, vector
+from fmus.runtime import (FIXED, INPUT, OUTPUT, REAL, TUNABLE, AdapterSlave, parameter_variables,
+                          read_parameters, vector)
 
 _PARAMETERS = {
     "fuzzy": (None, "true: MIMO-FSMC (lambda, Gamma from the fuzzy unit); false: classical SMC"),
@@ -73,7 +73,8 @@ class MimoFsmcController(AdapterSlave):
     )
 
     def setup_model(self):
-        self.ctl = SampledController(read_parameters(self, ControllerParameters), self.start_time)
+        self.ctl = SampledController(read_parameters(self, ControllerParameters))
+        self.state = ControllerState()
         self._in_refs = [self.refs(name) for name in ("theta_ref", "omega_ref", "theta", "omega")]
         self._out_refs = None
         self._last = None   # (time, inputs, ControlOutput, Vdot) of the last evaluation
@@ -87,8 +88,7 @@ class MimoFsmcController(AdapterSlave):
         last = self._last
         if last is not None and last[0] == self.time and last[1] == inputs:
             return last[2], last[3]
-        self.ctl.time = self.time
-        out, vdot = self.ctl.output(*inputs)
+        out, vdot = self.ctl.output(self.time, self.state, *inputs)
         self._last = (self.time, inputs, out, vdot)
         return out, vdot
 
@@ -103,18 +103,16 @@ class MimoFsmcController(AdapterSlave):
 
     def advance(self, t, h):
         out, _ = self._law(self._inputs())   # t is self.time: the base steps from its own time
-        self.ctl.advance(h, out)
+        self.state = self.ctl.advance(t, self.state, out, h)
         self._last = None
 
     def get_model_state(self):
-        return self.ctl.state()
+        return self.state
 
-    def set_model_state(self, state):
-        self.ctl.restore(state)
+    def set_model_state(self, state: ControllerState):
+        self.state = state
         self._last = None
 
     def parameters_changed(self, names):
-        self._last = None
-        state = self.ctl.state()
-        self.ctl = SampledController(read_parameters(self, ControllerParameters), self.start_time)
-        self.ctl.restore(state)
+        self._last = None   # the law is rebuilt; the filter state and the time are kept
+        self.ctl = SampledController(read_parameters(self, ControllerParameters))

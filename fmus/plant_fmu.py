@@ -1,14 +1,14 @@
 """DualArmPlant: the robot arms and the load as an FMI 2.0 co-simulation FMU.
 
-A thin adapter over :mod:`plant` (model.md sections 1-5, interfaces.md). The plant's
+A thin adapter over :class:`plant.model.DualArmModel` (model.md sections 1-5). The plant's
 outputs are its state and functions of time: none depends directly on an input.
 """
-from plant import DualArmModel, ForceSolveError, NonFiniteStateError, PlantParameters, PlantSimulator
-from plant.model import PlantState
+from plant.dynamics import ForceSolveError
+from plant.model import DualArmModel, NonFiniteStateError, PlantState
+from plant.parameters import PlantParameters
 
-from fmus.adapter import AdapterSlave
-from fmus.parameters import parameter_variables, read_parameters
-from fmus.variables import BOOLEAN, INPUT, OUTPUT, REAL, Variable, vector
+from fmus.runtime import (BOOLEAN, INPUT, OUTPUT, REAL, AdapterSlave, Variable, parameter_variables,
+                          read_parameters, vector)
 
 _PARAMETERS = {
     "m": ("kg", "mass of link {i}"),
@@ -66,13 +66,14 @@ class DualArmPlant(AdapterSlave):
     )
 
     def setup_model(self):
-        self.sim = PlantSimulator(DualArmModel(read_parameters(self, PlantParameters)), self.start_time)
+        self.model = DualArmModel(read_parameters(self, PlantParameters))
+        self.state = self.model.initial_state()
         self._u_refs = self.refs("u")
         self._grip_ref = self.ref("grip")
-        self._out_refs = [(name, self.ref(name)) for name in self.sim.outputs().named()]
+        self._out_refs = [(name, self.ref(name)) for name in self.model.outputs(self.time, self.state).named()]
 
     def compute_outputs(self):
-        named = self.sim.outputs().named()
+        named = self.model.outputs(self.time, self.state).named()
         values = self.values
         for name, vr in self._out_refs:
             values[vr] = named[name]
@@ -81,9 +82,8 @@ class DualArmPlant(AdapterSlave):
         values = self.values
         u = [values[vr] for vr in self._u_refs]
         grip = bool(values[self._grip_ref])
-        self.sim.state.time = t
         try:
-            self.sim.step(u, grip, h)
+            self.state = self.model.step(t, self.state, u, grip, h)
         except NonFiniteStateError as exc:
             # name the state and the inputs by their FMU variables (the library says x, u)
             raise NonFiniteStateError(
@@ -91,7 +91,7 @@ class DualArmPlant(AdapterSlave):
                 f"to t={t + h!r} with u[1..4] = {tuple(u)!r}, grip = {grip}: {exc}") from exc
 
     def get_model_state(self):
-        return self.sim.state
+        return self.state
 
     def set_model_state(self, state: PlantState):
-        self.sim.state = state
+        self.state = state

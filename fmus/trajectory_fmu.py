@@ -5,9 +5,7 @@ functions of time: after a doStep they are the values at the new time.
 """
 from controller.trajectory import Trajectory, TrajectoryParameters
 
-from fmus.adapter import AdapterSlave
-from fmus.parameters import parameter_variables, read_parameters
-from fmus.variables import BOOLEAN, OUTPUT, REAL, Variable, vector
+from fmus.runtime import BOOLEAN, OUTPUT, REAL, AdapterSlave, Variable, parameter_variables, read_parameters, vector
 
 _PARAMETERS = {
     "tip1_start_x": ("m", "x of tip 1 at t = 0"), "tip1_start_y": ("m", "y of tip 1 at t = 0"),

@@ -1,12 +1,19 @@
-"""The dual-arm robot with its load: parameters, kinematics, dynamics, noise, stepping.
+"""The dual-arm robot with its load (model.md sections 1-5): plain numpy, nothing here knows FMI.
 
-Plain numpy/scipy; nothing here knows FMI.
+Import what you need from its modules; the package itself imports none of them, so a user of
+one module (the trajectory uses only ``plant.kinematics``) loads nothing else:
+
+=================  ===========================================================================
+``parameters``     :class:`~plant.parameters.PlantParameters`, the frozen, checked parameters
+``validate``       the checks behind them, each error naming the value
+``kinematics``     one arm's tip position, tip Jacobian and J' q'; the arm bases (Eq. 1)
+``arm``            :class:`~plant.arm.TwoLinkArm`: one arm's M, C, J, J' q' (appendix ii)
+``dynamics``       Eq. 3 with the implicit interaction forces of Eqs. 4-11 (the hot path and
+                   its readable twins ``inertia``, ``coriolis``, ``jacobian_transpose``)
+``noise``          the joint noise torque T_d(t)
+``segments``       where a step is split (noise intervals, the load-mass change)
+``integrators``    classical RK4 with a warm start threaded through
+``model``          :class:`~plant.model.DualArmModel`: a step takes the time and the
+                   :class:`~plant.model.PlantState` and returns the new state
+=================  ===========================================================================
 """
-from .dynamics import ForceSolveError, accelerations, coriolis, inertia, interaction_forces, jacobian_transpose, kinetic_energy
-from .model import DualArmModel, NonFiniteStateError, PlantOutputs, PlantSimulator, PlantState
-from .noise import NoiseTorque
-from .parameters import PlantParameters
-
-__all__ = ["PlantParameters", "DualArmModel", "PlantOutputs", "NoiseTorque", "ForceSolveError",
-           "NonFiniteStateError", "PlantSimulator", "PlantState", "inertia", "coriolis", "jacobian_transpose", "interaction_forces",
-           "accelerations", "kinetic_energy"]

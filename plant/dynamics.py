@@ -2,23 +2,24 @@
 
     M(th) th'' + C(th, th') = u + J^T F + T_d                        (Eq. 3)
 
-M is block diagonal (one 2x2 block an arm), C carries the Coriolis, centrifugal
-and viscous terms with the Lagrange-correct factor 2 ([choice], model.md
-section 2), and F = (F1, Fs1y, F2, Fs2y) are the interaction forces of
-Eqs. 8-11 at the acceleration of the grasp midpoint. Because F depends on th''
-and th'' on F, every evaluation solves that small implicit equation by Newton's
-method on the 2-vector of the load acceleration.
+M is block diagonal (one 2x2 block an arm, :class:`~plant.arm.TwoLinkArm`), C carries the
+Coriolis, centrifugal and viscous terms with the Lagrange-correct factor 2 ([choice], model.md
+section 2), and F = (F1, Fs1y, F2, Fs2y) are the interaction forces of Eqs. 8-11 at the
+acceleration of the grasp midpoint. Because F depends on th'' and th'' on F, every evaluation
+solves that small implicit equation by Newton's method on the 2-vector of the load acceleration.
 
-Everything here works on plain floats: it is the plant's hot path.
+:func:`accelerations` is the plant's hot path, on plain floats with the arm's terms inlined; its
+readable twins :func:`inertia`, :func:`coriolis`, :func:`jacobian_transpose` and
+:func:`interaction_forces` state Eq. 3 term by term, and the tests hold one against the other.
 """
 from __future__ import annotations
 
 import math
 from typing import Sequence
 
+from .arm import TwoLinkArm
 from .kinematics import tip_bias_acceleration, tip_jacobian
-from .parameters import ArmConstants, PlantParameters
-from .kinematics import arm_bases
+from .parameters import PlantParameters
 
 #: Newton iterations allowed for the implicit force solve before it is an error.
 MAX_NEWTON_ITERATIONS = 30
@@ -28,40 +29,25 @@ class ForceSolveError(RuntimeError):
     """The implicit interaction-force equation did not converge."""
 
 
-def arm_constants(params: PlantParameters) -> tuple[ArmConstants, ArmConstants]:
-    """K1..K6 and the geometry of both arms."""
-    base1, base2 = arm_bases(params.d2)
-    return (ArmConstants.of_arm(params.m, params.I, params.L, params.k, params.b, base1, 0),
-            ArmConstants.of_arm(params.m, params.I, params.L, params.k, params.b, base2, 1))
-
-
-def arm_inertia(c: ArmConstants, qb: float) -> tuple[float, float, float]:
-    """The arm's mass-matrix block (m11, m12, m22) at elbow angle ``qb``."""
-    k3c = c.K3 * math.cos(qb)
-    return c.K1 + c.K2 + 2.0 * k3c, c.K2 + k3c, c.K2
-
-
-def arm_coriolis(c: ArmConstants, qb: float, wa: float, wb: float) -> tuple[float, float]:
-    """The arm's C(th, th'): Coriolis, centrifugal and viscous friction torques."""
-    k3s = c.K3 * math.sin(qb)
-    return (-k3s * (wb * wb + 2.0 * wa * wb) + c.ba * wa,
-            k3s * wa * wa + c.bb * wb)
+def arms(params: PlantParameters) -> tuple[TwoLinkArm, TwoLinkArm]:
+    """The two arms (joints 1, 2 and 3, 4) of ``params``."""
+    return tuple(TwoLinkArm.from_links(params.m[j:j + 2], params.I[j:j + 2], params.L[j:j + 2],
+                                       params.k[j:j + 2], params.b[j:j + 2]) for j in (0, 2))
 
 
 def inertia(params: PlantParameters, theta: Sequence[float]) -> list[list[float]]:
     """The 4x4 mass matrix M(th) (appendix ii, with A_i = K_i)."""
-    c1, c2 = arm_constants(params)
-    a11, a12, a22 = arm_inertia(c1, theta[1])
-    b11, b12, b22 = arm_inertia(c2, theta[3])
+    arm1, arm2 = arms(params)
+    a11, a12, a22 = arm1.inertia(theta[1])
+    b11, b12, b22 = arm2.inertia(theta[3])
     return [[a11, a12, 0.0, 0.0], [a12, a22, 0.0, 0.0],
             [0.0, 0.0, b11, b12], [0.0, 0.0, b12, b22]]
 
 
 def coriolis(params: PlantParameters, theta: Sequence[float], omega: Sequence[float]) -> list[float]:
     """The 4-vector C(th, th') (appendix ii, factor 2 in the Coriolis term)."""
-    c1, c2 = arm_constants(params)
-    return [*arm_coriolis(c1, theta[1], omega[0], omega[1]),
-            *arm_coriolis(c2, theta[3], omega[2], omega[3])]
+    arm1, arm2 = arms(params)
+    return [*arm1.coriolis(theta[1], omega[0], omega[1]), *arm2.coriolis(theta[3], omega[2], omega[3])]
 
 
 def jacobian_transpose(params: PlantParameters, theta: Sequence[float]) -> list[list[float]]:
@@ -94,7 +80,7 @@ def kinetic_energy(params: PlantParameters, theta: Sequence[float], omega: Seque
     return 0.5 * sum(omega[i] * M[i][j] * omega[j] for i in range(4) for j in range(4))
 
 
-def _arm_free_motion(c: ArmConstants, qa, qb, wa, wb, ta, tb):
+def _arm_free_motion(c: TwoLinkArm, qa, qb, wa, wb, ta, tb):
     """Per-arm pieces of the implicit solve.
 
     Returns the inverse mass block, the tip Jacobian, the unloaded joint
@@ -103,10 +89,10 @@ def _arm_free_motion(c: ArmConstants, qa, qb, wa, wb, ta, tb):
     """
     sb, cb = math.sin(qb), math.cos(qb)
     k3c, k3s = c.K3 * cb, c.K3 * sb
-    m11, m12, m22 = c.K1 + c.K2 + 2.0 * k3c, c.K2 + k3c, c.K2         # arm_inertia
+    m11, m12, m22 = c.K1 + c.K2 + 2.0 * k3c, c.K2 + k3c, c.K2         # TwoLinkArm.inertia
     det = m11 * m22 - m12 * m12
     i11, i12, i22 = m22 / det, -m12 / det, m11 / det
-    ra = ta + k3s * (wb * wb + 2.0 * wa * wb) - c.ba * wa              # tau - arm_coriolis
+    ra = ta + k3s * (wb * wb + 2.0 * wa * wb) - c.ba * wa              # tau - TwoLinkArm.coriolis
     rb = tb - k3s * wa * wa - c.bb * wb
     alpha_a, alpha_b = i11 * ra + i12 * rb, i12 * ra + i22 * rb
     la, lb = c.la, c.lb
@@ -136,13 +122,13 @@ def _force_map(inv, jac, sx, sy):
     return (p11, p12, p21, p22), (g11, g12, g21, g22)
 
 
-def accelerations(arm1: ArmConstants, arm2: ArmConstants, theta, omega, tau,
+def accelerations(arm1: TwoLinkArm, arm2: TwoLinkArm, theta, omega, tau,
                   mass: float, mu: float, g: float, guess=None):
     """Joint accelerations th'' and interaction forces F for joint torques ``tau``.
 
     Parameters
     ----------
-    arm1, arm2 : ArmConstants
+    arm1, arm2 : TwoLinkArm
     theta, omega, tau : sequences of 4 floats
         Joint angles, rates, and the total applied torque u + T_d.
     mass : float
@@ -209,7 +195,7 @@ def accelerations(arm1: ArmConstants, arm2: ArmConstants, theta, omega, tau,
         f"theta={tuple(theta)!r}, omega={tuple(omega)!r})")
 
 
-def load_acceleration(arm1: ArmConstants, arm2: ArmConstants, theta, omega, alpha) -> tuple[float, float]:
+def load_acceleration(arm1: TwoLinkArm, arm2: TwoLinkArm, theta, omega, alpha) -> tuple[float, float]:
     """Acceleration of the grasp midpoint, (a_tip1 + a_tip2) / 2, for given th''."""
     out = [0.0, 0.0]
     for c, i in ((arm1, 0), (arm2, 2)):

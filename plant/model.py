@@ -1,22 +1,32 @@
 """The dual-arm plant as a stepping model: the library behind the DualArmPlant FMU.
 
-State x = (th1..th4, w1..w4). Over a step [t, t + h] the inputs (u, grip) are held;
-the step is split at every discontinuity inside it (noise interval boundaries, the
-load-mass change) and each piece is integrated by classical RK4 with substeps no
-longer than ``params.max_substep``.
+State x = (th1..th4, w1..w4). Over a step [t, t + h] the inputs (u, grip) are held; the step
+is split at every discontinuity inside it (:mod:`plant.segments`) and each piece is integrated
+by classical RK4 with substeps no longer than ``params.max_substep`` (:mod:`plant.integrators`).
+
+The model keeps no clock and no state of its own: :meth:`DualArmModel.step` takes the time and a
+:class:`PlantState` and returns the new state, :meth:`DualArmModel.outputs` takes the time and a
+state. The caller (the FMU, the monolithic reference) owns both.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
-from .dynamics import ForceSolveError, accelerations, arm_constants
-from .kinematics import tip_position
-from .noise import INDEX_TOLERANCE, NoiseTorque
+from .dynamics import ForceSolveError, accelerations, arms
+from .integrators import rk4
+from .kinematics import arm_bases, tip_position
+from .noise import NoiseTorque
 from .parameters import PlantParameters
+from .segments import step_segments
 
-__all__ = ["DualArmModel", "NonFiniteStateError", "ForceSolveError", "PlantOutputs", "PlantState", "PlantSimulator"]
+__all__ = ["DualArmModel", "NonFiniteStateError", "ForceSolveError", "PlantOutputs", "PlantState"]
+
+_ZERO4 = (0.0, 0.0, 0.0, 0.0)
+
+#: ``integrate(x, tau, mass, a, b, guess) -> (x_b, guess)``: one smooth piece of a step.
+PieceIntegrator = Callable[..., tuple[Sequence[float], object]]
 
 
 class NonFiniteStateError(RuntimeError):
@@ -24,8 +34,31 @@ class NonFiniteStateError(RuntimeError):
 
 
 @dataclass(frozen=True)
+class PlantState:
+    """Everything the plant carries from one communication point to the next.
+
+    Attributes
+    ----------
+    x : 8-tuple
+        Joint angles [rad] and rates [rad/s].
+    F : 4-tuple
+        Interaction forces at the end of the last step (a left limit: computed with the inputs
+        held over that step); 0 at the start.
+    held : bool
+        Whether the load was held over the last step.
+    load_position : 2-tuple
+        Where the load is while it is not held [m].
+    """
+
+    x: tuple[float, ...]
+    F: tuple[float, ...] = _ZERO4
+    held: bool = False
+    load_position: tuple[float, float] = (0.0, 0.0)
+
+
+@dataclass(frozen=True)
 class PlantOutputs:
-    """What the plant shows at a communication point (interfaces.md, DualArmPlant)."""
+    """What the plant shows at a communication point (the DualArmPlant FMU's outputs)."""
 
     theta: tuple[float, ...]
     omega: tuple[float, ...]
@@ -38,7 +71,7 @@ class PlantOutputs:
     grasp_error: float
 
     def named(self) -> dict:
-        """The values under the DualArmPlant FMU's output names (interfaces.md)."""
+        """The values under the DualArmPlant FMU's output names."""
         out = {}
         for name in ("theta", "omega", "F"):
             out.update({f"{name}[{i}]": v for i, v in enumerate(getattr(self, name), start=1)})
@@ -59,80 +92,50 @@ class DualArmModel:
 
     def __init__(self, params: PlantParameters):
         self.params = params
-        self.arm1, self.arm2 = arm_constants(params)
+        self.arm1, self.arm2 = arms(params)
+        self.bases = arm_bases(params.d2)
         self.noise = NoiseTorque(params.noise_std, params.noise_period, params.noise_seed)
-        self._mu, self._g = params.mu, params.g
-        # Newton's start for the next force solve: the last solution within the current step
-        # (reset at every step, so a step's result depends on its arguments only).
-        self._guess = None
 
-    # -- pieces -------------------------------------------------------------------------
-    def initial_state(self) -> tuple[float, ...]:
-        return tuple(self.params.theta_start) + tuple(self.params.omega_start)
+    def initial_state(self) -> PlantState:
+        p = self.params
+        return PlantState(x=tuple(p.theta_start) + tuple(p.omega_start),
+                          load_position=(p.load_start_x, p.load_start_y))
 
     def held_mass(self, t: float, grip: bool) -> float:
         """Load mass acting on the arms: m(t) while held, else 0."""
         return self.params.load_mass(t) if grip else 0.0
 
-    def derivative(self, x: Sequence[float], tau: Sequence[float], mass: float):
-        """dx/dt for state x under total joint torque ``tau`` = u + T_d."""
-        alpha, _, a = accelerations(self.arm1, self.arm2, x[0:4], x[4:8], tau, mass, self._mu, self._g,
-                                    self._guess)
-        self._guess = a
-        return (x[4], x[5], x[6], x[7], alpha[0], alpha[1], alpha[2], alpha[3])
+    def derivative(self, x: Sequence[float], tau: Sequence[float], mass: float, guess=None):
+        """(dx/dt, load acceleration) at state x under total joint torque ``tau`` = u + T_d.
 
-    def forces(self, x: Sequence[float], tau: Sequence[float], mass: float) -> tuple[float, ...]:
-        """Interaction forces F = (F1, Fs1y, F2, Fs2y) at state x."""
-        return accelerations(self.arm1, self.arm2, x[0:4], x[4:8], tau, mass, self._mu, self._g,
-                             self._guess)[1]
-
-    def segments(self, t: float, h: float) -> list[tuple[float, float]]:
-        """Split [t, t + h] at every discontinuity strictly inside it.
-
-        Boundaries within a tiny tolerance of either end are ignored (rounding of
-        the communication points).
+        ``guess`` is where the force solve starts (a previous load acceleration, or None); the
+        load acceleration returned is the next call's natural guess.
         """
-        end = t + h
-        cuts = []
-        noise = self.noise
-        if noise.enabled:
-            tol = INDEX_TOLERANCE * noise.period
-            j = noise.index(t) + 1
-            b = noise.boundary(j)
-            while b < end - tol:
-                if b > t + tol:
-                    cuts.append(b)
-                j += 1
-                b = noise.boundary(j)
-        tc = self.params.load_mass_change_time
-        tol = 1e-9 * max(1.0, abs(t))
-        if t + tol < tc < end - tol:
-            cuts.append(tc)
-        cuts.sort()
-        edges = [t, *cuts, end]
-        return list(zip(edges[:-1], edges[1:]))
+        p = self.params
+        alpha, _, a = accelerations(self.arm1, self.arm2, x[0:4], x[4:8], tau, mass, p.mu, p.g, guess)
+        return (x[4], x[5], x[6], x[7], alpha[0], alpha[1], alpha[2], alpha[3]), a
 
-    def segment_inputs(self, a: float, b: float, u: Sequence[float], grip: bool):
-        """Total torque u + T_d and held load mass, constant on the piece [a, b]."""
-        mid = 0.5 * (a + b)
-        td = self.noise.row(math.floor(mid / self.noise.period)) if self.noise.enabled else (0.0,) * 4
+    def forces(self, x: Sequence[float], tau: Sequence[float], mass: float, guess=None) -> tuple[float, ...]:
+        """Interaction forces F = (F1, Fs1y, F2, Fs2y) at state x."""
+        p = self.params
+        return accelerations(self.arm1, self.arm2, x[0:4], x[4:8], tau, mass, p.mu, p.g, guess)[1]
+
+    def piece_inputs(self, a: float, b: float, u: Sequence[float], grip: bool):
+        """Total torque u + T_d and held load mass, constant on the piece [a, b] of a step."""
+        td = self.noise.on_piece(a, b)
         tau = (u[0] + td[0], u[1] + td[1], u[2] + td[2], u[3] + td[3])
-        return tau, self.held_mass(mid, grip)
+        return tau, self.held_mass(0.5 * (a + b), grip)
 
-    # -- the step ---------------------------------------------------------------------------
-    def step(self, t: float, x: Sequence[float], u: Sequence[float], grip: bool, h: float,
-             integrate=None):
-        """Advance the state over [t, t + h] with u and grip held.
+    def rk4_piece(self, x, tau, mass, a: float, b: float, guess=None):
+        """The default :data:`PieceIntegrator`: classical RK4 in substeps of at most ``max_substep``."""
+        return rk4(lambda y, g: self.derivative(y, tau, mass, g), x, a, b, self.params.max_substep, guess)
 
-        ``integrate(x, tau, mass, a, b) -> x_b`` integrates one smooth piece; the
-        default is classical RK4 (:meth:`rk4`). The monolithic reference passes a
-        tight scipy integrator instead, so both share the segmentation.
+    def step(self, t: float, state: PlantState, u: Sequence[float], grip: bool, h: float,
+             integrate: PieceIntegrator | None = None) -> PlantState:
+        """The state at t + h, from ``state`` at ``t`` with u and grip held over the step.
 
-        Returns
-        -------
-        (x_new, F_end)
-            The state at t + h and the interaction forces there (left limit: computed
-            with the inputs held over this step).
+        ``integrate`` integrates one smooth piece (default :meth:`rk4_piece`); the monolithic
+        reference passes a tight scipy integrator, so both share the split of the step.
 
         Raises
         ------
@@ -142,88 +145,32 @@ class DualArmModel:
         """
         if not (h > 0.0 and math.isfinite(h)):
             raise ValueError(f"step size must be positive and finite, got {h!r} at t={t!r}")
-        integrate = integrate or self.rk4
-        self._guess = None
-        x = tuple(x)
+        integrate = integrate or self.rk4_piece
+        x, guess = state.x, None
         tau = mass = None
-        for a, b in self.segments(t, h):
-            tau, mass = self.segment_inputs(a, b, u, grip)
-            x = tuple(integrate(x, tau, mass, a, b))
+        for a, b in step_segments(t, h, self.noise, self.params.load_mass_change_time):
+            tau, mass = self.piece_inputs(a, b, u, grip)
+            x, guess = integrate(x, tau, mass, a, b, guess)
+            x = tuple(x)
             if not all(map(math.isfinite, x)):
                 raise NonFiniteStateError(
                     f"plant state became non-finite at t={b!r}: x={x!r} (inputs u={tuple(u)!r})")
-        return x, self.forces(x, tau, mass)
+        load_position = state.load_position
+        if state.held and not grip:   # released: the load stays where the grasp left it
+            load_position = self.outputs(t, state).load
+        return PlantState(x=x, F=self.forces(x, tau, mass, guess), held=bool(grip), load_position=load_position)
 
-    def rk4(self, x, tau, mass, a, b):
-        """Classical RK4 over [a, b] in equal substeps no longer than ``max_substep``."""
-        span = b - a
-        n = max(1, math.ceil(span / self.params.max_substep - 1e-9))
-        dt = span / n
-        half, sixth = 0.5 * dt, dt / 6.0
-        f = self.derivative
-        for _ in range(n):
-            k1 = f(x, tau, mass)
-            k2 = f([a + half * b for a, b in zip(x, k1)], tau, mass)
-            k3 = f([a + half * b for a, b in zip(x, k2)], tau, mass)
-            k4 = f([a + dt * b for a, b in zip(x, k3)], tau, mass)
-            x = tuple([xi + sixth * (a + 2.0 * (b + c) + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4)])
-        return x
-
-    # -- outputs ----------------------------------------------------------------------------
-    def outputs(self, t: float, x: Sequence[float], F: Sequence[float], held: bool,
-                load_position: tuple[float, float]) -> PlantOutputs:
-        """The plant's outputs at time t.
-
-        ``F`` is the force at the end of the last step, ``held`` whether the load was
-        held over it, ``load_position`` where the load is when it is not held.
-        """
-        c1, c2 = self.arm1, self.arm2
-        tip1 = tip_position(c1.base_x, c1.la, c1.lb, x[0], x[1])
-        tip2 = tip_position(c2.base_x, c2.la, c2.lb, x[2], x[3])
-        if held:
+    def outputs(self, t: float, state: PlantState) -> PlantOutputs:
+        """The plant's outputs at time t in ``state``: the load at the grasp midpoint while it is
+        held, else where it waits or was left."""
+        x, c1, c2 = state.x, self.arm1, self.arm2
+        tip1 = tip_position(self.bases[0], c1.la, c1.lb, x[0], x[1])
+        tip2 = tip_position(self.bases[1], c2.la, c2.lb, x[2], x[3])
+        if state.held:
             load = (0.5 * (tip1[0] + tip2[0]), 0.5 * (tip1[1] + tip2[1]))
             grasp_error = math.hypot(tip1[0] - tip2[0] - self.params.d1, tip1[1] - tip2[1])
         else:
-            load, grasp_error = tuple(load_position), 0.0
-        return PlantOutputs(theta=tuple(x[0:4]), omega=tuple(x[4:8]), F=tuple(F),
+            load, grasp_error = tuple(state.load_position), 0.0
+        return PlantOutputs(theta=tuple(x[0:4]), omega=tuple(x[4:8]), F=tuple(state.F),
                             load_mass=self.params.load_mass(t), Td=self.noise.at(t),
                             tip1=tip1, tip2=tip2, load=load, grasp_error=grasp_error)
-
-
-@dataclass
-class PlantState:
-    """Everything the plant carries from one communication point to the next."""
-
-    time: float
-    x: tuple[float, ...]
-    F: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
-    held: bool = False
-    load_position: tuple[float, float] = (0.0, 0.0)
-
-
-class PlantSimulator:
-    """The plant as a stepping system with explicit state (the FMU's model).
-
-    Outputs at t_k: the state, the forces at the end of the step that reached t_k
-    (computed with the inputs held over it; 0 at the start), the load position
-    (the grasp midpoint while held, else where it was left).
-    """
-
-    def __init__(self, model: DualArmModel, start_time: float = 0.0, integrate=None):
-        self.model = model
-        self.integrate = integrate
-        p = model.params
-        self.state = PlantState(time=float(start_time), x=model.initial_state(),
-                                load_position=(p.load_start_x, p.load_start_y))
-
-    def outputs(self) -> PlantOutputs:
-        s = self.state
-        return self.model.outputs(s.time, s.x, s.F, s.held, s.load_position)
-
-    def step(self, u: Sequence[float], grip: bool, h: float) -> None:
-        s = self.state
-        x, F = self.model.step(s.time, s.x, u, grip, h, self.integrate)
-        load_position = s.load_position
-        if s.held and not grip:   # released: the load stays where the grasp left it
-            load_position = self.model.outputs(s.time, s.x, s.F, True, load_position).load
-        self.state = PlantState(time=s.time + h, x=x, F=F, held=bool(grip), load_position=load_position)

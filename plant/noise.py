@@ -4,7 +4,9 @@ Each joint gets an independent normal torque with mean 0 and standard deviation
 ``std``, held constant over intervals of ``period`` seconds. The value on
 ``[j P, (j+1) P)`` is row ``j`` of the ``(.., 4)`` stream that
 ``numpy.random.default_rng(seed).standard_normal`` draws, scaled by ``std``.
-Rows are drawn in chunks and cached; drawing in chunks gives the same rows.
+Rows are drawn in chunks and cached; drawing in chunks gives the same rows, so the cache is a
+memo of a pure function of (seed, j), not state: any two objects with the same parameters give
+the same torque at the same time, whatever was asked of them before.
 """
 from __future__ import annotations
 
@@ -60,3 +62,8 @@ class NoiseTorque:
     def at(self, t: float) -> tuple[float, float, float, float]:
         """T_d(t) [N m], right-continuous at interval boundaries."""
         return self.row(self.index(t)) if self.enabled else _ZERO
+
+    def on_piece(self, a: float, b: float) -> tuple[float, float, float, float]:
+        """The torque on a piece [a, b] of a step that lies inside one interval (see
+        :func:`plant.segments.step_segments`), taken at its midpoint, away from rounding."""
+        return self.row(math.floor(0.5 * (a + b) / self.period)) if self.enabled else _ZERO

@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ._checks import check_finite, check_positive, check_vector
+from .validate import check_finite, check_positive, check_vector
 
 _FOUR = 4
 
@@ -87,24 +87,3 @@ class PlantParameters:
         """The load mass m(t) [kg] (model.md section 3, [choice] of Fig. 5a)."""
         return self.load_mass_final if t >= self.load_mass_change_time else self.load_mass_initial
 
-
-@dataclass(frozen=True)
-class ArmConstants:
-    """The lumped inertia constants of one arm (appendix ii: K1..K3 or K4..K6)."""
-
-    K1: float
-    K2: float
-    K3: float
-    ba: float
-    bb: float
-    la: float
-    lb: float
-    base_x: float
-
-    @classmethod
-    def of_arm(cls, m, I, L, k, b, base_x: float, arm: int) -> "ArmConstants":
-        a, c = 2 * arm, 2 * arm + 1  # indices of the arm's two joints
-        return cls(K1=m[a] * k[a] ** 2 + m[c] * L[a] ** 2 + I[a],
-                   K2=m[c] * k[c] ** 2 + I[c],
-                   K3=m[c] * L[a] * k[c],
-                   ba=b[a], bb=b[c], la=L[a], lb=L[c], base_x=base_x)

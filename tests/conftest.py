@@ -5,16 +5,16 @@ import pytest
 
 from controller.sliding_mode import ControllerParameters
 from controller.trajectory import TrajectoryParameters
-from orchestration import reference
-from plant import PlantParameters
+from orchestration.dualarm import monolithic
+from plant.parameters import PlantParameters
 
 
 @functools.lru_cache(maxsize=None)
 def sampled_reference(controller: str, noise_std: float = 1.0, stop: float = 6.0, step: float = 1e-3):
     """The monolithic sampled reference with the defaults (cached for the session)."""
-    return reference.simulate_sampled(PlantParameters(noise_std=noise_std),
-                                      ControllerParameters(fuzzy=(controller == "fsmc")),
-                                      TrajectoryParameters(), stop=stop, step=step)
+    return monolithic.simulate_sampled(PlantParameters(noise_std=noise_std),
+                                       ControllerParameters(fuzzy=(controller == "fsmc")),
+                                       TrajectoryParameters(), stop=stop, step=step)
 
 
 @pytest.fixture(scope="session")
@@ -35,11 +35,11 @@ def fmu_dir(tmp_path_factory):
 @pytest.fixture(scope="session")
 def cosimulation(fmu_dir):
     """``run(controller, noise_std=1.0, stop=6.0, step=1e-3, algorithm="gauss-seidel")``: the
-    closed loop of the FMUs co-simulated by the master, every output recorded (the structured
-    array of ``Execution.run``), cached for the session like :func:`sampled_reference`."""
-    from orchestration.closed_loop import closed_loop
-    from orchestration.execution import Execution
-    from orchestration.settings import parse_settings
+    closed loop of the FMUs co-simulated by the master, every output recorded (the recorder's
+    structured array), cached for the session like :func:`sampled_reference`."""
+    from orchestration.dualarm.closed_loop import closed_loop
+    from orchestration.dualarm.settings import parse_settings
+    from orchestration.master import simulate
 
     cache = {}
 
@@ -48,8 +48,7 @@ def cosimulation(fmu_dir):
         key = (controller, float(noise_std), float(stop), float(step), algorithm)
         if key not in cache:
             system = closed_loop(fmu_dir, controller, parse_settings([f"plant.noise_std={float(noise_std)!r}"]))
-            with Execution(system, 0.0, step, algorithm) as execution:
-                cache[key] = execution.run(stop)
+            cache[key] = simulate(system, stop, step=step, algorithm=algorithm, progress=False)
         return cache[key]
 
     return run

@@ -1,4 +1,8 @@
-"""Tests of the MIMO fuzzy unit (controller/fuzzy.py, model.md section 7, paper Table 1)."""
+"""Tests of the MIMO fuzzy unit (controller/fuzzy, model.md section 7, paper Table 1).
+
+They need nothing beyond the project; the comparisons with scikit-fuzzy are in
+test_fuzzy_vs_skfuzzy.py.
+"""
 from __future__ import annotations
 
 import math
@@ -7,9 +11,7 @@ import re
 import numpy as np
 import pytest
 
-fuzz = pytest.importorskip("skfuzzy")
-
-from controller.fuzzy import (  # noqa: E402
+from controller.fuzzy import (
     INPUT_TERMS,
     OUTPUT_TERMS,
     RULE_TABLE,
@@ -214,40 +216,6 @@ def test_zero_error_fires_only_m_m():
     assert gam == pytest.approx(650.0 / 3.0, rel=1e-14)
 
 
-def _skfuzzy_mamdani(e, de, params, n_out=20001):
-    """Independent Mamdani evaluation with scikit-fuzzy's membership and defuzz functions.
-
-    skfuzzy.control needs networkx, which is not a dependency, so the inference is spelled
-    out with skfuzzy.trimf, min/max and skfuzzy.defuzz(..., "centroid"). defuzz is exact for
-    the sampled (piecewise-linear) set; the only error is from kinks between grid points,
-    O(h^2): about 2e-7 relative at 20001 points, below the 1e-6 tolerance. defuzz loops in
-    Python, so a finer universe would make this test slow.
-    """
-    x_e = float(np.clip(params.SF_e * e, -1.0, 1.0))
-    x_de = float(np.clip(params.SF_de * de, -1.0, 1.0))
-    peaks = {"NB": -1.0, "NS": -0.5, "Z": 0.0, "PS": 0.5, "PB": 1.0}
-    grade_e = {t: float(fuzz.trimf(np.array([x_e]), [p - 0.5, p, p + 0.5])[0])
-               for t, p in peaks.items()}
-    grade_de = {t: float(fuzz.trimf(np.array([x_de]), [p - 0.5, p, p + 0.5])[0])
-                for t, p in peaks.items()}
-    expected = _parse_table_1()
-    results = []
-    for out, centers in ((0, params.lambda_centers), (1, params.Gamma_centers)):
-        c = list(centers)
-        feet = [c[0] - (c[1] - c[0])] + c + [c[4] + (c[4] - c[3])]
-        y = np.linspace(feet[0], feet[-1], n_out)
-        mfs = {t: fuzz.trimf(y, [feet[k], feet[k + 1], feet[k + 2]])
-               for k, t in enumerate(("VS", "S", "M", "B", "VB"))}
-        aggregate = np.zeros_like(y)
-        for (te, tde), cons in expected.items():
-            strength = min(grade_e[te], grade_de[tde])          # AND = min
-            if strength == 0.0:
-                continue
-            aggregate = np.fmax(aggregate, np.fmin(strength, mfs[cons[out]]))
-        results.append(float(fuzz.defuzz(y, aggregate, "centroid")))
-    return tuple(results)
-
-
 def _sample_points():
     rng = np.random.default_rng(20240611)
     e = rng.uniform(-0.015, 0.015, 220)
@@ -271,29 +239,6 @@ def test_sample_points_cover_all_regions():
     assert len(cells) == 16                      # every 2x2 block of adjacent rules
     assert any(se for _, _, se, _ in regions) and any(sd for _, _, _, sd in regions)
     assert any(se and sd for _, _, se, sd in regions)
-
-
-def test_unit_matches_skfuzzy_mamdani():
-    params = FuzzyParameters()
-    unit = FuzzyUnit(params)
-    points = _sample_points()
-    assert len(points) >= 200
-    for e, de in points:
-        lam, gam = unit.evaluate(e, de)
-        ref_lam, ref_gam = _skfuzzy_mamdani(e, de, params)
-        assert lam == pytest.approx(ref_lam, rel=1e-6), f"lambda at e={e}, de={de}"
-        assert gam == pytest.approx(ref_gam, rel=1e-6), f"Gamma at e={e}, de={de}"
-
-
-def test_unit_with_other_parameters_matches_skfuzzy():
-    params = FuzzyParameters(SF_e=50.0, SF_de=2.0, lambda_centers=(1, 2, 3, 7, 9),
-                             Gamma_centers=(10, 11, 30, 31, 60))
-    unit = FuzzyUnit(params)
-    for e, de in _sample_points()[:30]:
-        lam, gam = unit.evaluate(e, de)
-        ref_lam, ref_gam = _skfuzzy_mamdani(e, de, params)
-        assert lam == pytest.approx(ref_lam, rel=1e-6)
-        assert gam == pytest.approx(ref_gam, rel=1e-6)
 
 
 def test_fast_path_equals_generic_exact_centroid():

@@ -5,9 +5,11 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from controller.sliding_mode import (ControllerParameters, SampledController, SlidingModeLaw, filter_rate,
-                                     filter_step)
-from plant import PlantParameters, inertia
+from controller.fuzzy import FuzzyParameters
+from controller.sampled import ControllerState, SampledController
+from controller.sliding_mode import ControllerParameters, SlidingModeLaw, filter_rate, filter_step
+from plant.dynamics import inertia
+from plant.parameters import PlantParameters
 
 
 def test_filter_discretization_equals_the_continuous_filter_under_a_held_input():
@@ -61,14 +63,23 @@ def test_sampled_controller_filter_and_vdot():
     params = ControllerParameters(fuzzy=False)
     ctl = SampledController(params)
     ref = ((0.01, 0.0, 0.0, 0.0), (0.0,) * 4)
-    out0, vdot0 = ctl.output(*ref, (0.0,) * 4, (0.0,) * 4)
+    state0 = ControllerState()
+    out0, vdot0 = ctl.output(0.0, state0, *ref, (0.0,) * 4, (0.0,) * 4)
     assert vdot0 == (0.0, 0.0) and out0.u_eq == (0.0,) * 4
-    ctl.advance(1e-3, out0)
-    assert ctl.u_eq_hat == pytest.approx(filter_step((0.0,) * 4, out0.u, 1e-3, params.T_filter))
-    out1, vdot1 = ctl.output((0.02, 0.0, 0.0, 0.0), (0.0,) * 4, (0.0,) * 4, (0.0,) * 4)
+    state1 = ctl.advance(0.0, state0, out0, 1e-3)
+    assert state1.u_eq_hat == pytest.approx(filter_step((0.0,) * 4, out0.u, 1e-3, params.T_filter))
+    assert state0 == ControllerState()   # a state is a value: advancing makes a new one
+    out1, vdot1 = ctl.output(1e-3, state1, (0.02, 0.0, 0.0, 0.0), (0.0,) * 4, (0.0,) * 4, (0.0,) * 4)
     assert vdot1[0] == pytest.approx((out1.V[0] - out0.V[0]) / 1e-3)
+    assert ctl.output(1e-3, state1, (0.02, 0.0, 0.0, 0.0), (0.0,) * 4, (0.0,) * 4, (0.0,) * 4) == (out1, vdot1)
     with pytest.raises(ValueError, match="step size"):
-        ctl.advance(0.0, out1)
+        ctl.advance(1e-3, state1, out1, 0.0)
+
+
+def test_the_controller_defaults_are_the_fuzzy_units_and_the_plants():
+    params, fuzzy, plant = ControllerParameters(), FuzzyParameters(), PlantParameters()
+    assert params.fuzzy_parameters() == fuzzy
+    assert (params.m_nom, params.I_nom, params.L_nom, params.k_nom) == (plant.m, plant.I, plant.L, plant.k)
 
 
 @pytest.mark.parametrize("field,value", [("T_filter", 0.0), ("lambda_smc", -1.0), ("Gamma_smc", float("inf")),

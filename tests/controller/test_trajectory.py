@@ -7,15 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from controller.trajectory import (
-    GRIP_TIME_TOLERANCE,
-    ReferencePoint,
-    Trajectory,
-    TrajectoryParameters,
-    forward,
-    inverse_kinematics,
-    inverse_velocity,
-)
+from controller.inverse_kinematics import inverse_kinematics, inverse_velocity
+from controller.trajectory import GRIP_TIME_TOLERANCE, ReferencePoint, Trajectory, TrajectoryParameters, forward
 from plant.kinematics import tip_jacobian, tip_position
 
 DEFAULTS = TrajectoryParameters()

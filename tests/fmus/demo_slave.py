@@ -1,4 +1,4 @@
-"""DemoLag: a tiny FMU on fmus.adapter for the adapter tests (the library is demolib v1).
+"""DemoLag: a tiny FMU on the adapter base (fmus.runtime) for its tests (the library is demolib v1).
 
 It has what the real FMUs have: Real, Integer and Boolean parameters, inputs and outputs, a
 tunable vector parameter, direct feedthrough (y[i] = gain[i] * u), a state integrated in
@@ -8,8 +8,7 @@ fmi2Discard.
 import demolib
 from demolib import Lag, StepFailed
 
-from fmus.adapter import AdapterSlave
-from fmus.variables import BOOLEAN, INPUT, INTEGER, OUTPUT, PARAMETER, REAL, TUNABLE, Variable, vector
+from fmus.runtime import BOOLEAN, INPUT, INTEGER, OUTPUT, PARAMETER, REAL, TUNABLE, AdapterSlave, Variable, vector
 
 
 class DemoLag(AdapterSlave):

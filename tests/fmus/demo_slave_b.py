@@ -2,10 +2,9 @@
 import os
 
 import demolib
-import fmus.adapter
+import fmus.runtime.slave
 
-from fmus.adapter import AdapterSlave
-from fmus.variables import BOOLEAN, INTEGER, OUTPUT, PARAMETER, REAL, Variable
+from fmus.runtime import BOOLEAN, INTEGER, OUTPUT, PARAMETER, REAL, AdapterSlave, Variable
 
 
 class DemoCounter(AdapterSlave):
@@ -19,13 +18,13 @@ class DemoCounter(AdapterSlave):
         Variable("library_version", INTEGER, OUTPUT, depends_on=(),
                  description="VERSION of the embedded demolib"),
         Variable("embedded", BOOLEAN, OUTPUT, depends_on=(),
-                 description="fmus.adapter runs from this FMU's resources folder"),
+                 description="fmus.runtime runs from this FMU's resources folder"),
     )
 
     def setup_model(self):
         self.counter = demolib.Counter(self.get("increment"))
         resources = os.path.realpath(self.resources)
-        self.embedded = os.path.realpath(fmus.adapter.__file__).startswith(resources + os.sep)
+        self.embedded = os.path.realpath(fmus.runtime.slave.__file__).startswith(resources + os.sep)
 
     def compute_outputs(self):
         self.set("count", self.counter.count)

@@ -25,7 +25,7 @@ from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE, fmi2Ca
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, free)
 from fmpy.logging import addLoggerProxy
 
-from fmus.builder import build_fmu
+from fmus.build.builder import build_fmu
 
 HERE = Path(__file__).resolve().parent
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
@@ -59,7 +59,7 @@ def demo_fmu(name: str = "lag", status_shim: bool = True) -> Path:
     """The demo FMU ``name`` ("lag" or "counter"), built once per test session."""
     module, package = DEMOS[name]
     out = temporary_folder(f"fmus_{name}_{'shim' if status_shim else 'plain'}_")
-    return build_fmu(module, out, packages=[package], requirements=["numpy"], status_shim=status_shim)
+    return build_fmu(module, out, packages=[package], status_shim=status_shim)
 
 
 @functools.lru_cache(maxsize=None)

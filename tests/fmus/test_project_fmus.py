@@ -1,12 +1,12 @@
 """The project's three FMUs (DualArmPlant, MimoFsmcController, LoadTrajectory) through real FMI calls.
 
 Built once per session by ``fmus.build.build_all`` (fixture ``project_fmus``, conftest.py) and
-driven by fmpy, they are checked against the contract (shared/design/interfaces.md) and the
+driven by fmpy, they are checked against the contract (the variables of docs/fmus.md) and the
 plain libraries:
 
 - the modelDescription.xml: ``fmpy validate`` finds nothing; the variables, units, causality,
   variability, ModelStructure (true dependencies, measured too), DefaultExperiment and flags;
-- each FMU alone in ``fmpy.simulate_fmu`` equals its library (``Trajectory``, ``PlantSimulator``,
+- each FMU alone in ``fmpy.simulate_fmu`` equals its library (``Trajectory``, ``DualArmModel``,
   ``SampledController``) driven with the same communication points and inputs, to 1e-12;
 - variable communication step sizes, the FMU state (get, step, set, step: bit for bit), several
   instances and all three FMUs in one process (a closed loop, bit for bit against the
@@ -31,11 +31,13 @@ from fmpy import simulate_fmu
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
-from controller.sliding_mode import ControllerParameters, SampledController
+from controller.sampled import ControllerState, SampledController
+from controller.sliding_mode import ControllerParameters
 from controller.trajectory import Trajectory, TrajectoryParameters
-from fmi_harness import DISCARD, ERROR, OK, Instance, run_in_fresh_venv, status_of, model_description, variables_by_name
-from fmus import docs
-from plant import DualArmModel, PlantParameters, PlantSimulator
+from fmi_harness import DISCARD, ERROR, OK, Instance, model_description, run_in_fresh_venv, status_of, variables_by_name
+from fmus.build import docs
+from plant.model import DualArmModel
+from plant.parameters import PlantParameters
 
 PLANT, CONTROLLER, TRAJECTORY = "DualArmPlant", "MimoFsmcController", "LoadTrajectory"
 NAMES = (PLANT, CONTROLLER, TRAJECTORY)
@@ -44,10 +46,6 @@ CONTROLLER_INPUTS = ("theta_ref", "omega_ref", "theta", "omega")
 TIGHT = dict(rtol=1e-12, atol=1e-12)
 
 # ----------------------------------------------------------------------------- helpers
-
-
-
-
 
 
 def _names_by_index(root: ET.Element) -> dict[str, str]:
@@ -71,7 +69,7 @@ def _arm(i: int) -> tuple[int, int]:
 
 
 def fmu_clock(t0: float, steps) -> list[float]:
-    """The FMU's time after each of ``steps``, as the adapter keeps it (fmus/adapter.py):
+    """The FMU's time after each of ``steps``, as the adapter keeps it (fmus/runtime/clock.py):
     ``t = t_base + k * h`` while the step size h stays the same, a new h starts a new base.
 
     The libraries are driven on this clock, so that a comparison can be bit for bit.
@@ -88,24 +86,20 @@ def fmu_clock(t0: float, steps) -> list[float]:
     return times
 
 
-def _plant_outputs(sim: PlantSimulator) -> dict:
-    return sim.outputs().named()
-
-
 def _steps(times) -> list[float]:
     """The step sizes between consecutive communication points, as the master computes them."""
     return [float(b) - float(a) for a, b in zip(times[:-1], times[1:])]
 
 
 def _library_plant(params: PlantParameters, steps, inputs, t0: float = 0.0) -> list[dict]:
-    """PlantSimulator on the FMU's clock; ``inputs[n] = (u, grip)`` held over ``steps[n]``."""
+    """The plant model on the FMU's clock; ``inputs[n] = (u, grip)`` held over ``steps[n]``."""
     clock = fmu_clock(t0, steps)
-    sim = PlantSimulator(DualArmModel(params), t0)
-    rows = [_plant_outputs(sim)]
+    model = DualArmModel(params)
+    state = model.initial_state()
+    rows = [model.outputs(t0, state).named()]
     for n, ((u, grip), h) in enumerate(zip(inputs, steps)):
-        sim.state.time = clock[n]  # as the adapter does: its own exact time
-        sim.step(list(u), bool(grip), h)
-        rows.append(_plant_outputs(sim))
+        state = model.step(clock[n], state, list(u), bool(grip), h)
+        rows.append(model.outputs(clock[n + 1], state).named())
     return rows
 
 
@@ -334,9 +328,32 @@ def test_capability_flags_and_default_experiment(project_fmus):
                                                          "stepSize": "0.001"}
         assert root.get("fmiVersion") == "2.0" and root.get("variableNamingConvention") == "structured"
         assert root.get("description")
+
+
+def _embedded(fmu: Path, package: str) -> set[str]:
+    with zipfile.ZipFile(fmu) as archive:
+        return {n[len(f"resources/{package}/"):-3] for n in archive.namelist()
+                if n.startswith(f"resources/{package}/") and n.endswith(".py")}
+
+
+def test_each_fmu_carries_exactly_what_it_runs(project_fmus):
+    runtime = {"__init__", "runtime/__init__", "runtime/clock", "runtime/model_description",
+               "runtime/parameters", "runtime/slave", "runtime/status", "runtime/table", "runtime/variables"}
+    fuzzy = {"fuzzy/__init__", "fuzzy/defuzz", "fuzzy/membership", "fuzzy/rules", "fuzzy/unit"}
+    expected = {  # name -> (fmus, plant, controller)
+        TRAJECTORY: (runtime | {"trajectory_fmu"}, {"__init__", "kinematics"},
+                     {"__init__", "trajectory", "inverse_kinematics"}),
+        CONTROLLER: (runtime | {"controller_fmu"}, {"__init__", "arm", "kinematics", "parameters", "validate"},
+                     {"__init__", "sampled", "sliding_mode"} | fuzzy),
+        PLANT: (runtime | {"plant_fmu"}, {"__init__", "arm", "dynamics", "integrators", "kinematics", "model",
+                                          "noise", "parameters", "segments", "validate"}, set()),
+    }
+    for name, (fmus, plant, controller) in expected.items():
+        assert (_embedded(project_fmus[name], "fmus"), _embedded(project_fmus[name], "plant"),
+                _embedded(project_fmus[name], "controller")) == (fmus, plant, controller), name
         with zipfile.ZipFile(project_fmus[name]) as archive:
             requirements = archive.read("resources/requirements.txt").decode().split()
-        assert [r.split("==")[0] for r in requirements] == ["numpy"]
+        assert requirements == ([f"numpy=={np.__version__}"] if name == PLANT else []), name
 
 
 # ----------------------------------------------------------------------------- dependencies, measured
@@ -467,15 +484,13 @@ def test_the_plant_alone_with_an_input_file_equals_the_library(project_fmus):
 def _controller_rows(params: ControllerParameters, steps, recorded, t0: float = 0.0) -> list[dict]:
     """SampledController driven as simulate_fmu drives the FMU (see the test below)."""
     clock = fmu_clock(t0, steps)
-    ctl = SampledController(params, t0)
+    ctl, state = SampledController(params), ControllerState()
     rows = []
     for n, t in enumerate(clock):
         if n > 0:  # the step from point n - 1: u from the inputs set there, held over the step
-            ctl.time = clock[n - 1]
-            out, _ = ctl.output(*recorded[n])
-            ctl.advance(steps[n - 1], out)
-        ctl.time = t
-        out, vdot = ctl.output(*recorded[n])
+            out, _ = ctl.output(clock[n - 1], state, *recorded[n])
+            state = ctl.advance(clock[n - 1], state, out, steps[n - 1])
+        out, vdot = ctl.output(t, state, *recorded[n])
         rows.append(out.named(vdot))
     return rows
 
@@ -537,19 +552,19 @@ def test_the_plant_handles_variable_step_sizes_bit_for_bit_as_the_library(projec
 def test_the_controller_handles_variable_step_sizes_bit_for_bit_as_the_library(project_fmus):
     fmu = Instance(project_fmus[CONTROLLER]).start()
     clock = fmu_clock(0.0, MIXED_STEPS)
-    ctl = SampledController(ControllerParameters())
+    ctl, state = SampledController(ControllerParameters()), ControllerState()
     outputs = _outputs(CONTROLLER)
     for n, h in enumerate(MIXED_STEPS):
         point = _controller_inputs(n)
         for key, value in point.items():
             fmu.set(key, value)
         got = {name: fmu.get(name) for name in outputs}
-        ctl.time = clock[n]
-        out, vdot = ctl.output(*[[point[f"{name}[{i}]"] for i in JOINTS] for name in CONTROLLER_INPUTS])
+        out, vdot = ctl.output(clock[n], state, *[[point[f"{name}[{i}]"] for i in JOINTS]
+                                                  for name in CONTROLLER_INPUTS])
         assert got == out.named(vdot), n  # bit for bit, Vdot over the varying steps included
         assert n == 0 or (got["Vdot[1]"] != 0.0 and got["Vdot[2]"] != 0.0)
         fmu.step(h)
-        ctl.advance(h, out)
+        state = ctl.advance(clock[n], state, out, h)
     assert fmu.log_text(at_least=1) == ""
     fmu.close()
 
@@ -563,8 +578,9 @@ def test_the_three_fmus_in_one_closed_loop_equal_the_libraries_bit_for_bit(proje
     controller = Instance(project_fmus[CONTROLLER], name="controller").start()
     plant = Instance(project_fmus[PLANT], name="plant").start()
     lib_trajectory = Trajectory(TrajectoryParameters())
-    lib_controller = SampledController(ControllerParameters())
-    lib_plant = PlantSimulator(DualArmModel(PlantParameters()))
+    lib_controller, controller_state = SampledController(ControllerParameters()), ControllerState()
+    lib_plant = DualArmModel(PlantParameters())
+    plant_state = lib_plant.initial_state()
     h, steps = 1e-3, 2100
     for n in range(steps):
         t = n * h
@@ -576,20 +592,19 @@ def test_the_three_fmus_in_one_closed_loop_equal_the_libraries_bit_for_bit(proje
             plant.set(f"u[{i}]", controller.get(f"u[{i}]"))
         plant.set("grip", trajectory.get("grip"))
         reference = lib_trajectory.evaluate(t)  # the same loop on the libraries
-        state = lib_plant.outputs()
-        lib_controller.time = t
-        out, _ = lib_controller.output(reference.theta, reference.omega, state.theta, state.omega)
+        shown = lib_plant.outputs(t, plant_state)
+        out, _ = lib_controller.output(t, controller_state, reference.theta, reference.omega, shown.theta,
+                                       shown.omega)
         if n % 100 == 0 or n == steps - 1:
             assert [controller.get(f"u[{i}]") for i in JOINTS] == list(out.u), t
-            assert [plant.get(f"theta[{i}]") for i in JOINTS] == list(state.theta), t
-        lib_controller.advance(h, out)
-        lib_plant.state.time = t
-        lib_plant.step(out.u, reference.grip, h)
+            assert [plant.get(f"theta[{i}]") for i in JOINTS] == list(shown.theta), t
+        controller_state = lib_controller.advance(t, controller_state, out, h)
+        plant_state = lib_plant.step(t, plant_state, out.u, reference.grip, h)
         for fmu in (trajectory, controller, plant):
             fmu.step(h)
     assert plant.get("grip") is True and plant.get("F[1]") > 0.0
     assert plant.outputs() == [v.hex() if isinstance(v, float) else v
-                               for v in lib_plant.outputs().named().values()]
+                               for v in lib_plant.outputs(steps * h, plant_state).named().values()]
     for fmu in (trajectory, controller, plant):
         assert fmu.log_text(at_least=1) == ""
         fmu.close()
@@ -754,23 +769,21 @@ def test_a_tunable_controller_parameter_changed_mid_run_is_applied(project_fmus,
     fmu = Instance(project_fmus[CONTROLLER]).start({"fuzzy": fuzzy})
     ctl = SampledController(ControllerParameters(fuzzy=fuzzy))
     unchanged = SampledController(ControllerParameters(fuzzy=fuzzy))
+    states = [ControllerState(), ControllerState()]   # of ctl and unchanged
     differs = []
     for n in range(20):
         point = _controller_inputs(n)
         for key, x in point.items():
             fmu.set(key, x)
-        if n == 10:
+        if n == 10:   # the law rebuilt with the new value, its state kept
             fmu.set(variable, value)
-            state = ctl.state()
             ctl = SampledController(ControllerParameters(**changed))
-            ctl.restore(state)
         inputs = [[point[f"{name}[{i}]"] for i in JOINTS] for name in CONTROLLER_INPUTS]
         rows = []
-        for library in (ctl, unchanged):
-            library.time = n * 1e-3
-            out, vdot = library.output(*inputs)
+        for k, library in enumerate((ctl, unchanged)):
+            out, vdot = library.output(n * 1e-3, states[k], *inputs)
             rows.append(out.named(vdot))
-            library.advance(1e-3, out)
+            states[k] = library.advance(n * 1e-3, states[k], out, 1e-3)
         got = {name: fmu.get(name) for name in _outputs(CONTROLLER)}
         assert got == rows[0], n  # bit for bit
         differs.append(got != rows[1])
@@ -799,6 +812,7 @@ _FRESH_SCRIPT = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 def test_the_fmus_run_in_a_fresh_environment_with_only_fmpy_and_their_requirements(
         project_fmus, tmp_path, request):
     cache = Path(request.config.cache.mkdir("fmus_fresh_venv"))
@@ -1007,7 +1021,7 @@ def test_an_unreachable_trajectory_returns_error_naming_arm_time_and_target(proj
 def test_docs_fmus_md_is_generated_from_the_current_tables():
     path = Path(__file__).resolve().parents[2] / "docs" / "fmus.md"
     text = path.read_text()
-    assert docs.update(text) == text, "docs/fmus.md is out of date: run python -m fmus.docs"
+    assert docs.update(text) == text, "docs/fmus.md is out of date: run python -m fmus.build.docs"
     for name in NAMES:
         assert f"## {name}" in text
     for variable in ("`u[1..4]`", "`theta_start[1..4]`", "`lambda_centers[1..5]`", "`Vdot[1..2]`", "`grip`"):

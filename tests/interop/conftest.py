@@ -2,7 +2,7 @@
 import pytest
 
 from interop_support import tiny_fmus
-from orchestration.export import export_ssp
+from orchestration.dualarm.export import export_ssp
 
 
 @pytest.fixture(scope="session")

@@ -5,21 +5,17 @@ Not a conftest (fixtures live in tests/interop/conftest.py): the test modules im
 from __future__ import annotations
 
 import functools
-import os
 import shutil
-import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
 
-from orchestration.algorithms import Jacobi
-from orchestration.closed_loop import closed_loop
-from orchestration.execution import simulate
-from orchestration.system import System, VariableRef
+from external import require_or_skip
+from orchestration.dualarm.closed_loop import closed_loop
+from orchestration.master import Jacobi, System, VariableRef, simulate
+from tiny_fmus import build_tiny_fmus, chain
 
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parents[1]
 STOP, H = 6.0, 1e-3
 STEPS = 6000
 THETA = tuple(f"plant.theta[{i}]" for i in range(1, 5))
@@ -28,17 +24,6 @@ U = tuple(f"controller.u[{i}]" for i in range(1, 5))
 THETA_REF = tuple(f"trajectory.theta_ref[{i}]" for i in range(1, 5))
 #: The closed-loop variables the interop tests compare.
 COMPARED = THETA + OMEGA + U + THETA_REF
-
-
-def require_or_skip(reason: str):
-    """Skip the test for a missing external tool; in CI (``CI`` set) fail instead.
-
-    CI installs every tool these tests need (.ci/run), so there a missing one is a broken
-    set-up, not a reason to pass silently.
-    """
-    if os.environ.get("CI"):
-        pytest.fail(f"CI: {reason}", pytrace=False)
-    pytest.skip(reason)
 
 
 def import_ecospy():
@@ -145,19 +130,12 @@ def max_difference(a, b, names) -> dict[str, float]:
 
 
 def tiny_fmus(dest: Path) -> dict[str, Path]:
-    """The master's tiny pythonfmu FMUs (tests/orchestration/tiny_fmus), built into ``dest``."""
-    folder = str(ROOT / "tests" / "orchestration")
-    if folder not in sys.path:
-        sys.path.insert(0, folder)
-    from tiny_fmus import build_tiny_fmus
-
+    """The master's tiny pythonfmu FMUs (tests/tiny_fmus), built into ``dest``."""
     return build_tiny_fmus(dest)
 
 
 def tiny_chain(fmus: dict[str, Path]) -> System:
     """The master tests' chain src -> g1 (k=2) -> g2 (k=3) -> int (tiny_fmus.chain)."""
-    from tiny_fmus import chain   # on sys.path once tiny_fmus() has run
-
     return chain(fmus)
 
 

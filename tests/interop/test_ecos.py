@@ -17,9 +17,11 @@ import pytest
 from interop_support import (CHAIN, COMPARED, H, OMEGA, STEPS, THETA, THETA_REF, U, JacobiThenRefresh,
                              ecos_id, ecos_structure, import_ecospy, master_result, max_difference,
                              run_ecos, tiny_chain)
-from orchestration.closed_loop import closed_loop
-from orchestration.execution import simulate
-from orchestration.export import PARAMETER_SET
+from orchestration.dualarm.closed_loop import closed_loop
+from orchestration.dualarm.export import PARAMETER_SET
+from orchestration.master import simulate
+
+pytestmark = [pytest.mark.interop, pytest.mark.slow]
 
 CHAIN_H, CHAIN_STEPS = 0.1, 10
 #: TinySource's clock is the master's currentCommunicationPoint plus h: ecos accumulates it

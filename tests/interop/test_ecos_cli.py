@@ -19,13 +19,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmus import builder
-from fmus.build import build_all
-from fmus.status_shim import PythonBinding, compile_shim, python_binding
-from interop_support import H, OMEGA, THETA, THETA_REF, ecos_binary, master_result, require_or_skip
-from orchestration.execution import simulate
-from orchestration.export import PARAMETER_SET
-from orchestration.system import System
+from external import require_or_skip
+from fmus.build import build_all, builder
+from fmus.build.shim import PythonBinding, compile_shim, python_binding
+from interop_support import H, OMEGA, THETA, THETA_REF, ecos_binary, master_result
+from orchestration.dualarm.export import PARAMETER_SET
+from orchestration.master import System, read_ssp, simulate, write_ssp
+
+pytestmark = [pytest.mark.interop, pytest.mark.slow]
 
 #: Half a unit of the 6th decimal that ecos writes, and a little for the decimal-binary rounding.
 CSV_TOLERANCE = 0.5e-6 + 1e-12
@@ -90,7 +91,7 @@ def test_the_ecos_command_line_runs_the_exported_ssp_like_our_jacobi(ecos, expor
 def _trajectory_ssp(fmu: Path, path: Path) -> Path:
     system = System("trajectory_only")
     system.add_instance("trajectory", fmu)
-    system.to_ssp(path)
+    write_ssp(system, path)
     return path
 
 
@@ -104,7 +105,7 @@ def test_without_the_shim_a_pythonfmu_fmu_crashes_the_command_line(ecos, fmu_dir
     done = run_ecos_cli(ecos, shimmed, tmp_path, "0.02")
     assert done.returncode == 0, done.stdout + done.stderr
     table, _ = read_ecos_csv(tmp_path / "shimmed.csv")
-    ours = simulate(System.from_ssp(shimmed), 0.02, step=H, progress=False)
+    ours = simulate(read_ssp(shimmed), 0.02, step=H, progress=False)
     for name in THETA_REF:
         assert np.max(np.abs(table[name] - ours[name][: len(table[name])])) <= CSV_TOLERANCE
 

@@ -23,11 +23,12 @@ import pytest
 from fmpy.ssp.simulation import simulate_ssp
 
 from interop_support import CHAIN, H, OMEGA, STOP, THETA, THETA_REF, U, master_result, max_difference, tiny_chain
-from orchestration.closed_loop import fmu_paths
-from orchestration.execution import simulate
-from orchestration.export import export_ssp, fmpy_parameter_set
-from orchestration.ssp import NS, SSD, SSD_NAME
-from orchestration.system import System
+from orchestration.dualarm.closed_loop import fmu_paths
+from orchestration.dualarm.export import export_ssp, fmpy_parameter_set
+from orchestration.master import System, simulate, write_ssp
+from orchestration.master.ssp import NS, SSD, SSD_NAME
+
+pytestmark = [pytest.mark.interop, pytest.mark.slow]
 
 CHAIN_H, CHAIN_STOP = 0.125, 1.0  # exact in binary: FMPy accumulates time += h
 
@@ -59,7 +60,7 @@ def _for_fmpy(ssp: Path) -> Path:
 
 def test_fmpy_steps_the_tiny_chain_as_jacobi_from_zero_connectors(tiny, tmp_path):
     system = tiny_chain(tiny)
-    system.to_ssp(tmp_path / "chain.ssp")
+    write_ssp(system, tmp_path / "chain.ssp")
     ssp = _for_fmpy(tmp_path / "chain.ssp")
     r = simulate_ssp(str(ssp), stop_time=CHAIN_STOP, step_size=CHAIN_H, parameter_set=fmpy_parameter_set(ssp))
     n = round(CHAIN_STOP / CHAIN_H)

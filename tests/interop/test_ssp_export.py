@@ -9,13 +9,15 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
+from external import import_or_skip
 from interop_support import COMPARED, H, STOP, master_result
-from orchestration.cli import main
-from orchestration.closed_loop import CONNECTIONS, INSTANCES
-from orchestration.execution import simulate
-from orchestration.export import PARAMETER_SET, export_ssp
-from orchestration.ssp import NS
-from orchestration.system import System
+from orchestration.dualarm.cli import main
+from orchestration.dualarm.closed_loop import CONNECTIONS, INSTANCES
+from orchestration.dualarm.export import PARAMETER_SET, export_ssp
+from orchestration.master import read_ssp, simulate
+from orchestration.master.ssp import NS
+
+pytestmark = [pytest.mark.interop, pytest.mark.slow]
 
 SCHEMA = Path(__import__("fmpy").__file__).parent / "ssp" / "schema"
 
@@ -39,7 +41,7 @@ def _bindings(root: ET.Element) -> dict[str, dict[str, tuple[str, str]]]:
 
 
 def test_the_ssd_validates_against_fmpys_ssp_1_0_schema(exported_ssp):
-    lxml = pytest.importorskip("lxml.etree")
+    lxml = import_or_skip("lxml.etree", "the SSD is validated against the SSP 1.0 schema")
     schema = lxml.XMLSchema(file=str(SCHEMA / "SystemStructureDescription.xsd"))
     document = lxml.fromstring(_ssd(exported_ssp))
     assert schema.validate(document), schema.error_log
@@ -95,7 +97,7 @@ def test_the_export_is_reproducible(exported_ssp, fmu_dir, tmp_path):
 
 def test_our_master_reproduces_its_own_result_from_the_ssp_exactly(exported_ssp, fmu_dir):
     expected = master_result(fmu_dir, "gauss-seidel")
-    loaded = System.from_ssp(exported_ssp)
+    loaded = read_ssp(exported_ssp)
     assert loaded.instances == tuple(INSTANCES)
     result = simulate(loaded, STOP, step=H, variables=COMPARED, progress=False)
     assert len(result) == round(STOP / H) + 1
@@ -113,7 +115,7 @@ def test_the_command_line_writes_the_package_with_the_chosen_values(fmu_dir, tmp
     assert bindings["plant"]["noise_std"] == ("Real", "0.0")
     assert bindings["plant"]["m[2]"] == ("Real", "2.0")
     assert bindings["plant"]["m[1]"] == ("Real", "1.5")  # the other values stay the defaults
-    loaded = System.from_ssp(out)
+    loaded = read_ssp(out)
     assert loaded.start_values[next(r for r in loaded.start_values if str(r) == "plant.m[2]")] == 2.0
 
 

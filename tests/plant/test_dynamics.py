@@ -5,11 +5,13 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from plant import (DualArmModel, ForceSolveError, PlantParameters, accelerations, coriolis, inertia,
-                   interaction_forces, jacobian_transpose, kinetic_energy)
-from plant.kinematics import arm_bases, tip_position
-from plant.dynamics import load_acceleration
 from controller.trajectory import Trajectory, TrajectoryParameters
+from plant.arm import TwoLinkArm
+from plant.dynamics import (ForceSolveError, accelerations, arms, coriolis, inertia, interaction_forces,
+                            jacobian_transpose, kinetic_energy, load_acceleration)
+from plant.kinematics import arm_bases, tip_position
+from plant.model import DualArmModel
+from plant.parameters import PlantParameters
 
 RNG = np.random.default_rng(12345)
 
@@ -28,8 +30,8 @@ def test_kinetic_energy_is_conserved_without_torque_friction_and_load():
     params = PlantParameters(b=(0.0,) * 4, noise_std=0.0,
                              omega_start=(1.5, -2.0, 0.7, 2.5))
     model = DualArmModel(params)
-    x0 = np.array(model.initial_state())
-    sol = solve_ivp(lambda t, x: model.derivative(x, (0.0,) * 4, 0.0), (0.0, 2.0), x0,
+    x0 = np.array(model.initial_state().x)
+    sol = solve_ivp(lambda t, x: model.derivative(x, (0.0,) * 4, 0.0)[0], (0.0, 2.0), x0,
                     method="DOP853", rtol=1e-13, atol=1e-13, dense_output=True)
     e0 = kinetic_energy(params, x0[:4], x0[4:])
     energies = [kinetic_energy(params, sol.sol(t)[:4], sol.sol(t)[4:]) for t in np.linspace(0, 2, 201)]
@@ -42,11 +44,11 @@ def test_the_plant_step_conserves_energy_too():
     params = PlantParameters(b=(0.0,) * 4, noise_std=0.0, omega_start=(1.5, -2.0, 0.7, 2.5),
                              max_substep=1e-4)
     model = DualArmModel(params)
-    x = model.initial_state()
-    e0 = kinetic_energy(params, x[:4], x[4:])
+    state = model.initial_state()
+    e0 = kinetic_energy(params, state.x[:4], state.x[4:])
     for k in range(2000):
-        x, _ = model.step(k * 1e-3, x, (0.0,) * 4, False, 1e-3)
-    assert abs(kinetic_energy(params, x[:4], x[4:]) - e0) / e0 < 1e-8
+        state = model.step(k * 1e-3, state, (0.0,) * 4, False, 1e-3)
+    assert abs(kinetic_energy(params, state.x[:4], state.x[4:]) - e0) / e0 < 1e-8
 
 
 def test_mass_matrix_is_symmetric_positive_definite():
@@ -148,3 +150,32 @@ def test_no_load_means_no_force():
     alpha, F, _ = accelerations(model.arm1, model.arm2, (0.1, 2.0, 3.0, -2.0), (0.0,) * 4, (1.0,) * 4,
                              0.0, 0.35, 9.81)
     assert F == (0.0, 0.0, 0.0, 0.0)
+
+
+def test_the_arm_model_is_appendix_ii_and_the_hot_path_agrees_with_it():
+    """K1..K3 of appendix ii, M and C of one arm; the inlined hot path gives the same th''."""
+    params = PlantParameters(m=(1.1, 1.7, 1.3, 1.9), I=(0.2, 0.15, 0.1, 0.25), k=(0.5, 0.4, 0.45, 0.6))
+    arm1, arm2 = arms(params)
+    assert arm1 == TwoLinkArm(K1=1.1 * 0.5 ** 2 + 1.7 * 1.2 ** 2 + 0.2, K2=1.7 * 0.4 ** 2 + 0.15, K3=1.7 * 1.2 * 0.4,
+                              la=1.2, lb=1.2, ba=110.0, bb=110.0)
+    for _ in range(50):
+        theta, omega = random_pose(), tuple(RNG.normal(0, 1, 4))
+        tau = tuple(RNG.uniform(-100, 100, 4))
+        alpha, _, _ = accelerations(arm1, arm2, theta, omega, tau, 0.0, params.mu, params.g)
+        M = np.array(inertia(params, theta))
+        np.testing.assert_allclose(M @ np.array(alpha) + coriolis(params, theta, omega), tau, rtol=1e-12, atol=1e-10)
+
+
+def test_a_derivative_has_no_side_effect_and_the_warm_start_is_an_argument():
+    """Same arguments, same result, whatever was evaluated before; the solution it returns is
+    what the next evaluation may start from."""
+    model = DualArmModel(PlantParameters())
+    ref = Trajectory(TrajectoryParameters()).evaluate(3.2)
+    x, tau = (*ref.theta, *ref.omega), (40.0, -10.0, 30.0, 5.0)
+    first, a = model.derivative(x, tau, 2.0)
+    other = Trajectory(TrajectoryParameters()).evaluate(4.5)
+    model.derivative((*other.theta, *other.omega), (-60.0, 20.0, 10.0, -5.0), 2.0)
+    again, a_again = model.derivative(x, tau, 2.0)
+    assert (first, a) == (again, a_again)
+    warm, _ = model.derivative(x, tau, 2.0, a)
+    np.testing.assert_allclose(warm, first, rtol=1e-13, atol=1e-13)

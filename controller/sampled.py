@@ -1,0 +1,64 @@
+"""The sampled-data controller: the library behind the MimoFsmcController FMU (model.md section 6).
+
+At a communication point t_k, :meth:`SampledController.output` computes u_k from the inputs at
+t_k and the filter state u_eq_hat_k (direct feedthrough); :meth:`SampledController.advance` then
+moves the filter over [t_k, t_k + h] with u_k held, by the exact discretization of Eq. 26.
+``Vdot`` is the backward difference of V between the last two communication points (0 at the
+first one).
+
+The controller keeps no clock and no state: both calls take the time and a
+:class:`ControllerState`, and ``advance`` returns the next state.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .sliding_mode import ControllerParameters, ControlOutput, SlidingModeLaw, filter_step
+
+__all__ = ["ControllerState", "SampledController"]
+
+
+@dataclass(frozen=True)
+class ControllerState:
+    """What the controller carries from one communication point to the next.
+
+    Attributes
+    ----------
+    u_eq_hat : 4-tuple
+        The estimated equivalent control (the filter state) [N m].
+    previous_V : 2-tuple or None
+        V per arm at the previous communication point (None at the first).
+    previous_time : float or None
+        That point's time [s].
+    """
+
+    u_eq_hat: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
+    previous_V: tuple[float, float] | None = None
+    previous_time: float | None = None
+
+
+class SampledController:
+    """The law of :class:`~controller.sliding_mode.SlidingModeLaw` with its filter, sampled."""
+
+    def __init__(self, params: ControllerParameters):
+        self.params = params
+        self.law = SlidingModeLaw(params)
+
+    def output(self, t: float, state: ControllerState, theta_ref, omega_ref, theta, omega
+               ) -> tuple[ControlOutput, tuple[float, float]]:
+        """(ControlOutput, Vdot) at time ``t`` from the inputs there."""
+        out = self.law.evaluate(theta_ref, omega_ref, theta, omega, state.u_eq_hat)
+        if state.previous_V is None or t <= state.previous_time:
+            vdot = (0.0, 0.0)
+        else:
+            dt = t - state.previous_time
+            vdot = tuple((v - pv) / dt for v, pv in zip(out.V, state.previous_V))
+        return out, vdot
+
+    def advance(self, t: float, state: ControllerState, out: ControlOutput, h: float) -> ControllerState:
+        """The state at t + h: the filter moved over [t, t + h] with ``out.u`` (computed at t) held."""
+        if not (h > 0.0 and math.isfinite(h)):
+            raise ValueError(f"step size must be positive and finite, got {h!r} at t={t!r}")
+        return ControllerState(u_eq_hat=filter_step(state.u_eq_hat, out.u, h, self.params.T_filter),
+                               previous_V=out.V, previous_time=t)

@@ -1,0 +1,45 @@
+"""The project's three FMUs: DualArmPlant, MimoFsmcController, LoadTrajectory.
+
+Each is an adapter module of ``fmus`` over the libraries ``plant`` and ``controller``; the builder
+embeds, of those, exactly the modules the adapter imports. The adapters are named here, not
+imported: the build side never imports the physics or the control law itself.
+"""
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+from .builder import build_fmu
+
+__all__ = ["FMUS", "LIBRARIES", "adapter_path", "build_all"]
+
+log = logging.getLogger(__name__)
+
+_ROOT = Path(__file__).resolve().parents[2]
+#: Model identifier -> the module of its adapter.
+FMUS = {
+    "DualArmPlant": "fmus.plant_fmu",
+    "MimoFsmcController": "fmus.controller_fmu",
+    "LoadTrajectory": "fmus.trajectory_fmu",
+}
+#: The packages the adapters may import from (besides ``fmus`` itself).
+LIBRARIES = ("plant", "controller")
+
+
+def adapter_path(name: str) -> Path:
+    """The source file of the adapter of the FMU ``name``."""
+    return _ROOT / (FMUS[name].replace(".", "/") + ".py")
+
+
+def build_all(out_dir: str | Path, names=None) -> dict[str, Path]:
+    """Build the FMUs (all, or those in ``names``) into ``out_dir``; returns name -> path."""
+    out_dir = Path(out_dir)
+    names = list(FMUS) if names is None else list(names)
+    unknown = [n for n in names if n not in FMUS]
+    if unknown:
+        raise ValueError(f"unknown FMU(s) {unknown}; the project builds {list(FMUS)}")
+    built = {}
+    for name in names:
+        built[name] = build_fmu(adapter_path(name), out_dir, packages=[_ROOT / p for p in LIBRARIES])
+        log.info("built %s", built[name])
+    return built

@@ -1,0 +1,21 @@
+"""The runtime of the FMU adapters: the only part of ``fmus`` embedded into an FMU.
+
+================================  ==================================================================
+``variables``                     :class:`Variable`, :func:`vector`: one scalar variable, checked
+``table``                         :class:`VariableTable`: a class's table, compiled for the hot paths
+``model_description``             the modelDescription.xml from a class and its table
+``slave``                         :class:`AdapterSlave`: FMI 2.0 semantics over the table and hooks
+``clock``                         the FMU's exact time
+``status``                        the bridge that makes an FMI call return the status reported
+``parameters``                    parameter variables from a library's parameter dataclass
+================================  ==================================================================
+"""
+from .parameters import parameter_variables, read_parameters
+from .slave import AdapterSlave, StepDiscarded
+from .table import VariableTable
+from .variables import (APPROX, BOOLEAN, CALCULATED, CONTINUOUS, DISCRETE, EXACT, FIXED, INPUT, INTEGER,
+                        OUTPUT, PARAMETER, REAL, TUNABLE, Variable, base_unit, vector)
+
+__all__ = ["AdapterSlave", "StepDiscarded", "Variable", "VariableTable", "vector", "base_unit",
+           "parameter_variables", "read_parameters", "REAL", "INTEGER", "BOOLEAN", "PARAMETER", "INPUT",
+           "OUTPUT", "FIXED", "TUNABLE", "DISCRETE", "CONTINUOUS", "EXACT", "CALCULATED", "APPROX"]

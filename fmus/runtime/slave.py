@@ -1,0 +1,535 @@
+"""The base of the FMU adapters: FMI 2.0 co-simulation semantics over a variable table.
+
+A concrete FMU is a thin subclass of :class:`AdapterSlave` that declares its interface as a
+table of :class:`~fmus.runtime.variables.Variable` and delegates to a plain library (plant/,
+controller/) through five hooks (six with tunable parameters). The base does everything FMI:
+the typed getters and setters (one path for every type), validation, time bookkeeping, the
+FMU state, the log, and the modelDescription.xml (:mod:`fmus.runtime.model_description`).
+
+A concrete FMU sets the class attribute ``variables`` (its table; value references are the
+positions in the flattened table) and optionally ``description``, ``author``, ``version``,
+``model_identifier`` (default: the class name), ``discard_on`` (exception types of ``advance``
+that end the step with fmi2Discard instead of fmi2Error) and ``outputs_after_step = False`` (for
+feedthrough FMUs: outputs computed at the first read after a step, not after the step). It
+implements the hooks
+
+``setup_model()``            build the library objects from the parameter values;
+``compute_outputs()``        write every output for the current time, state and inputs;
+``advance(t, h)``            advance the model from the FMU's exact time ``t`` to ``t + h``;
+``get_model_state()``        the library's complete state (deep-copied by the base);
+``set_model_state(state)``   restore it (``setup_model`` has just run);
+``parameters_changed(names)``  only with tunable parameters: apply them between two steps.
+
+docs/fmus.md (*Writing an FMU on the adapter base*) gives the full contract: when each hook runs
+and what it may rely on.
+
+Nothing that reaches the FMI boundary raises: pythonfmu 0.7.0 would turn the exception into
+fmi2Fatal. A problem is logged with a message naming the variable, the value and the time, and
+reported through the status bridge (:mod:`fmus.runtime.status`), so the FMI call that caused it
+returns fmi2Error or fmi2Discard; the instance is then in the error state (FMI 2.0, section
+2.1.3) until fmi2SetFMUstate or fmi2Reset. pythonfmu passes log messages to the master only if it
+instantiated the FMU with ``loggingOn=fmi2True``.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import traceback
+from dataclasses import dataclass
+from typing import Any, ClassVar, Sequence
+from xml.etree.ElementTree import Element
+
+from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
+from pythonfmu.fmi2slave import Fmi2Slave
+
+from .clock import Clock
+from .model_description import model_description
+from .status import status_reporter
+from .table import VariableTable
+from .variables import BOOLEAN, FIXED, INTEGER, OUTPUT, PARAMETER, REAL
+
+__all__ = ["AdapterSlave", "StepDiscarded"]
+
+_DISCARD, _ERROR = Fmi2Status.discard.value, Fmi2Status.error.value
+_INSTANTIATED, _INITIALIZATION, _STEP, _TERMINATED = "Instantiated", "Initialization", "Step", "Terminated"
+_HOOKS = ("setup_model", "compute_outputs", "advance", "get_model_state", "set_model_state")
+#: The FMI function names of the typed getters and setters, for the messages.
+_GET_CALL = {REAL: "getReal", INTEGER: "getInteger", BOOLEAN: "getBoolean"}
+_SET_CALL = {REAL: "setReal", INTEGER: "setInteger", BOOLEAN: "setBoolean"}
+_DEFAULT = {REAL: 0.0, INTEGER: 0, BOOLEAN: False}
+
+
+class StepDiscarded(Exception):
+    """Raised by :meth:`AdapterSlave.advance` to end the step with fmi2Discard."""
+
+
+@dataclass(frozen=True)
+class _Snapshot:
+    """A complete FMU state (what fmi2GetFMUstate hands to the master)."""
+
+    model_identifier: str
+    clock: Clock
+    start_time: float
+    values: tuple
+    dirty: bool
+    needs_setup: bool
+    model_ready: bool
+    error: str | None
+    model: Any
+
+
+def _all_finite(values) -> bool:
+    """True if every value is a finite number (inf - inf and nan - nan are nan)."""
+    try:
+        total = sum(values)
+    except TypeError:
+        return False
+    return total - total == 0.0
+
+
+class AdapterSlave(Fmi2Slave):
+    """Base class of the FMU adapters (see the module docstring for the contract)."""
+
+    variables: ClassVar[Sequence] = ()
+    description: ClassVar[str | None] = None
+    author: ClassVar[str | None] = None
+    version: ClassVar[str | None] = None
+    license: ClassVar[str | None] = None
+    copyright: ClassVar[str | None] = None
+    model_identifier: ClassVar[str] = ""
+    default_experiment: ClassVar[DefaultExperiment] = DefaultExperiment(
+        start_time=0.0, stop_time=6.0, step_size=1e-3)
+    discard_on: ClassVar[tuple[type[BaseException], ...]] = ()
+    #: Relative tolerance of the check that doStep's currentCommunicationPoint is the FMU's time.
+    time_tolerance: ClassVar[float] = 1e-9
+    outputs_after_step: ClassVar[bool] = True
+    #: The compiled table (made from ``variables`` when the class is created).
+    table: ClassVar[VariableTable | None] = None
+
+    # ------------------------------------------------------------------ class set-up
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if "variables" not in cls.__dict__:
+            return  # an intermediate base class, not an FMU
+        missing = [h for h in _HOOKS if getattr(cls, h) is getattr(AdapterSlave, h)]
+        if missing:
+            raise TypeError(f"{cls.__name__} must implement the hooks {', '.join(missing)}")
+        if "model_identifier" not in cls.__dict__:
+            cls.model_identifier = cls.__name__
+        if not cls.model_identifier.isidentifier():
+            raise TypeError(f"{cls.__name__}: model_identifier {cls.model_identifier!r} must be an "
+                            f"identifier (it names the binary and a Python module)")
+        cls.table = VariableTable(cls.variables)
+        if cls.table.tunable and cls.parameters_changed is AdapterSlave.parameters_changed:
+            raise TypeError(f"{cls.__name__} declares tunable parameters "
+                            f"({', '.join(cls.table[vr].name for vr in sorted(cls.table.tunable))}) "
+                            f"but does not implement parameters_changed")
+        cls._discard_types = tuple(cls.discard_on) + (StepDiscarded,)
+
+    @classmethod
+    def ref(cls, name: str) -> int:
+        """The value reference of the variable ``name`` (e.g. ``"theta[2]"``)."""
+        try:
+            return cls.table.ref(name)
+        except KeyError:
+            raise KeyError(f"{cls.__name__} has no variable {name!r}") from None
+
+    @classmethod
+    def refs(cls, base: str) -> tuple[int, ...]:
+        """The value references of the vector ``base[1]`` .. ``base[n]``, in index order."""
+        try:
+            return cls.table.refs(base)
+        except KeyError:
+            raise KeyError(f"{cls.__name__} has no vector {base!r}") from None
+
+    # ------------------------------------------------------------------ instance
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        cls = type(self)
+        if cls.table is None:
+            raise TypeError(f"{cls.__name__} has no variable table: it is not a concrete FMU")
+        self.modelName = cls.model_identifier
+        #: All variable values, indexed by value reference.
+        self.values: list = list(cls.table.start_values)
+        self.start_time = 0.0
+        self.stop_time: float | None = None
+        self._phase = _INSTANTIATED
+        self._clock = Clock(0.0)
+        self._time = 0.0            # self._clock.time, the hot paths' copy
+        self._dirty = True          # outputs must be recomputed before they are read
+        self._needs_setup = True    # setup_model must run (again) before the model is used
+        self._model_ready = False   # setup_model has run
+        self._error: str | None = None
+        self._report = status_reporter(self.resources, cls.model_identifier)
+
+    @property
+    def time(self) -> float:
+        """The FMU's current time (exact bookkeeping, see :meth:`do_step`)."""
+        return self._time
+
+    def to_xml(self, model_options: dict | None = None) -> Element:
+        """The modelDescription.xml (``model_options`` is ignored: the capability flags follow
+        from the implementation, not from build options)."""
+        return model_description(type(self))
+
+    # Helpers for the hooks ------------------------------------------------
+
+    def get(self, name: str):
+        """The current value of the variable ``name``."""
+        return self.values[self.table.ref(name)]
+
+    def get_vector(self, base: str) -> list:
+        """The current values of ``base[1]`` .. ``base[n]``."""
+        values = self.values
+        return [values[vr] for vr in self.table.refs(base)]
+
+    def set(self, name: str, value) -> None:
+        """Write the output ``name`` (hooks only; the base checks outputs after the hook)."""
+        self.values[self.table.ref(name)] = value
+
+    def set_vector(self, base: str, values: Sequence) -> None:
+        """Write the outputs ``base[1]`` .. ``base[n]`` from a sequence of n values."""
+        store = self.values
+        vrs = self.table.refs(base)
+        if len(values) != len(vrs):
+            raise ValueError(f"{base}: {len(values)} values for {len(vrs)} elements")
+        for vr, value in zip(vrs, values):
+            store[vr] = value
+
+    # Hooks (see the module docstring) ----------------------------------------
+
+    def setup_model(self) -> None:
+        raise NotImplementedError
+
+    def compute_outputs(self) -> None:
+        raise NotImplementedError
+
+    def advance(self, t: float, h: float) -> None:
+        raise NotImplementedError
+
+    def get_model_state(self) -> Any:
+        raise NotImplementedError
+
+    def set_model_state(self, state: Any) -> None:
+        raise NotImplementedError
+
+    def parameters_changed(self, names: tuple[str, ...]) -> None:
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ errors and log
+
+    def _fail(self, status: int, message: str, detail: str | None = None) -> None:
+        """Log ``message`` with ``status``, report the status to the shim, enter the error state."""
+        text = f"{self.modelName} {self.instance_name!r}: {message}"
+        if detail:
+            text += "\n" + detail
+        # The master's logger takes the message as a printf format string.
+        self.log(text.replace("%", "%%"), Fmi2Status(status))
+        if self._report is not None:
+            self._report(status)
+        if self._error is None:
+            self._error = message
+
+    def _fail_hook(self, status: int, what: str, exc: BaseException) -> None:
+        # A ValueError (a bad value, named by its message) or a discard is the model's own
+        # verdict: the message says it all. Anything else may be a bug: add the traceback.
+        expected = isinstance(exc, (ValueError, *self._discard_types))
+        detail = None if expected else "".join(
+            traceback.format_exception(type(exc), exc, exc.__traceback__)).rstrip()
+        self._fail(status, f"{what} failed at t={self._time!r}: {type(exc).__name__}: {exc}", detail)
+
+    def _check_outputs(self, what) -> bool:
+        """True if every Real output is a finite float; otherwise report the first that is not.
+
+        ``what`` names the call for the message: a string, or a function that makes it (so
+        that the hot path formats nothing).
+        """
+        values = self.values
+        outputs = self.table.real_outputs
+        if _all_finite([values[vr] for vr in outputs]):
+            return True
+        for vr in outputs:
+            x = values[vr]
+            if isinstance(x, bool) or not isinstance(x, (int, float)):
+                problem = f"is not a float but {type(x).__name__}"
+            elif not math.isfinite(x):
+                problem = "is not a finite number"
+            else:
+                continue
+            what = what() if callable(what) else what
+            self._fail(_ERROR, f"{what}: output {self.table[vr].name} = {x!r} at t={self._time!r} {problem}")
+            return False
+        return True  # the sum overflowed, the values are fine
+
+    # ------------------------------------------------------------------ model set-up
+
+    def _refresh(self) -> None:
+        """Bring the outputs up to date (set-up if needed, compute_outputs, checks)."""
+        if self._phase == _INSTANTIATED or self._error is not None:
+            return
+        try:
+            if self._needs_setup:
+                self._setup()
+            self.compute_outputs()
+        except Exception as exc:
+            self._fail_hook(_ERROR, "setup_model/compute_outputs", exc)
+            return
+        if self._check_outputs("compute_outputs"):
+            self._dirty = False
+
+    def _setup(self) -> None:
+        self._model_ready = False
+        self.setup_model()
+        self._needs_setup = False
+        self._model_ready = True
+
+    # ------------------------------------------------------------------ FMI: life cycle
+
+    def setup_experiment(self, start_time: float, stop_time: float | None = None,
+                         tolerance: float | None = None) -> None:
+        try:
+            if not math.isfinite(start_time):
+                self._fail(_ERROR, f"setupExperiment: startTime = {start_time!r} is not finite")
+                return
+            self.start_time = self._time = float(start_time)
+            self._clock = Clock(self.start_time)
+            self.stop_time = stop_time
+        except Exception as exc:
+            self._fail_hook(_ERROR, "setupExperiment", exc)
+
+    def enter_initialization_mode(self) -> None:
+        self._phase = _INITIALIZATION
+        self._dirty = True
+
+    def exit_initialization_mode(self) -> None:
+        self._phase = _STEP
+        if self._error is not None:
+            self._fail(_ERROR, f"exitInitializationMode at t={self._time!r}: the instance is in "
+                               f"the error state ({self._error})")
+            return
+        self._dirty = True
+        self._refresh()
+
+    def terminate(self) -> None:
+        self._phase = _TERMINATED
+
+    # ------------------------------------------------------------------ FMI: doStep
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            return self._do_step(current_time, step_size)
+        except Exception as exc:  # a bug in the base: still no exception across FMI
+            self._fail_hook(_ERROR, "doStep", exc)
+            return False
+
+    def _do_step(self, current_time: float, h: float) -> bool:
+        t = self._time
+        if self._error is not None:
+            return self._step_failed(current_time, h, f"refused at t={t!r}: the instance is in the "
+                                                      f"error state ({self._error})")
+        if self._phase != _STEP:
+            return self._step_failed(current_time, h, f"at t={t!r}: not allowed in {self._phase} Mode")
+        if not (0.0 < h < math.inf):
+            return self._step_failed(current_time, h, f"at t={t!r}: communicationStepSize = {h!r} "
+                                                      f"must be positive and finite")
+        if current_time != t and not abs(current_time - t) <= self.time_tolerance * max(1.0, abs(t)):
+            return self._step_failed(current_time, h, f": currentCommunicationPoint = {current_time!r} "
+                                                      f"is not the FMU's time t={t!r}")
+        clock = self._clock.after(h)
+        t_end = clock.time
+        if not t_end > t:
+            return self._step_failed(current_time, h, f"at t={t!r}: communicationStepSize = {h!r} "
+                                                      f"is too small to advance the time")
+        if self._needs_setup:  # only after restoring a state saved before initialization
+            self._refresh()
+            if self._error is not None:
+                return False
+        try:
+            self.advance(t, h)
+            self._time = t_end  # compute_outputs sees the time at the end of the step
+            if not self.outputs_after_step:
+                self._clock = clock
+                self._dirty = True
+                return True
+            self.compute_outputs()
+        except self._discard_types as exc:
+            self._time = t
+            self._fail_hook(_DISCARD, self._step_call(current_time, h), exc)
+            return False
+        except Exception as exc:
+            self._time = t
+            self._fail_hook(_ERROR, self._step_call(current_time, h), exc)
+            return False
+        self._clock = clock
+        if not self._check_outputs(lambda: self._step_call(current_time, h)):
+            return False
+        self._dirty = False
+        return True
+
+    @staticmethod
+    def _step_call(current_time: float, h: float) -> str:
+        return f"doStep(currentCommunicationPoint={current_time!r}, communicationStepSize={h!r})"
+
+    def _step_failed(self, current_time: float, h: float, problem: str) -> bool:
+        separator = "" if problem.startswith(":") else " "
+        self._fail(_ERROR, f"{self._step_call(current_time, h)}{separator}{problem}")
+        return False
+
+    # ------------------------------------------------------------------ FMI: getters and setters
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        return self._get(vrs, REAL)
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        return self._get(vrs, INTEGER)
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        return self._get(vrs, BOOLEAN)
+
+    def get_string(self, vrs: list[int]) -> list[str]:
+        if vrs:
+            self._fail(_ERROR, f"getString: value references {list(vrs)} at t={self._time!r}: "
+                               f"this FMU has no String variables")
+        return [""] * len(vrs)
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        self._set(vrs, values, REAL)
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        self._set(vrs, values, INTEGER)
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        self._set(vrs, values, BOOLEAN)
+
+    def set_string(self, vrs: list[int], values: list[str]) -> None:
+        if vrs:
+            self._fail(_ERROR, f"setString: value references {list(vrs)} at t={self._time!r}: "
+                               f"this FMU has no String variables")
+
+    def _get(self, vrs: list[int], type_: str) -> list:
+        """The values of ``vrs``, all of type ``type_``, brought up to date first."""
+        if self._dirty:
+            self._refresh()
+        values = self.values
+        if self.table.of_type[type_].issuperset(vrs):
+            return [values[vr] for vr in vrs]
+        of_type = self.table.of_type[type_]
+        try:
+            self._fail(_ERROR, f"{_GET_CALL[type_]} at t={self._time!r}: " + "; ".join(
+                self.table.describe_wrong_ref(vr, type_) for vr in vrs if vr not in of_type))
+        except Exception as exc:
+            self._fail_hook(_ERROR, _GET_CALL[type_], exc)
+        return [values[vr] if vr in of_type else _DEFAULT[type_] for vr in vrs]
+
+    def _set(self, vrs: list[int], values: list, type_: str) -> None:
+        """Set inputs and parameters of type ``type_``: the fast path for unbounded inputs with
+        plain values, else every value checked, then all of them applied or none."""
+        table = self.table
+        if table.free_inputs[type_].issuperset(vrs) and (type_ != REAL or _all_finite(values)):
+            store = self.values
+            if type_ == BOOLEAN:
+                values = [bool(x) for x in values]
+            for vr, x in zip(vrs, values):
+                store[vr] = x
+            if not self._dirty and not table.feedthrough.isdisjoint(vrs):
+                self._dirty = True
+            return
+        call = _SET_CALL[type_]
+        try:
+            problems, changes = self._validate(vrs, values, type_)
+            for problem in problems:
+                self._fail(_ERROR, f"{call} at t={self._time!r}: {problem}")
+            if not problems:
+                self._apply(call, changes)
+        except Exception as exc:
+            self._fail_hook(_ERROR, call, exc)
+
+    def _validate(self, vrs, values, type_: str) -> tuple[list[str], list[tuple[int, Any]]]:
+        """(problems, changes): why values are rejected, and the checked (vr, value) pairs."""
+        problems: list[str] = []
+        changes: list[tuple[int, Any]] = []
+        of_type = self.table.of_type[type_]
+        if len(vrs) != len(values):
+            return [f"{len(vrs)} value references but {len(values)} values"], changes
+        for vr, x in zip(vrs, values):
+            if vr not in of_type:
+                problems.append(self.table.describe_wrong_ref(vr, type_))
+                continue
+            v = self.table[vr]
+            if v.causality == OUTPUT:
+                problems.append(f"output {v.name} cannot be set (value {x!r} rejected)")
+            elif v.causality == PARAMETER and v.variability == FIXED and self._phase in (_STEP, _TERMINATED):
+                problems.append(f"fixed parameter {v.name} cannot be changed after initialization "
+                                f"(value {x!r} rejected)")
+            else:
+                try:
+                    changes.append((vr, v.checked(x)))
+                except ValueError as exc:
+                    problems.append(str(exc))
+        return problems, changes
+
+    def _apply(self, call: str, changes: list[tuple[int, Any]]) -> None:
+        store = self.values
+        tunable_changed = []
+        old = []
+        for vr, x in changes:
+            v = self.table[vr]
+            old.append((vr, store[vr]))
+            store[vr] = x
+            if v.causality == PARAMETER:
+                if self._phase in (_INSTANTIATED, _INITIALIZATION):
+                    self._needs_setup = True
+                    self._dirty = True
+                else:
+                    tunable_changed.append(v.name)
+            elif vr in self.table.feedthrough:
+                self._dirty = True
+        if tunable_changed:
+            names = tuple(dict.fromkeys(tunable_changed))
+            try:
+                self.parameters_changed(names)
+            except Exception as exc:
+                for vr, x in reversed(old):
+                    store[vr] = x
+                self._fail_hook(_ERROR, f"{call}: parameters_changed({', '.join(names)})", exc)
+                return
+            self._dirty = True
+
+    # ------------------------------------------------------------------ FMI: FMU state
+
+    def _get_fmu_state(self) -> _Snapshot | None:
+        try:
+            model = copy.deepcopy(self.get_model_state()) if self._model_ready else None
+            return _Snapshot(
+                model_identifier=self.model_identifier, clock=self._clock, start_time=self.start_time,
+                values=tuple(self.values),
+                dirty=self._dirty, needs_setup=self._needs_setup, model_ready=self._model_ready,
+                error=self._error, model=model)
+        except Exception as exc:
+            self._fail_hook(_ERROR, "getFMUstate", exc)
+            return None
+
+    def _set_fmu_state(self, state: _Snapshot) -> None:
+        try:
+            if not isinstance(state, _Snapshot) or state.model_identifier != self.model_identifier:
+                self._fail(_ERROR, f"setFMUstate at t={self._time!r}: not a state of "
+                                   f"{self.model_identifier} ({type(state).__name__})")
+                return
+            self.values = list(state.values)
+            self._clock, self._time = state.clock, state.clock.time
+            self.start_time = state.start_time
+            self._dirty, self._needs_setup = state.dirty, state.needs_setup
+            self._model_ready, self._error = state.model_ready, state.error
+            if state.model_ready:
+                # Rebuild the library objects from the restored parameter values (a parameter
+                # may have changed since the state was saved), then restore their state.
+                self.setup_model()
+                self.set_model_state(copy.deepcopy(state.model))
+            elif self._phase in (_INITIALIZATION, _STEP):
+                self._needs_setup = self._dirty = True
+                self._refresh()
+        except Exception as exc:
+            self._fail_hook(_ERROR, "setFMUstate", exc)

@@ -1,0 +1,88 @@
+"""The paper's closed loop as a system of the three FMUs.
+
+    trajectory.theta_ref[i] -> controller.theta_ref[i]
+    trajectory.omega_ref[i] -> controller.omega_ref[i]
+    plant.theta[i]          -> controller.theta[i]
+    plant.omega[i]          -> controller.omega[i]
+    controller.u[i]         -> plant.u[i]
+    trajectory.grip         -> plant.grip
+
+Only FMU files and variable names are used here: any FMUs with these interfaces fit.
+"""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Sequence
+
+from orchestration.master import System, VariableRef
+from orchestration.master.values import parse_text, start_value
+from plant.parameters import PlantParameters
+
+from .settings import CONTROLLERS, Setting, check_settings
+
+__all__ = ["INSTANCES", "CONNECTIONS", "fmu_paths", "closed_loop", "plant_parameters"]
+
+#: Instance name -> model identifier (the .fmu file's stem).
+INSTANCES = {"trajectory": "LoadTrajectory", "controller": "MimoFsmcController", "plant": "DualArmPlant"}
+
+CONNECTIONS = tuple(
+    [(f"trajectory.{v}_ref[{i}]", f"controller.{v}_ref[{i}]") for v in ("theta", "omega") for i in range(1, 5)]
+    + [(f"plant.{v}[{i}]", f"controller.{v}[{i}]") for v in ("theta", "omega") for i in range(1, 5)]
+    + [(f"controller.u[{i}]", f"plant.u[{i}]") for i in range(1, 5)]
+    + [("trajectory.grip", "plant.grip")]
+)
+
+
+def fmu_paths(fmu_dir: str | Path) -> dict[str, Path]:
+    """The three FMU files in ``fmu_dir`` by instance name (a clear error if one is missing)."""
+    fmu_dir = Path(fmu_dir)
+    paths = {name: fmu_dir / f"{model}.fmu" for name, model in INSTANCES.items()}
+    missing = [str(p) for p in paths.values() if not p.is_file()]
+    if missing:
+        raise FileNotFoundError(f"FMU(s) not found: {', '.join(missing)} (build them with `dualarm build`)")
+    return paths
+
+
+def closed_loop(fmu_dir: str | Path, controller: str = "fsmc", settings: Sequence[Setting] = ()) -> System:
+    """The closed loop of the FMUs in ``fmu_dir`` with MIMO-FSMC or SMC and start values."""
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller must be 'fsmc' or 'smc', got {controller!r}")
+    system = System("dual_arm_closed_loop")
+    for name, path in fmu_paths(fmu_dir).items():
+        system.add_instance(name, path)
+    for source, target in CONNECTIONS:
+        system.connect(source, target)
+    system.set_start("controller.fuzzy", controller == "fsmc")
+    check_settings(settings, tuple(INSTANCES))
+    for s in settings:
+        variable = system.find_variable(s.key)
+        try:  # an unknown variable is left to set_start's clear message
+            value = s.text if variable is None else parse_text(variable.type, s.text)
+            system.set_start(s.key, value)
+        except (KeyError, ValueError, TypeError) as exc:
+            raise ValueError(f"--set {s.key}={s.text}: {exc}") from None
+    return system
+
+
+def plant_parameters(system: System, instance: str = "plant") -> PlantParameters:
+    """The parameters the plant instance of ``system`` runs with, as the library's object.
+
+    Each field is the instance's start value if one is set, else its FMU's default; a field the
+    FMU does not have (another plant FMU) keeps the library's default. The summary and the
+    figures take mu, g and d2 from here.
+    """
+    starts = system.start_values
+    defaults = PlantParameters()
+    values = {}
+    for f in dataclasses.fields(PlantParameters):
+        default = getattr(defaults, f.name)
+        names = [f"{f.name}[{i}]" for i in range(1, len(default) + 1)] if isinstance(default, tuple) else [f.name]
+        found = []
+        for name in names:
+            ref = VariableRef(instance, name)
+            variable = system.find_variable(ref)
+            found.append(starts[ref] if ref in starts else None if variable is None else start_value(variable))
+        if None not in found:
+            values[f.name] = tuple(found) if isinstance(default, tuple) else found[0]
+    return dataclasses.replace(defaults, **values)

@@ -1,0 +1,196 @@
+"""The monolithic reference: plant, controller and trajectory as one system, integrated tightly
+with scipy, bypassing the FMUs (and so the proof of them).
+
+Two modes:
+
+``sampled``
+    The controller is evaluated at t_k = t0 + k h from the state at t_k and held over
+    [t_k, t_k + h], the filter advanced by its exact discretization: the very semantics of the
+    co-simulation. The plant is integrated between the communication points by ``solve_ivp``
+    (DOP853, tight tolerances), piecewise between the discontinuities inside each step (the same
+    split as the plant FMU's).
+``continuous``
+    The controller and its filter are continuous (u_eq_hat is an ODE state); one ODE of 12
+    states integrated piecewise between the discontinuities (grip at t_grasp, load-mass change,
+    noise intervals) and sampled on the grid t_k.
+
+Both record the outputs the FMUs would show, under the same column names, and return them as the
+co-simulation recorder does: a structured array, one row per communication point.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from controller.sampled import ControllerState, SampledController
+from controller.sliding_mode import ControllerParameters, SlidingModeLaw, filter_rate
+from controller.trajectory import Trajectory, TrajectoryParameters
+from plant.model import DualArmModel, PlantState
+from plant.parameters import PlantParameters
+
+__all__ = ["MODES", "RTOL", "ATOL", "RowRecorder", "simulate", "simulate_sampled", "simulate_continuous"]
+
+MODES = ("sampled", "continuous")
+RTOL = 1e-10
+ATOL = 1e-12
+
+
+class RowRecorder:
+    """Collects the rows of a run; :meth:`result` gives them as a structured array.
+
+    The columns (``time``, then ``instance.variable``) are fixed by the first row; Booleans are
+    kept as bool, everything else as float64, as the co-simulation recorder keeps them.
+    """
+
+    def __init__(self):
+        self.columns: list[str] = ["time"]
+        self.rows: list[list] = []
+
+    def add(self, t: float, parts: dict[str, dict]) -> None:
+        values = {f"{inst}.{name}": v for inst, named in parts.items() for name, v in named.items()}
+        if not self.rows:
+            self.columns = ["time", *values]
+        self.rows.append([t, *values.values()])
+
+    def result(self) -> np.ndarray:
+        first = self.rows[0] if self.rows else [0.0]
+        dtype = [(name, np.bool_ if isinstance(v, (bool, np.bool_)) else np.float64)
+                 for name, v in zip(self.columns, first)]
+        out = np.empty(len(self.rows), dtype=dtype)
+        for j, name in enumerate(self.columns):
+            out[name] = [row[j] for row in self.rows]
+        return out
+
+
+def _grid(start: float, stop: float, step: float) -> list[float]:
+    if not (step > 0 and math.isfinite(step)):
+        raise ValueError(f"step must be positive and finite, got {step!r}")
+    if not (math.isfinite(start) and math.isfinite(stop)) or stop < start:
+        raise ValueError(f"stop must be finite and >= start, got start={start!r}, stop={stop!r}")
+    n = int(math.floor((stop - start) / step + 1e-9))
+    return [start + k * step for k in range(n + 1)]
+
+
+def _tight(model: DualArmModel):
+    """A piece integrator for :meth:`DualArmModel.step`: DOP853 at tight tolerances, with a
+    right-hand side that has no side effect (each force solve starts afresh)."""
+    def integrate(x, tau, mass, a, b, guess=None):
+        sol = solve_ivp(lambda t, y: model.derivative(y, tau, mass)[0], (a, b), np.asarray(x, float),
+                        method="DOP853", rtol=RTOL, atol=ATOL)
+        if not sol.success:
+            raise RuntimeError(f"reference integration failed on [{a!r}, {b!r}]: {sol.message}")
+        return sol.y[:, -1], None
+    return integrate
+
+
+def simulate_sampled(plant: PlantParameters, controller: ControllerParameters,
+                     trajectory: TrajectoryParameters, stop: float = 6.0, step: float = 1e-3,
+                     start: float = 0.0, recorder: RowRecorder | None = None,
+                     plant_integrator: str = "tight") -> np.ndarray:
+    """The sampled-data loop with the plant integrated tightly between the points.
+
+    ``plant_integrator="rk4"`` uses the plant FMU's own RK4 step instead (to measure it). With a
+    ``recorder``, the rows computed before a failure are there for the caller to keep.
+    """
+    if plant_integrator not in ("tight", "rk4"):
+        raise ValueError(f"plant_integrator must be 'tight' or 'rk4', got {plant_integrator!r}")
+    grid = _grid(start, stop, step)
+    model = DualArmModel(plant)
+    integrate = _tight(model) if plant_integrator == "tight" else None
+    ctl, traj = SampledController(controller), Trajectory(trajectory)
+    state, ctl_state = model.initial_state(), ControllerState()
+    rec = recorder if recorder is not None else RowRecorder()
+    for k, t in enumerate(grid):
+        ref = traj.evaluate(t)
+        out, vdot = ctl.output(t, ctl_state, ref.theta, ref.omega, state.x[0:4], state.x[4:8])
+        rec.add(t, {"plant": model.outputs(t, state).named(), "controller": out.named(vdot),
+                    "trajectory": ref.named()})
+        if k + 1 == len(grid):
+            break
+        h = grid[k + 1] - t          # t_k from integers, never accumulated
+        state = model.step(t, state, out.u, ref.grip, h, integrate)
+        ctl_state = ctl.advance(t, ctl_state, out, h)
+    return rec.result()
+
+
+def _discontinuities(model: DualArmModel, traj: TrajectoryParameters, start: float, stop: float):
+    cuts = {traj.t_grasp, model.params.load_mass_change_time}
+    noise = model.noise
+    if noise.enabled:
+        j = noise.index(start) + 1
+        while noise.boundary(j) < stop:
+            cuts.add(noise.boundary(j))
+            j += 1
+    return sorted(c for c in cuts if start < c < stop)
+
+
+def simulate_continuous(plant: PlantParameters, controller: ControllerParameters,
+                        trajectory: TrajectoryParameters, stop: float = 6.0, step: float = 1e-3,
+                        start: float = 0.0, recorder: RowRecorder | None = None) -> np.ndarray:
+    """The continuous loop (continuous controller and filter) sampled on the grid."""
+    grid = _grid(start, stop, step)
+    model = DualArmModel(plant)
+    law = SlidingModeLaw(controller)
+    traj = Trajectory(trajectory)
+    T = controller.T_filter
+    rec = recorder if recorder is not None else RowRecorder()
+
+    def rhs_factory(tau_noise, mass):
+        def rhs(t, y):
+            ref = traj.evaluate(t)
+            out = law.evaluate(ref.theta, ref.omega, y[0:4], y[4:8], y[8:12])
+            tau = [ui + ni for ui, ni in zip(out.u, tau_noise)]
+            dx, _ = model.derivative(y[0:8], tau, mass)
+            return [*dx, *filter_rate(y[8:12], out.u, T)]
+        return rhs
+
+    edges = [start, *_discontinuities(model, trajectory, start, grid[-1]), grid[-1]]
+    initial = model.initial_state()
+    y = np.array([*initial.x, 0.0, 0.0, 0.0, 0.0])
+    load_position = initial.load_position
+    previous_V = None
+    gi = 0
+    for a, b in zip(edges[:-1], edges[1:]):
+        grip = traj.evaluate(0.5 * (a + b)).grip
+        tau_noise = model.noise.on_piece(a, b)
+        mass = model.held_mass(0.5 * (a + b), grip)
+        sol = None
+        if b > a:
+            sol = solve_ivp(rhs_factory(tau_noise, mass), (a, b), y, method="DOP853",
+                            rtol=RTOL, atol=ATOL, dense_output=True)
+            if not sol.success:
+                raise RuntimeError(f"continuous reference failed on [{a!r}, {b!r}]: {sol.message}")
+        # the grid points this piece owns: a <= t < b, and the final piece also owns b
+        final = b == edges[-1]
+        while gi < len(grid) and (grid[gi] < b - 1e-12 or final):
+            t = grid[gi]
+            gi += 1
+            yt = y if (sol is None or abs(t - a) <= 1e-12) else sol.sol(t)
+            ref = traj.evaluate(t)
+            out = law.evaluate(ref.theta, ref.omega, yt[0:4], yt[4:8], yt[8:12])
+            tau = tuple(ui + ni for ui, ni in zip(out.u, tau_noise))
+            x = tuple(yt[0:8])
+            state = PlantState(x=x, F=model.forces(x, tau, mass), held=grip, load_position=load_position)
+            plant_out = model.outputs(t, state)
+            if grip:
+                load_position = plant_out.load
+            vdot = (0.0, 0.0) if previous_V is None else tuple(
+                (v - pv) / (t - previous_V[0]) for v, pv in zip(out.V, previous_V[1]))
+            previous_V = (t, out.V)
+            rec.add(t, {"plant": plant_out.named(), "controller": out.named(vdot), "trajectory": ref.named()})
+        if sol is not None:
+            y = sol.y[:, -1]
+    return rec.result()
+
+
+def simulate(mode: str, plant: PlantParameters, controller: ControllerParameters,
+             trajectory: TrajectoryParameters, stop: float = 6.0, step: float = 1e-3,
+             recorder: RowRecorder | None = None) -> np.ndarray:
+    """Run the monolithic reference in ``mode`` ('sampled' or 'continuous')."""
+    if mode == "sampled":
+        return simulate_sampled(plant, controller, trajectory, stop, step, recorder=recorder)
+    if mode == "continuous":
+        return simulate_continuous(plant, controller, trajectory, stop, step, recorder=recorder)
+    raise ValueError(f"mode must be one of {MODES}, got {mode!r}")

@@ -1,0 +1,46 @@
+"""A generic FMI 2.0 co-simulation master on fmpy: any FMUs, from Python.
+
+It knows FMUs only through fmpy and their modelDescription.xml, and imports nothing of the
+dual-arm application, the physics, the control law or the FMU builder. Shaped after libcosim:
+a :class:`System` describes which FMUs take part and how they are connected (checked when the
+connection is made), an :class:`Execution` runs it, an ``Algorithm`` (:class:`GaussSeidel`,
+:class:`Jacobi`) decides in which order values are exchanged, and observers watch.
+
+Modules, leaves first: ``errors``, ``refs``, ``values`` (import nothing of the project);
+``system``, ``ssp``, ``network``, ``algorithms``; ``instance``, ``fmu_log``, ``exchange``,
+``interrupt``, ``timing``; ``execution``; ``observers``, ``recorders``, ``results`` (the CSV
+format); ``run`` (:func:`simulate`).
+"""
+
+from .algorithms import Algorithm, GaussSeidel, Jacobi
+from .errors import (
+    AlgebraicLoopError,
+    CausalityError,
+    CosimulationError,
+    InputAlreadyConnectedError,
+    InvalidConnectionError,
+    OrchestrationError,
+    SSPError,
+    StartValueError,
+    SystemDescriptionError,
+    TypeMismatchError,
+    UnknownVariableError,
+)
+from .execution import Execution
+from .observers import Observer, ProgressObserver, RunInfo
+from .recorders import TimeSeriesRecorder
+from .refs import Connection, VariableRef
+from .results import read_csv, write_csv
+from .run import simulate
+from .ssp import read_ssd, read_ssp, write_ssd, write_ssp
+from .system import Component, System
+from .timing import TimingReport
+
+__all__ = [
+    "System", "Component", "VariableRef", "Connection", "Execution", "simulate", "Algorithm", "GaussSeidel",
+    "Jacobi", "Observer", "RunInfo", "TimeSeriesRecorder", "ProgressObserver", "TimingReport", "read_ssd",
+    "read_ssp", "write_ssd", "write_ssp", "read_csv", "write_csv", "OrchestrationError",
+    "SystemDescriptionError", "StartValueError", "SSPError", "InvalidConnectionError", "UnknownVariableError",
+    "CausalityError", "TypeMismatchError", "InputAlreadyConnectedError", "AlgebraicLoopError",
+    "CosimulationError",
+]

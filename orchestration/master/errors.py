@@ -1,0 +1,129 @@
+"""Exceptions of the co-simulation master.
+
+Every error the master raises derives from :class:`OrchestrationError`, so a caller can catch
+the master's problems without catching programming errors. Each exception carries the data
+that explains it as attributes (instance, variable references, time, FMU log messages), and a
+message that a user can act on.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+from fmpy.fmi2 import fmi2Discard, fmi2Error, fmi2Fatal, fmi2OK, fmi2Pending, fmi2Warning
+
+#: fmi2Status -> its name, as FMI writes it in log messages.
+STATUS_NAMES = {fmi2OK: "ok", fmi2Warning: "warning", fmi2Discard: "discard", fmi2Error: "error",
+                fmi2Fatal: "fatal", fmi2Pending: "pending"}
+
+
+class OrchestrationError(Exception):
+    """Base class of all errors raised by the co-simulation master."""
+
+
+class SystemDescriptionError(OrchestrationError, ValueError):
+    """A system description is invalid (unknown instance, bad name, bad start value...)."""
+
+
+class StartValueError(SystemDescriptionError):
+    """A start value names an unknown variable, one that may not be set, or has the wrong type."""
+
+
+class SSPError(SystemDescriptionError):
+    """An SSP file (.ssd or .ssp) cannot be read, or uses a feature that is not supported."""
+
+
+class InvalidConnectionError(SystemDescriptionError):
+    """A connection ``source -> target`` is rejected when it is made.
+
+    Attributes
+    ----------
+    source, target : VariableRef
+        The two ends of the rejected connection (anything that prints as ``instance.variable``).
+    reason : str
+        Why it was rejected.
+    """
+
+    def __init__(self, source, target, reason: str):
+        self.source = source
+        self.target = target
+        self.reason = reason
+        super().__init__(f"cannot connect {source} -> {target}: {reason}")
+
+
+class UnknownVariableError(InvalidConnectionError):
+    """One end of a connection names an instance or variable that does not exist."""
+
+
+class CausalityError(InvalidConnectionError):
+    """The source of a connection is not an output, or its target is not an input."""
+
+
+class TypeMismatchError(InvalidConnectionError):
+    """The two ends of a connection have different FMI types (e.g. Integer -> Real)."""
+
+
+class InputAlreadyConnectedError(InvalidConnectionError):
+    """The target input is already driven by another output."""
+
+
+class AlgebraicLoopError(OrchestrationError):
+    """The direct-feedthrough graph has a cycle, which a non-iterative master cannot order.
+
+    Attributes
+    ----------
+    cycle : list of VariableRef
+        The variables on the cycle, in data-flow order; the first is repeated at the end.
+    """
+
+    def __init__(self, cycle: Sequence, context: str = ""):
+        self.cycle = list(cycle)
+        path = " -> ".join(str(ref) for ref in self.cycle)
+        where = f" during {context}" if context else ""
+        super().__init__(
+            f"algebraic loop{where}: the direct-feedthrough cycle {path} cannot be ordered "
+            "(check the FMUs' ModelStructure dependencies, break the loop with a "
+            "non-feedthrough element, or use the jacobi algorithm)"
+        )
+
+
+class CosimulationError(OrchestrationError):
+    """An FMU call failed (status discard, error or fatal) and stopped the run.
+
+    Attributes
+    ----------
+    instance : str
+        Name of the FMU instance whose call failed.
+    function : str
+        The FMI function, e.g. ``"fmi2DoStep"``.
+    time : float
+        The communication point at which the call was made (the start of the step for
+        ``fmi2DoStep``).
+    status : int or None
+        The fmi2Status returned (2 discard, 3 error, 4 fatal), None if not a status failure.
+    messages : list of str
+        The instance's last log messages (collected through the FMI logger callback).
+    """
+
+    def __init__(
+        self,
+        instance: str,
+        function: str,
+        time: float | None,
+        messages: Sequence[str] = (),
+        status: int | None = None,
+        detail: str = "",
+    ):
+        self.instance = instance
+        self.function = function
+        self.time = time
+        self.status = status
+        self.messages = list(messages)
+        what = f"status {status} ({STATUS_NAMES.get(status, 'illegal')})" if status is not None else detail
+        when = f" at t={time!r}" if time is not None else ""
+        text = f"instance '{instance}': {function} failed{when} with {what}"
+        if self.messages:
+            text += "\nFMU log messages:\n" + "\n".join(f"  {m}" for m in self.messages)
+        else:
+            text += " (the FMU logged no messages)"
+        super().__init__(text)

@@ -1,0 +1,398 @@
+"""The co-simulation master: load FMI 2.0 co-simulation FMUs with fmpy, initialize, step.
+
+An :class:`Execution` loads every FMU of a :class:`~orchestration.master.system.System`
+(:mod:`.instance`), initializes them (instantiate, setup experiment, start values,
+initialization mode with the initial outputs propagated in dependency order), and at every
+communication point t_k = t0 + k*h (computed, never accumulated) runs the algorithm's data
+exchange (compiled once, :mod:`.exchange`), tells the observers and steps every FMU.
+
+Faults: an FMU call returning discard, error or fatal raises
+:class:`~orchestration.master.errors.CosimulationError` (instance, FMI function, time, log
+messages). Whatever ends a run, the observers are told (a recorder with a path writes its rows),
+then every instance is terminated (where FMI allows it) and freed, except after fmi2Fatal, when
+FMI 2.0 allows no further call at all (see :meth:`.instance.FmuInstance.close`).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time as _time
+import weakref
+from typing import Any, Callable, Sequence
+
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import fmi2Fatal, fmi2True
+
+from .algorithms import Algorithm, make_algorithm
+from .errors import CosimulationError, OrchestrationError
+from .exchange import SET, STORAGE, Signals, compile_do_steps, compile_transfers
+from .instance import FmuInstance, close_all
+from .interrupt import deferred_interrupt
+from .network import Network
+from .observers import Observer, RunInfo
+from .refs import RefLike, VariableRef
+from .system import System
+from .timing import TimingReport
+
+__all__ = ["Execution"]
+
+logger = logging.getLogger(__name__)
+
+#: The fmpy methods that set start values, by storage.
+_START_SETTERS = {"Real": "setReal", "Integer": "setInteger", "Boolean": "setBoolean", "String": "setString"}
+
+
+class Execution:
+    """Run a :class:`~orchestration.master.system.System` of FMI 2.0 co-simulation FMUs.
+
+    Parameters
+    ----------
+    system : System
+        The instances, start values and connections.
+    start : float, optional
+        Start time t0 (default 0).
+    step : float, optional
+        Fixed communication step h > 0 (default 1e-3); t_k = t0 + k*h.
+    algorithm : {"gauss-seidel", "jacobi"} or Algorithm, optional
+        How values are exchanged at each communication point (default Gauss-Seidel).
+    observers : sequence of Observer, optional
+        Who watches the run (a :class:`~orchestration.master.recorders.TimeSeriesRecorder` to
+        keep the results); none by default.
+    timing : bool, optional
+        Accumulate the time spent inside each instance's FMI calls (see :meth:`timing`).
+    logging_on : bool, optional
+        ``loggingOn`` passed to fmi2Instantiate (default True: some FMUs, pythonfmu's among
+        them, forward no message at all, errors included, when it is off).
+    message_limit : int, optional
+        How many recent log messages are kept per instance for error reports.
+
+    Raises
+    ------
+    AlgebraicLoopError
+        If the algorithm cannot order the direct-feedthrough graph (raised here, before any
+        FMU is loaded).
+    SystemDescriptionError
+        If an observer names an unknown variable.
+
+    Notes
+    -----
+    Use it as a context manager, or call :meth:`close`: the FMUs stay loaded between runs so
+    that ``run`` can be called again with a later stop time. A failed run closes them at once::
+
+        recorder = TimeSeriesRecorder()
+        with Execution(system, step=1e-3, observers=[recorder]) as execution:
+            execution.run(6.0)
+        result = recorder.result()
+    """
+
+    def __init__(
+        self,
+        system: System,
+        start: float = 0.0,
+        step: float = 1e-3,
+        algorithm: str | Algorithm = "gauss-seidel",
+        observers: Sequence[Observer] = (),
+        *,
+        timing: bool = False,
+        logging_on: bool = True,
+        message_limit: int = 50,
+    ):
+        start, step = float(start), float(step)
+        if not math.isfinite(start):
+            raise ValueError(f"start time must be finite, got {start!r}")
+        if not (math.isfinite(step) and step > 0):
+            raise ValueError(f"communication step must be finite and > 0, got {step!r}")
+        self.system = system
+        self.start = start
+        self.step_size = step
+        self.algorithm = make_algorithm(algorithm)
+        self.observers: list[Observer] = list(observers or ())
+        self.timing_enabled = timing
+        self.logging_on = logging_on
+
+        observed: list[VariableRef] = []
+        for observer in self.observers:
+            for ref in observer.variables(system):
+                ref = VariableRef.parse(ref)
+                system.variable(ref)  # SystemDescriptionError if unknown
+                observed.append(ref)
+        self.network = Network.from_system(system, observed)
+        self._start_values = system.start_values  # a snapshot, like the network
+        self.algorithm.setup(self.network)
+        self._init_transfers = list(self.algorithm.initialization_transfers())
+        self._step_transfers = list(self.algorithm.communication_transfers())
+        # slots follow the order of the per-step reads, so each read batch fills a contiguous
+        # range of the value array and is read straight into it
+        ordered = [VariableRef(t.instance, n) for t in self._step_transfers if t.kind == "get" for n in t.names]
+        self.signals = Signals({ref: system.variable(ref).type for ref in [*ordered, *self.network.reads]})
+
+        unconnected = system.unconnected_inputs()
+        if unconnected:
+            logger.warning("%d unconnected input(s) keep their start values: %s",
+                           len(unconnected), ", ".join(map(str, unconnected)))
+        self._instances = {c.name: FmuInstance(c, message_limit) for c in system.components()}
+        self._finalizer = weakref.finalize(self, close_all, list(self._instances.values()))
+        self._state = "created"
+        self._k = 0
+        self._wall = 0.0
+        self._steps_run = 0
+        self._do_steps: list[Callable] = []
+        self._exchange: list[Callable] = []
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def time(self) -> float:
+        """The current communication point t_k = t0 + k*h."""
+        return self.start + self._k * self.step_size
+
+    @property
+    def step_count(self) -> int:
+        """k, the number of communication steps done."""
+        return self._k
+
+    @property
+    def initialized(self) -> bool:
+        return self._state == "initialized"
+
+    @property
+    def closed(self) -> bool:
+        return self._state == "closed"
+
+    def value(self, ref: RefLike) -> Any:
+        """The value of a read variable at the current communication point."""
+        return self.signals.value(ref)
+
+    def messages(self, instance: str) -> list[str]:
+        """The last log messages of an instance."""
+        return self._instances[instance].messages
+
+    # ------------------------------------------------------------------ life cycle
+    def __enter__(self) -> "Execution":
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Terminate and free every instance (idempotent)."""
+        self._state = "closed"
+        self._finalizer()
+
+    def initialize(self, stop: float | None = None) -> None:
+        """Load, instantiate and initialize every FMU; exchange and record the values at t0.
+
+        Parameters
+        ----------
+        stop : float, optional
+            Passed to fmi2SetupExperiment as the stop time.
+
+        Raises
+        ------
+        CosimulationError
+            If an FMU call fails; every instance is then freed.
+        """
+        if self._state != "created":
+            raise OrchestrationError(f"cannot initialize an execution that is {self._state}")
+        t0 = self.start
+        instances = list(self._instances.values())
+        try:
+            for instance in instances:
+                self._guard(instance, "loading the FMU", instance.load)
+            for instance in instances:
+                self._guard(instance, "fmi2Instantiate", instance.instantiate, self.logging_on)
+            for instance in instances:
+                self._guard(instance, "fmi2SetupExperiment", instance.fmu.setupExperiment, None, t0, stop)
+            self._apply_start_values()
+            for instance in instances:
+                self._guard(instance, "fmi2EnterInitializationMode", instance.fmu.enterInitializationMode)
+            for action in compile_transfers(self._init_transfers, self._instances, self.signals,
+                                            self.network.sources, timed=False):
+                self._guard_action(action)
+            for instance in instances:
+                self._guard(instance, "fmi2ExitInitializationMode", instance.fmu.exitInitializationMode)
+                instance.initialized = True
+            self._exchange = compile_transfers(self._step_transfers, self._instances, self.signals,
+                                               self.network.sources, timed=self.timing_enabled)
+            self._do_steps = compile_do_steps(instances, timed=self.timing_enabled)
+            for action in self._exchange:
+                self._guard_action(action)
+            self._state = "initialized"
+            for observer in self.observers:
+                observer.simulation_initialized(self.signals)
+            for observer in self.observers:
+                observer.communication_point(0, t0)
+            for instance in instances:
+                instance.timer.reset()  # time the runs, not the initialization
+        except BaseException:
+            self.close()
+            raise
+        logger.info("initialized %d instance(s) at t0=%g with %s, h=%g",
+                    len(instances), t0, self.algorithm.name, self.step_size)
+
+    def run(self, stop: float) -> None:
+        """Advance to the last communication point t0 + k*h <= stop (within 1e-9 h).
+
+        Initializes first if needed. May be called again with a later ``stop``. The results
+        are the observers' (a :class:`~orchestration.master.recorders.TimeSeriesRecorder`).
+
+        Raises
+        ------
+        CosimulationError
+            An FMU call failed. The observers are told (a recorder with a path writes the
+            rows recorded so far) and every instance is freed; likewise for any other
+            exception, ``KeyboardInterrupt`` included, which is re-raised.
+        """
+        if self._state == "closed":
+            raise OrchestrationError("the execution is closed")
+        stop = float(stop)
+        stop_step = self._step_index(stop)
+        if stop_step < self._k:
+            raise ValueError(f"stop={stop!r} is before the current time {self.time!r}")
+        error: BaseException | None = None
+        try:
+            with deferred_interrupt() as interrupted:
+                if self._state == "created":
+                    self.initialize(stop)
+                run = RunInfo(self.start, self.step_size, self._k, stop_step)
+                for observer in self.observers:
+                    observer.run_started(run)
+                wall = _time.perf_counter()
+                first = self._k
+                try:
+                    self._advance(stop_step, interrupted)
+                finally:
+                    self._wall += _time.perf_counter() - wall
+                    self._steps_run += self._k - first
+        except BaseException as exc:
+            error = exc
+            raise
+        finally:
+            self._finish(error)
+
+    def _finish(self, error: BaseException | None) -> None:
+        failure = None
+        try:
+            for observer in self.observers:
+                try:
+                    observer.run_finished(self._k, self.time, error)
+                except Exception as exc:
+                    if error is None and failure is None:
+                        failure = exc
+                    logger.exception("observer %r failed at the end of the run", observer)
+        finally:
+            if error is not None or failure is not None:
+                self.close()
+        if failure is not None:
+            raise failure
+
+    def _step_index(self, stop: float) -> int:
+        ratio = (stop - self.start) / self.step_size
+        n = round(ratio)
+        if abs(ratio - n) <= 1e-9 * max(1.0, abs(ratio)):
+            return int(n)
+        n = math.floor(ratio)
+        logger.warning("stop=%r is not t0 + k*h; the run ends at the last communication point %r",
+                       stop, self.start + n * self.step_size)
+        return int(n)
+
+    def _advance(self, stop_step: int, interrupted: list) -> None:
+        """The hot loop: step every FMU, exchange, notify; FMI failures become CosimulationError.
+
+        ``interrupted`` becomes non-empty on Ctrl-C (see :func:`~.interrupt.deferred_interrupt`):
+        the loop then stops at the communication point it has reached, between FMU calls.
+        """
+        t0, h = self.start, self.step_size
+        do_steps, exchange = self._do_steps, self._exchange
+        notify = [o.communication_point for o in self.observers]
+        k = self._k
+        t = t0 + k * h
+        action = None
+        try:
+            while k < stop_step:
+                if interrupted:
+                    raise KeyboardInterrupt
+                for action in do_steps:
+                    action(t, h, fmi2True)
+                k += 1
+                t = t0 + k * h
+                for action in exchange:
+                    action()
+                self._k = k
+                for callback in notify:
+                    callback(k, t)
+        except FMICallException as exc:
+            self._k = k
+            raise self._fault(action, exc, t) from exc
+        finally:
+            self._k = k
+
+    # ------------------------------------------------------------------ faults
+    def _failed(self, instance: FmuInstance, status: int) -> None:
+        instance.failed_status = status
+        if status == fmi2Fatal:  # "corrupted for all FMU instances": every instance of that FMU
+            guid = instance.component.model_description.guid
+            for other in self._instances.values():
+                if other.component.model_description.guid == guid:
+                    other.failed_status = fmi2Fatal
+
+    def _fault(self, action, exc: FMICallException, t: float | None) -> CosimulationError:
+        name = getattr(action, "instance", "?")
+        instance = self._instances.get(name)
+        if instance is not None:
+            self._failed(instance, exc.status)
+        messages = instance.messages if instance is not None else []
+        function = exc.function or getattr(action, "function", "?")
+        return CosimulationError(name, function, t, messages, status=exc.status)
+
+    def _guard(self, instance: FmuInstance, function: str, call: Callable, *args) -> Any:
+        """Call outside the hot loop, turning a failure into a CosimulationError of ``instance``."""
+        try:
+            return call(*args)
+        except FMICallException as exc:
+            self._failed(instance, exc.status)
+            raise CosimulationError(instance.name, exc.function, self.time, instance.messages,
+                                    status=exc.status) from exc
+        except (OrchestrationError, KeyboardInterrupt):
+            raise
+        except Exception as exc:  # fmpy raises bare Exceptions (instantiate, library loading)
+            raise CosimulationError(instance.name, function, self.time, instance.messages, detail=str(exc)) from exc
+
+    def _guard_action(self, action: Callable) -> None:
+        try:
+            action()
+        except FMICallException as exc:
+            raise self._fault(action, exc, self.time) from exc
+
+    def _apply_start_values(self) -> None:
+        grouped: dict[tuple[str, str], tuple[list[int], list[Any]]] = {}
+        for ref, value in self._start_values.items():
+            variable = self.system.variable(ref)
+            vrs, values = grouped.setdefault((ref.instance, STORAGE[variable.type]), ([], []))
+            vrs.append(variable.valueReference)
+            values.append(value)
+        for (name, storage), (vrs, values) in grouped.items():
+            instance = self._instances[name]
+            self._guard(instance, SET[storage], getattr(instance.fmu, _START_SETTERS[storage]), vrs, values)
+
+    # ------------------------------------------------------------------ timing
+    def timing(self) -> TimingReport:
+        """Time spent in FMU calls per instance vs the master's own time, over all runs.
+
+        Raises
+        ------
+        OrchestrationError
+            If the execution was not created with ``timing=True``.
+        """
+        if not self.timing_enabled:
+            raise OrchestrationError("timing is off: create the Execution with timing=True")
+        return TimingReport(
+            steps=self._steps_run,
+            wall=self._wall,
+            fmu={name: i.timer.seconds for name, i in self._instances.items()},
+            calls={name: i.timer.calls for name, i in self._instances.items()},
+        )
+
+    def __repr__(self) -> str:
+        return (f"Execution({self.system!r}, start={self.start}, step={self.step_size}, "
+                f"algorithm={self.algorithm.name!r}, t={self.time}, state={self._state!r})")

@@ -1,0 +1,108 @@
+"""FMU log messages: one C callback for the process, routed to the instance that logged.
+
+fmpy's logger proxy (which formats the variadic message in C) forwards to ONE global Python
+callback, so instances cannot each have their own: a single dispatcher routes every message by
+the ``componentEnvironment`` given to fmi2Instantiate to that instance's :class:`FmuLog`, which
+passes it to the logger ``orchestration.master.fmu`` (at a level by its status) and keeps the
+last few for error reports.
+"""
+
+from __future__ import annotations
+
+import collections
+import itertools
+import logging
+import weakref
+from ctypes import byref
+
+from fmpy import calloc, free
+from fmpy.fmi2 import (
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Discard,
+    fmi2Error,
+    fmi2Fatal,
+    fmi2OK,
+    fmi2Warning,
+)
+
+from .errors import STATUS_NAMES
+
+__all__ = ["FmuLog", "fmu_logger"]
+
+logger = logging.getLogger(__name__)
+fmu_logger = logging.getLogger("orchestration.master.fmu")
+
+_LEVELS = {fmi2OK: logging.DEBUG, fmi2Warning: logging.WARNING, fmi2Discard: logging.WARNING,
+           fmi2Error: logging.ERROR, fmi2Fatal: logging.ERROR}
+_TARGETS: "weakref.WeakValueDictionary[int, FmuLog]" = weakref.WeakValueDictionary()
+_ENVIRONMENTS = itertools.count(1)
+
+
+def _text(raw: bytes | None) -> str:
+    return raw.decode("utf-8", "replace") if raw else ""
+
+
+def _dispatch(environment, instance_name, status, category, message) -> None:
+    try:  # never let an exception cross the C boundary
+        target = _TARGETS.get(environment or 0)
+        if target is not None:
+            target.record(status, category, message)
+        else:
+            label = STATUS_NAMES.get(status, status)
+            fmu_logger.log(_LEVELS.get(status, logging.ERROR), "%s: [%s] %s",
+                           _text(instance_name) or "?", label, _text(message))
+    except Exception:
+        pass
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
+
+
+class FmuLog:
+    """The log of one FMU instance: every message to ``logging``, the last ``limit`` kept.
+
+    Parameters
+    ----------
+    instance : str
+        The instance name (prefixes each logged message).
+    limit : int
+        How many recent messages :attr:`messages` keeps.
+    """
+
+    def __init__(self, instance: str, limit: int):
+        self.instance = instance
+        self.messages: collections.deque[str] = collections.deque(maxlen=limit)
+        self._environment = next(_ENVIRONMENTS)
+
+    def record(self, status: int, category: bytes | None, message: bytes | None) -> None:
+        text, cat = _text(message), _text(category)
+        label = STATUS_NAMES.get(status, str(status))
+        self.messages.append(f"[{label}] {cat + ': ' if cat else ''}{text}")
+        fmu_logger.log(_LEVELS.get(status, logging.ERROR), "%s: [%s] %s", self.instance, label, text)
+
+    def callbacks(self) -> fmi2CallbackFunctions:
+        """Callback functions for fmi2Instantiate that route this instance's messages here.
+
+        The FMU keeps a pointer to the structure: the caller must keep it alive as long as the
+        instance.
+        """
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = _LOGGER
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        callbacks.componentEnvironment = self._environment
+        _TARGETS[self._environment] = self
+        try:
+            from fmpy.logging import addLoggerProxy  # formats the variadic message in C
+
+            addLoggerProxy(byref(callbacks))
+        except Exception as exc:  # pragma: no cover - platform without the proxy
+            logger.warning("fmpy's logger proxy is unavailable (%s): FMU messages are not formatted", exc)
+        return callbacks
+
+    def close(self) -> None:
+        """Stop routing messages here (later ones go to ``logging`` under the FMU's name)."""
+        _TARGETS.pop(self._environment, None)

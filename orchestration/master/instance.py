@@ -1,0 +1,135 @@
+"""One FMU instance's lifecycle: extract, load, instantiate, and terminate and free at the end.
+
+:class:`FmuInstance` owns an instance's fmpy object, its extraction folder, its log and the
+status of its last failed call; the :class:`~orchestration.master.execution.Execution` drives it.
+"""
+
+from __future__ import annotations
+
+import logging
+import shutil
+from pathlib import Path
+from typing import Sequence
+
+import fmpy
+from fmpy.fmi2 import FMU2Slave, fmi2Discard, fmi2Fatal
+
+from .fmu_log import FmuLog
+from .system import Component
+from .timing import Timer
+
+__all__ = ["FmuInstance", "close_all"]
+
+logger = logging.getLogger(__name__)
+
+#: Instances that returned fmi2Fatal: never called again (FMI 2.0, 2.1.3), kept alive.
+_ABANDONED: list = []
+
+
+class FmuInstance:
+    """One instance of an FMU in a system.
+
+    Attributes
+    ----------
+    name : str
+        The instance name.
+    component : Component
+        Its FMU and modelDescription.
+    fmu : fmpy.fmi2.FMU2Slave or None
+        The loaded FMU (None before :meth:`load` and after :meth:`close`).
+    log : FmuLog
+        Its messages.
+    failed_status : int or None
+        The fmi2Status of its last failed call (fmi2Discard, fmi2Error, fmi2Fatal).
+    initialized : bool
+        fmi2ExitInitializationMode succeeded (so fmi2Terminate is allowed).
+    timer : Timer
+        Time spent in its FMI calls (when the execution times them).
+    """
+
+    def __init__(self, component: Component, message_limit: int):
+        self.name = component.name
+        self.component = component
+        self.log = FmuLog(component.name, message_limit)
+        self.fmu: FMU2Slave | None = None
+        self.failed_status: int | None = None
+        self.initialized = False
+        self.timer = Timer()
+        self._unzipdir: str | None = None
+        self._owns_unzipdir = False
+        self._instantiated = False
+        self._callbacks = None
+
+    @property
+    def messages(self) -> list[str]:
+        """Its last log messages."""
+        return list(self.log.messages)
+
+    def load(self) -> None:
+        """Extract the FMU (unless it is a folder) and load its binary."""
+        md = self.component.model_description
+        path = Path(self.component.fmu_path)
+        if path.is_dir():
+            self._unzipdir = str(path)
+        else:
+            self._unzipdir = fmpy.extract(str(path))
+            self._owns_unzipdir = True
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._unzipdir,
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+
+    def instantiate(self, logging_on: bool) -> None:
+        """fmi2Instantiate, with this instance's log callbacks."""
+        self._callbacks = self.log.callbacks()  # the FMU keeps a pointer to it: keep it alive
+        self.fmu.instantiate(visible=False, callbacks=self._callbacks, loggingOn=logging_on)
+        self._instantiated = True
+
+    def close(self) -> None:
+        """Terminate (when FMI allows it) and free the instance, unload the library, clean up."""
+        fmu, self.fmu = self.fmu, None
+        if fmu is None:
+            self._remove_unzipdir()
+            return
+        if self.failed_status == fmi2Fatal:
+            # FMI 2.0, 2.1.3: after fmi2Fatal "it is not possible to call any other function for
+            # any of the FMU instances". (pythonfmu 0.7.0 would also release its Python objects a
+            # second time in fmi2FreeInstance and corrupt the interpreter.) Keep it loaded.
+            logger.warning("instance '%s' returned fmi2Fatal: FMI 2.0 allows no further call, so it is "
+                           "neither terminated nor freed", self.name)
+            _ABANDONED.append((fmu, self._callbacks))
+            self.log.close()
+            self._instantiated = self.initialized = False
+            self._remove_unzipdir()
+            return
+        try:
+            if self.initialized and (self.failed_status is None or self.failed_status <= fmi2Discard):
+                fmu.terminate()
+        except Exception as exc:
+            logger.warning("instance '%s': fmi2Terminate failed: %s", self.name, exc)
+        try:
+            if self._instantiated:
+                fmu.freeInstance()  # fmi2FreeInstance, then unloads the shared library
+            else:
+                fmu.freeLibrary()
+        except Exception as exc:
+            logger.warning("instance '%s': freeing failed: %s", self.name, exc)
+        finally:
+            self._instantiated = self.initialized = False
+            self.log.close()
+            self._remove_unzipdir()
+
+    def _remove_unzipdir(self) -> None:
+        if self._owns_unzipdir and self._unzipdir:
+            shutil.rmtree(self._unzipdir, ignore_errors=True)
+            self._unzipdir = None
+
+
+def close_all(instances: Sequence[FmuInstance]) -> None:
+    """Close every instance, even if closing one is interrupted (the first interrupt is re-raised)."""
+    interrupt = None
+    for instance in reversed(instances):
+        try:
+            instance.close()
+        except BaseException as exc:  # KeyboardInterrupt while freeing: free the others first
+            interrupt = interrupt or exc
+    if interrupt is not None:
+        raise interrupt

@@ -1,0 +1,134 @@
+"""Observers: they watch an execution and never change it (libcosim's ``observer``).
+
+An observer says which variables it needs (:meth:`Observer.variables`, asked once when the
+execution is built, so they are read with the connected outputs in the same batched FMI calls),
+and is then told of every communication point, t0 included. It reads values through the
+:class:`~orchestration.master.exchange.Signals` it is handed at initialization
+(``value(ref)`` or a fast ``reader(refs)``), never through the execution.
+
+Provided: :class:`~orchestration.master.recorders.TimeSeriesRecorder` (its own module) and
+:class:`ProgressObserver`, a progress bar shown only on a terminal.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time as _time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Iterable, TextIO
+
+from .refs import VariableRef
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .exchange import Signals
+    from .system import System
+
+__all__ = ["Observer", "RunInfo", "ProgressObserver"]
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """What a run will do: communication points t = start + k * step_size, k from first_step
+    to stop_step."""
+
+    start: float
+    step_size: float
+    first_step: int
+    stop_step: int
+
+
+class Observer:
+    """Base class of observers; every hook is a no-op, override the ones you need.
+
+    Hooks are called in this order: :meth:`variables` (once, when the execution is built),
+    :meth:`simulation_initialized` (after initialization), then for each ``run``:
+    :meth:`run_started`, :meth:`communication_point` at every communication point (also at
+    t0, with ``step == 0``, right after initialization), and :meth:`run_finished` (always,
+    with the exception if the run failed).
+    """
+
+    def variables(self, system: "System") -> Iterable[VariableRef]:
+        """Variables this observer reads; they are read at every communication point."""
+        return ()
+
+    def simulation_initialized(self, values: "Signals") -> None:
+        """The FMUs are initialized; ``values`` holds the live values of the variables read."""
+
+    def run_started(self, run: RunInfo) -> None:
+        """A run will advance through the communication points of ``run``."""
+
+    def communication_point(self, step: int, time: float) -> None:
+        """Values at t_step = t0 + step*h are exchanged and readable."""
+
+    def run_finished(self, step: int, time: float, error: BaseException | None) -> None:
+        """The run ended at communication point ``step`` (time ``time``), normally
+        (``error is None``) or with ``error``; the FMUs are still loaded."""
+
+
+class ProgressObserver(Observer):
+    """A one-line progress bar with the simulated time and the real-time factor.
+
+    Parameters
+    ----------
+    stream : text stream, optional
+        Where to draw (default ``sys.stdout``).
+    enabled : bool, optional
+        Default: only if ``stream`` is a terminal (so logs and pipes stay clean).
+    updates : int, optional
+        How many times the bar is redrawn over a run (default 100).
+    width : int, optional
+        Width of the bar in characters.
+    """
+
+    def __init__(self, stream: TextIO | None = None, enabled: bool | None = None, updates: int = 100,
+                 width: int = 30):
+        self.stream = stream
+        self.enabled = enabled
+        self.updates = max(int(updates), 1)
+        self.width = width
+        self._active = False
+        self._next = math.inf
+
+    def _stream(self) -> TextIO:
+        return self.stream if self.stream is not None else sys.stdout
+
+    def _is_enabled(self) -> bool:
+        if self.enabled is not None:
+            return self.enabled
+        isatty = getattr(self._stream(), "isatty", None)
+        return bool(isatty and isatty())
+
+    def run_started(self, run: RunInfo) -> None:
+        self._active = self._is_enabled()
+        self._run = run
+        self._every = max((run.stop_step - run.first_step) // self.updates, 1)
+        self._next = run.first_step + self._every if self._active else math.inf
+        self._wall = _time.perf_counter()
+
+    def communication_point(self, step: int, time: float) -> None:
+        if step >= self._next:
+            self._draw(step, time)
+            self._next = step + self._every
+
+    def _draw(self, step: int, time: float) -> None:
+        run = self._run
+        total = max(run.stop_step - run.first_step, 1)
+        fraction = min(max((step - run.first_step) / total, 0.0), 1.0)
+        filled = int(round(fraction * self.width))
+        wall = _time.perf_counter() - self._wall
+        simulated = (step - run.first_step) * run.step_size
+        speed = f"  {simulated / wall:5.2f}x real time" if wall > 0 else ""
+        bar = "#" * filled + "." * (self.width - filled)
+        stream = self._stream()
+        stream.write(f"\r[{bar}] {100 * fraction:5.1f}%  t = {time:.4g} s{speed}")
+        stream.flush()
+
+    def run_finished(self, step: int, time: float, error: BaseException | None) -> None:
+        if self._active:
+            self._draw(step, time)
+            stream = self._stream()
+            stream.write("\n")
+            stream.flush()
+        self._active = False
+        self._next = math.inf

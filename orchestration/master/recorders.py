@@ -1,0 +1,115 @@
+"""Recording a run: every communication point into numpy arrays, and the CSV result file."""
+
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Sequence
+
+import numpy as np
+
+from .observers import Observer
+from .refs import RefLike, VariableRef
+from .results import write_csv
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .exchange import Reader, Signals
+    from .system import System
+
+__all__ = ["TimeSeriesRecorder"]
+
+logger = logging.getLogger(__name__)
+
+_RESULT_DTYPES = {"Real": np.float64, "Integer": np.int32, "Enumeration": np.int32, "Boolean": np.bool_,
+                  "String": object}
+
+
+class TimeSeriesRecorder(Observer):
+    """Record variables at every communication point into numpy arrays.
+
+    Parameters
+    ----------
+    variables : sequence of str or VariableRef, optional
+        ``"instance.variable"`` to record, in column order. Default: every output of every
+        instance (system order, then modelDescription order). Inputs, locals and parameters
+        may be listed too.
+    path : path-like, optional
+        CSV result file written at the end of every run, even a failed one.
+    capacity : int, optional
+        Initial number of rows; the arrays grow by doubling as needed.
+
+    Notes
+    -----
+    The recorded value of a variable at t_k is the one the master exchanged at t_k: with
+    Gauss-Seidel, feedthrough outputs already reflect the inputs set at t_k; with Jacobi,
+    every output is the one read at t_k before any input was set.
+    """
+
+    def __init__(self, variables: Sequence[RefLike] | None = None, path: str | os.PathLike | None = None,
+                 capacity: int = 1024):
+        self._requested = None if variables is None else [VariableRef.parse(v) for v in variables]
+        if self._requested is not None and len(set(self._requested)) != len(self._requested):
+            raise ValueError("a variable is listed twice in the recorder's variables")
+        self.path = None if path is None else Path(path)
+        self._capacity = max(int(capacity), 1)
+        self._refs: list[VariableRef] = []
+        self._kinds: list[str] = []
+        self._reader: "Reader | None" = None
+        self._buffers: list[np.ndarray] = []
+        self._time = np.empty(0)
+        self._n = 0
+
+    @property
+    def columns(self) -> list[str]:
+        """Column names: ``"time"``, then ``"instance.variable"``."""
+        return ["time"] + [str(r) for r in self._refs]
+
+    def __len__(self) -> int:
+        return self._n
+
+    def variables(self, system: "System") -> list[VariableRef]:
+        self._refs = system.outputs() if self._requested is None else list(self._requested)
+        self._kinds = [system.variable(r).type for r in self._refs]
+        return self._refs
+
+    def simulation_initialized(self, values: "Signals") -> None:
+        self._reader = values.reader(self._refs)
+        self._buffers = self._reader.allocate(self._capacity)
+        self._time = np.empty(self._capacity)
+        self._n = 0
+
+    def communication_point(self, step: int, time: float) -> None:
+        n = self._n
+        if n == self._time.shape[0]:
+            self._grow()
+        self._time[n] = time
+        self._reader.read_into(self._buffers, n)
+        self._n = n + 1
+
+    def _grow(self) -> None:
+        size = 2 * self._time.shape[0]
+        self._time = np.resize(self._time, size)
+        self._buffers = [np.resize(b, (size, b.shape[1])) for b in self._buffers]
+
+    def run_finished(self, step: int, time: float, error: BaseException | None) -> None:
+        if self.path is not None:
+            self.write_csv(self.path)
+            logger.info("wrote %d rows to %s", self._n, self.path)
+
+    def result(self) -> np.ndarray:
+        """The recorded rows as a structured array (fields ``time``, ``instance.variable``...).
+
+        Real -> float64, Integer/Enumeration -> int32, Boolean -> bool, String -> object.
+        """
+        dtype = [("time", np.float64)] + [(str(ref), _RESULT_DTYPES[kind]) for ref, kind in zip(self._refs, self._kinds)]
+        out = np.empty(self._n, dtype=dtype)
+        out["time"] = self._time[: self._n]
+        if self._reader is not None:
+            for j, name in enumerate(out.dtype.names[1:]):
+                out[name] = self._reader.column(self._buffers, j, self._n)
+        return out
+
+    def write_csv(self, path: str | os.PathLike) -> Path:
+        """Write the rows recorded so far to ``path`` (the format of :mod:`orchestration.master.results`)."""
+        return write_csv(path, self.result())

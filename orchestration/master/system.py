@@ -1,0 +1,284 @@
+"""System description: FMU instances, start values and checked connections.
+
+A :class:`System` is plain data about a co-simulation: which FMUs take part (under which
+instance names), which start values to apply, and which output drives which input. It knows
+the FMUs only through their modelDescription.xml (read with fmpy), which is enough to check a
+connection when it is made, in the manner of libcosim: an unknown variable, a wrong causality,
+a type mismatch or an input driven twice is an error at ``connect`` time, not at step 3000.
+
+Running a system is the job of :class:`~orchestration.master.execution.Execution`; reading and
+writing one as SSP that of :mod:`orchestration.master.ssp`.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator
+
+from fmpy import read_model_description
+from fmpy.model_description import ModelDescription, ModelVariable
+
+from .errors import (
+    CausalityError,
+    InputAlreadyConnectedError,
+    StartValueError,
+    SystemDescriptionError,
+    TypeMismatchError,
+    UnknownVariableError,
+)
+from .refs import Connection, RefLike, VariableRef
+from .values import coerce_value
+
+__all__ = ["System", "Component"]
+
+
+@dataclass(eq=False)
+class Component:
+    """An FMU instance of a system: its name, FMU file and parsed modelDescription."""
+
+    name: str
+    fmu_path: Path
+    model_description: ModelDescription = field(repr=False)
+    variables: dict[str, ModelVariable] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.variables = {v.name: v for v in self.model_description.modelVariables}
+
+    def variables_with(self, causality: str) -> list[ModelVariable]:
+        """The variables of the given causality, in modelDescription order."""
+        return [v for v in self.model_description.modelVariables if v.causality == causality]
+
+
+def _can_set_start(variable: ModelVariable) -> bool:
+    """FMI 2.0 section 3.2.3: what may be set before fmi2EnterInitializationMode.
+
+    variability != constant and initial in (exact, approx), or an input. The default of
+    ``initial`` is exact for parameters and calculated for outputs and locals.
+    """
+    if variable.variability == "constant" or variable.causality in ("independent", "calculatedParameter"):
+        return False
+    if variable.causality in ("parameter", "input"):
+        return True
+    return variable.initial in ("exact", "approx")
+
+
+class System:
+    """FMU instances, start values and connections of a co-simulation.
+
+    Parameters
+    ----------
+    name : str, optional
+        Name of the system (used as the SSD system name).
+
+    Examples
+    --------
+    >>> system = System()
+    >>> system.add_instance("plant", "DualArmPlant.fmu")          # doctest: +SKIP
+    >>> system.add_instance("controller", "MimoFsmcController.fmu")  # doctest: +SKIP
+    >>> system.connect("plant.theta[1]", "controller.theta[1]")    # doctest: +SKIP
+    >>> system.set_start("plant.noise_std", 0.0)                    # doctest: +SKIP
+    """
+
+    def __init__(self, name: str = "system"):
+        self.name = name
+        self._components: dict[str, Component] = {}
+        self._starts: dict[VariableRef, Any] = {}
+        self._sources: dict[VariableRef, VariableRef] = {}  # target input -> source output
+
+    # ------------------------------------------------------------------ instances
+    def add_instance(self, name: str, fmu_path: str | os.PathLike, *, validate: bool = True) -> Component:
+        """Add an instance of an FMI 2.0 co-simulation FMU.
+
+        Parameters
+        ----------
+        name : str
+            Instance name: unique, non-empty, without dots.
+        fmu_path : path-like
+            The .fmu file (or an extracted FMU directory).
+        validate : bool, optional
+            Validate the modelDescription with fmpy (default True).
+
+        Returns
+        -------
+        Component
+
+        Raises
+        ------
+        SystemDescriptionError
+            Bad or duplicate name, unreadable FMU, or not an FMI 2.0 co-simulation FMU.
+        """
+        if not isinstance(name, str) or not name or "." in name or name != name.strip():
+            raise SystemDescriptionError(
+                f"instance name {name!r} is invalid: it must be a non-empty string without dots or "
+                "surrounding spaces (the instance is what comes before the first dot of 'instance.variable')"
+            )
+        if name in self._components:
+            raise SystemDescriptionError(f"an instance named '{name}' already exists")
+        path = Path(fmu_path)
+        try:
+            md = read_model_description(str(path), validate=validate)
+        except Exception as exc:  # fmpy raises bare Exceptions and ValidationError
+            raise SystemDescriptionError(f"instance '{name}': cannot read the FMU {path}: {exc}") from exc
+        if md.fmiVersion != "2.0" or md.coSimulation is None:
+            raise SystemDescriptionError(
+                f"instance '{name}': {path} is not an FMI 2.0 co-simulation FMU "
+                f"(fmiVersion={md.fmiVersion!r}, co-simulation={md.coSimulation is not None})"
+            )
+        component = Component(name, path, md)
+        self._components[name] = component
+        return component
+
+    @property
+    def instances(self) -> tuple[str, ...]:
+        """Instance names, in the order they were added."""
+        return tuple(self._components)
+
+    def component(self, name: str) -> Component:
+        """The :class:`Component` of instance ``name`` (``SystemDescriptionError`` if unknown)."""
+        try:
+            return self._components[name]
+        except KeyError:
+            raise SystemDescriptionError(
+                f"no instance named '{name}' (instances: {', '.join(self._components) or 'none'})"
+            ) from None
+
+    def components(self) -> Iterator[Component]:
+        """Iterate over the components in the order they were added."""
+        return iter(self._components.values())
+
+    def find_variable(self, ref: RefLike) -> ModelVariable | None:
+        """The ModelVariable named by ``ref``, or None if the instance or variable is unknown."""
+        ref = VariableRef.parse(ref)
+        component = self._components.get(ref.instance)
+        return None if component is None else component.variables.get(ref.name)
+
+    def variable(self, ref: RefLike) -> ModelVariable:
+        """The ModelVariable named by ``ref`` (``SystemDescriptionError`` if unknown)."""
+        ref = VariableRef.parse(ref)
+        component = self.component(ref.instance)
+        try:
+            return component.variables[ref.name]
+        except KeyError:
+            raise SystemDescriptionError(f"instance '{ref.instance}' has no variable '{ref.name}'") from None
+
+    def outputs(self, instance: str | None = None) -> list[VariableRef]:
+        """All outputs of one instance, or of all instances (system order, then modelDescription order)."""
+        names = [instance] if instance is not None else list(self._components)
+        return [
+            VariableRef(n, v.name) for n in names for v in self.component(n).variables_with("output")
+        ]
+
+    def inputs(self, instance: str | None = None) -> list[VariableRef]:
+        """All inputs of one instance, or of all instances."""
+        names = [instance] if instance is not None else list(self._components)
+        return [VariableRef(n, v.name) for n in names for v in self.component(n).variables_with("input")]
+
+    # ------------------------------------------------------------------ start values
+    def set_start(self, ref: RefLike, value: Any) -> None:
+        """Set the start value of a variable, applied before initialization mode.
+
+        Parameters
+        ----------
+        ref : str or VariableRef
+            ``"instance.variable"``; a parameter, an input, or a variable with
+            ``initial="exact"`` or ``"approx"`` (FMI 2.0).
+        value : float, int, bool or str
+            Converted to the variable's type (an Enumeration also takes an item name).
+
+        Raises
+        ------
+        StartValueError
+            Unknown variable, a variable that may not be set, or a value of the wrong type.
+        """
+        try:
+            ref = VariableRef.parse(ref)
+        except ValueError as exc:
+            raise StartValueError(str(exc)) from None
+        variable = self.find_variable(ref)
+        if variable is None:
+            raise StartValueError(f"cannot set the start value of {ref}: {self._why_unknown(ref)}")
+        if not _can_set_start(variable):
+            raise StartValueError(
+                f"cannot set the start value of {ref}: {_a(variable.causality)} with "
+                f"variability={variable.variability!r}, initial={variable.initial!r} may not be set "
+                "(FMI 2.0 allows parameters, inputs and variables with initial exact or approx)"
+            )
+        try:
+            self._starts[ref] = coerce_value(variable, value)
+        except TypeError as exc:
+            raise StartValueError(f"cannot set {ref} ({variable.type}) to {value!r}: {exc}") from None
+
+    @property
+    def start_values(self) -> dict[VariableRef, Any]:
+        """A copy of the start values, in the order they were set."""
+        return dict(self._starts)
+
+    # ------------------------------------------------------------------ connections
+    def connect(self, source: RefLike, target: RefLike) -> Connection:
+        """Connect an output to an input, checking the connection now.
+
+        Parameters
+        ----------
+        source : str or VariableRef
+            ``"instance.variable"`` of an output.
+        target : str or VariableRef
+            ``"instance.variable"`` of an input not yet driven by another output.
+
+        Returns
+        -------
+        Connection
+
+        Raises
+        ------
+        UnknownVariableError, CausalityError, TypeMismatchError, InputAlreadyConnectedError
+            Subclasses of :class:`~orchestration.master.errors.InvalidConnectionError`; the message
+            names both ends.
+        """
+        src, dst = VariableRef.parse(source), VariableRef.parse(target)
+        src_var, dst_var = self.find_variable(src), self.find_variable(dst)
+        for ref, var in ((src, src_var), (dst, dst_var)):
+            if var is None:
+                raise UnknownVariableError(src, dst, f"{ref}: {self._why_unknown(ref)}")
+        if src_var.causality != "output":
+            raise CausalityError(src, dst, f"the source {src} is {_a(src_var.causality)}, not an output")
+        if dst_var.causality != "input":
+            raise CausalityError(src, dst, f"the target {dst} is {_a(dst_var.causality)}, not an input")
+        if src_var.type != dst_var.type:
+            raise TypeMismatchError(src, dst, f"{src} is {src_var.type} but {dst} is {dst_var.type}")
+        if dst in self._sources:
+            raise InputAlreadyConnectedError(src, dst, f"{dst} is already driven by {self._sources[dst]}")
+        self._sources[dst] = src
+        return Connection(src, dst)
+
+    @property
+    def connections(self) -> tuple[Connection, ...]:
+        """The connections, in the order they were made."""
+        return tuple(Connection(src, dst) for dst, src in self._sources.items())
+
+    def source_of(self, target: RefLike) -> VariableRef | None:
+        """The output driving input ``target``, or None if it is unconnected."""
+        return self._sources.get(VariableRef.parse(target))
+
+    def unconnected_inputs(self) -> list[VariableRef]:
+        """The inputs that no connection drives (they keep their start values)."""
+        return [ref for ref in self.inputs() if ref not in self._sources]
+
+    # ------------------------------------------------------------------ helpers
+    def _why_unknown(self, ref: VariableRef) -> str:
+        if ref.instance not in self._components:
+            known = ", ".join(self._components) or "none"
+            return f"there is no instance '{ref.instance}' (instances: {known})"
+        return f"instance '{ref.instance}' has no variable '{ref.name}'"
+
+    def __repr__(self) -> str:
+        return (
+            f"System({self.name!r}, instances={list(self._components)}, "
+            f"connections={len(self._sources)}, start_values={len(self._starts)})"
+        )
+
+
+def _a(word: str) -> str:
+    """``word`` with its indefinite article ("an input", "a parameter")."""
+    return f"{'an' if word[:1].lower() in 'aeiou' else 'a'} {word}"

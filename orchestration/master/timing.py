@@ -1,0 +1,90 @@
+"""Where the time of a run goes: seconds inside each instance's FMI calls against the master's own.
+
+An :class:`~orchestration.master.execution.Execution` created with ``timing=True`` wraps every
+FMI call of the run loop in :func:`timed`, accumulating into the instance's :class:`Timer`, and
+reports a :class:`TimingReport`.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass
+from typing import Callable
+
+__all__ = ["TimingReport", "Timer", "timed"]
+
+
+@dataclass
+class TimingReport:
+    """Where the time of the runs went (``Execution(..., timing=True)``).
+
+    Attributes
+    ----------
+    steps : int
+        Communication steps done by ``run``.
+    wall : float
+        Seconds spent in ``run`` (stepping, exchange, observers).
+    fmu : dict
+        Instance -> seconds inside its FMI calls (doStep, get, set; fmpy's thin call layer
+        included).
+    calls : dict
+        Instance -> number of FMI calls timed.
+    """
+
+    steps: int
+    wall: float
+    fmu: dict[str, float]
+    calls: dict[str, int]
+
+    @property
+    def master(self) -> float:
+        """Seconds the master spent outside FMU calls (exchange bookkeeping, observers)."""
+        return self.wall - sum(self.fmu.values())
+
+    def per_step_us(self, seconds: float) -> float:
+        return 1e6 * seconds / self.steps if self.steps else math.nan
+
+    def __str__(self) -> str:
+        lines = [f"{'':20s} {'seconds':>10s} {'share':>7s} {'us/step':>10s} {'calls/step':>11s}"]
+        wall = self.wall or math.nan
+        for name, seconds in self.fmu.items():
+            calls = self.calls[name] / self.steps if self.steps else math.nan
+            lines.append(
+                f"{name:20s} {seconds:10.4f} {100 * seconds / wall:6.1f}% "
+                f"{self.per_step_us(seconds):10.2f} {calls:11.1f}"
+            )
+        lines.append(
+            f"{'master (own time)':20s} {self.master:10.4f} {100 * self.master / wall:6.1f}% "
+            f"{self.per_step_us(self.master):10.2f}"
+        )
+        lines.append(f"{'total':20s} {self.wall:10.4f} {100.0:6.1f}% {self.per_step_us(self.wall):10.2f}")
+        return "\n".join(lines)
+
+
+class Timer:
+    """Accumulates seconds and calls spent in an instance's FMI calls."""
+
+    __slots__ = ("seconds", "calls")
+
+    def __init__(self):
+        self.reset()
+
+    def reset(self) -> None:
+        self.seconds = 0.0
+        self.calls = 0
+
+
+def timed(function: Callable, timer: Timer) -> Callable:
+    """``function``, timed into ``timer``."""
+    clock = _time.perf_counter
+
+    def call(*args):
+        start = clock()
+        try:
+            return function(*args)
+        finally:
+            timer.seconds += clock() - start
+            timer.calls += 1
+
+    return call

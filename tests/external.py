@@ -1,0 +1,26 @@
+"""Tests that need a tool from outside the project: skip where it is missing, fail in CI.
+
+CI installs every tool the tests need (``make test``, .ci/run), so there a missing one is a
+broken set-up, not a reason to pass silently.
+"""
+from __future__ import annotations
+
+import importlib
+import os
+
+import pytest
+
+
+def require_or_skip(reason: str):
+    """Skip the test for a missing external tool; in CI (``CI`` set) fail instead."""
+    if os.environ.get("CI"):
+        pytest.fail(f"CI: {reason}", pytrace=False)
+    pytest.skip(reason)
+
+
+def import_or_skip(module: str, why: str):
+    """The module ``module``, or skip (fail in CI) if it is not installed."""
+    try:
+        return importlib.import_module(module)
+    except ModuleNotFoundError:
+        require_or_skip(f"{module} is not installed ({why})")
