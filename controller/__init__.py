@@ -1,4 +1,4 @@
-"""The control side (model.md sections 4, 6, 7): plain Python, nothing here knows FMI.
+"""The control side (docs/model.md): plain Python, nothing here knows FMI.
 
 It uses only public modules of :mod:`plant` (the kinematics, the arm model, the parameter
 checks). Import from its modules; the package imports none of them:

@@ -1,4 +1,4 @@
-"""The sampled-data controller: the library behind the MimoFsmcController FMU (model.md section 6).
+"""The sampled-data controller: the library behind the MimoFsmcController FMU (docs/model.md).
 
 At a communication point t_k, :meth:`SampledController.output` computes u_k from the inputs at
 t_k and the filter state u_eq_hat_k (direct feedthrough); :meth:`SampledController.advance` then
@@ -12,16 +12,16 @@ The controller keeps no clock and no state: both calls take the time and a
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from .sliding_mode import ControllerParameters, ControlOutput, SlidingModeLaw, filter_step
 
 __all__ = ["ControllerState", "SampledController"]
 
 
-@dataclass(frozen=True)
-class ControllerState:
-    """What the controller carries from one communication point to the next.
+class ControllerState(NamedTuple):
+    """What the controller carries from one communication point to the next (a value: advancing
+    returns a new one).
 
     Attributes
     ----------
@@ -60,5 +60,4 @@ class SampledController:
         """The state at t + h: the filter moved over [t, t + h] with ``out.u`` (computed at t) held."""
         if not (h > 0.0 and math.isfinite(h)):
             raise ValueError(f"step size must be positive and finite, got {h!r} at t={t!r}")
-        return ControllerState(u_eq_hat=filter_step(state.u_eq_hat, out.u, h, self.params.T_filter),
-                               previous_V=out.V, previous_time=t)
+        return ControllerState(filter_step(state.u_eq_hat, out.u, h, self.params.T_filter), out.V, t)

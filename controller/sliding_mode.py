@@ -1,4 +1,4 @@
-"""Sliding-mode control law with the estimated equivalent control (model.md section 6).
+"""Sliding-mode control law with the estimated equivalent control (docs/model.md).
 
     sigma_i = lambda_i e_i + e_i'                                     (Eq. 17)
     u       = u_eq_hat + M_nom(th) diag(Gamma) sigma                  (Eq. 27)
@@ -29,7 +29,7 @@ _PLANT_DEFAULTS = PlantParameters()
 
 @dataclass(frozen=True)
 class ControllerParameters:
-    """Parameters of SMC and MIMO-FSMC; names are the controller FMU's (interfaces.md).
+    """Parameters of SMC and MIMO-FSMC; names are the controller FMU's (docs/fmus.md).
 
     Parameters
     ----------
@@ -88,7 +88,7 @@ class ControlOutput:
     V: tuple[float, float]
 
     def named(self, Vdot: Sequence[float]) -> dict:
-        """The values under the MimoFsmcController FMU's output names (interfaces.md)."""
+        """The values under the MimoFsmcController FMU's output names (docs/fmus.md)."""
         out = {}
         for name, values in (("u", self.u), ("u_eq", self.u_eq), ("sigma", self.sigma),
                              ("lambda", self.lambda_), ("Gamma", self.Gamma), ("e", self.e),

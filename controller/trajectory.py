@@ -1,4 +1,4 @@
-"""Reference trajectory and closed-form inverse kinematics (model.md section 4, Eqs. 28-32).
+"""Reference trajectory and closed-form inverse kinematics (docs/model.md, Eqs. 28-32).
 
 Two phases:
 
@@ -43,7 +43,7 @@ GRIP_TIME_TOLERANCE = 1e-9
 # Exponent coefficient of the paper's smooth-step profiles, exp(-10 t^2) (Eqs. 28-32).
 _RATE = 10.0
 
-# Elbow branch per arm (model.md section 4: arm 1 th2 > 0, arm 2 th4 < 0, the initial pose) and
+# Elbow branch per arm (docs/model.md: arm 1 th2 > 0, arm 2 th4 < 0, the initial pose) and
 # the centre of the window in which the shoulder angle is reported: arm 1's th1 in (-pi, pi],
 # arm 2's th3 in (0, 2 pi] so that it stays continuous near pi instead of wrapping to -pi.
 _ELBOW_SIGN = (1.0, -1.0)
@@ -176,7 +176,7 @@ class ReferencePoint:
     grip: bool
 
     def named(self) -> dict:
-        """The values under the LoadTrajectory FMU's output names (interfaces.md)."""
+        """The values under the LoadTrajectory FMU's output names (docs/fmus.md)."""
         out = {f"theta_ref[{i}]": v for i, v in enumerate(self.theta, start=1)}
         out.update({f"omega_ref[{i}]": v for i, v in enumerate(self.omega, start=1)})
         out.update(load_x_ref=self.load[0], load_y_ref=self.load[1],
@@ -187,7 +187,7 @@ class ReferencePoint:
 
 def forward(theta: Sequence[float], params: TrajectoryParameters
             ) -> tuple[tuple[float, float], tuple[float, float]]:
-    """Tip positions of both arms at joint angles ``theta`` (model.md section 1).
+    """Tip positions of both arms at joint angles ``theta`` (docs/model.md).
 
     Parameters
     ----------

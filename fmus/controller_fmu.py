@@ -1,6 +1,6 @@
 """MimoFsmcController: MIMO-FSMC or classical SMC as an FMI 2.0 co-simulation FMU.
 
-A thin adapter over :class:`controller.sampled.SampledController` (model.md sections 6-7).
+A thin adapter over :class:`controller.sampled.SampledController` (docs/model.md).
 ``u`` has direct feedthrough: at a communication point it is computed from the inputs set at
 that point; doStep then advances the u_eq filter over the step with that u held.
 """
@@ -88,7 +88,8 @@ class MimoFsmcController(AdapterSlave):
         last = self._last
         if last is not None and last[0] == self.time and last[1] == inputs:
             return last[2], last[3]
-        out, vdot = self.ctl.output(self.time, self.state, *inputs)
+        theta_ref, omega_ref, theta, omega = inputs
+        out, vdot = self.ctl.output(self.time, self.state, theta_ref, omega_ref, theta, omega)
         self._last = (self.time, inputs, out, vdot)
         return out, vdot
 

@@ -1,6 +1,6 @@
 """DualArmPlant: the robot arms and the load as an FMI 2.0 co-simulation FMU.
 
-A thin adapter over :class:`plant.model.DualArmModel` (model.md sections 1-5). The plant's
+A thin adapter over :class:`plant.model.DualArmModel` (docs/model.md). The plant's
 outputs are its state and functions of time: none depends directly on an input.
 """
 from plant.dynamics import ForceSolveError

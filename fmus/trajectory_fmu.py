@@ -1,6 +1,6 @@
 """LoadTrajectory: the reference trajectory with inverse kinematics as an FMI 2.0 FMU.
 
-A thin adapter over :mod:`controller.trajectory` (model.md section 4). Its outputs are
+A thin adapter over :mod:`controller.trajectory` (docs/model.md). Its outputs are
 functions of time: after a doStep they are the values at the new time.
 """
 from controller.trajectory import Trajectory, TrajectoryParameters

@@ -1,4 +1,4 @@
-"""The dual-arm robot with its load (model.md sections 1-5): plain numpy, nothing here knows FMI.
+"""The dual-arm robot with its load (docs/model.md): plain numpy, nothing here knows FMI.
 
 Import what you need from its modules; the package itself imports none of them, so a user of
 one module (the trajectory uses only ``plant.kinematics``) loads nothing else:

@@ -53,7 +53,7 @@ class TwoLinkArm:
 
     def coriolis(self, qb: float, wa: float, wb: float) -> tuple[float, float]:
         """C(th, th'): Coriolis, centrifugal and viscous friction torques, with Lagrange's factor 2
-        in the Coriolis term (model.md section 2: the printed C_1 lacks it)."""
+        in the Coriolis term (docs/model.md: the printed C_1 lacks it)."""
         k3s = self.K3 * math.sin(qb)
         return (-k3s * (wb * wb + 2.0 * wa * wb) + self.ba * wa,
                 k3s * wa * wa + self.bb * wb)

@@ -1,11 +1,11 @@
-"""Arm and load dynamics (model.md sections 2-3; Eqs. 3-11, appendix ii).
+"""Arm and load dynamics (docs/model.md; Eqs. 3-11, appendix ii).
 
     M(th) th'' + C(th, th') = u + J^T F + T_d                        (Eq. 3)
 
 M is block diagonal (one 2x2 block an arm, :class:`~plant.arm.TwoLinkArm`), C carries the
-Coriolis, centrifugal and viscous terms with the Lagrange-correct factor 2 ([choice], model.md
-section 2), and F = (F1, Fs1y, F2, Fs2y) are the interaction forces of Eqs. 8-11 at the
-acceleration of the grasp midpoint. Because F depends on th'' and th'' on F, every evaluation
+Coriolis, centrifugal and viscous terms with the Lagrange-correct factor 2 (docs/model.md), and
+F = (F1, Fs1y, F2, Fs2y) are the interaction forces of Eqs. 8-11 at the acceleration of the
+grasp midpoint. Because F depends on th'' and th'' on F, every evaluation
 solves that small implicit equation by Newton's method on the 2-vector of the load acceleration.
 
 :func:`accelerations` is the plant's hot path, on plain floats with the arm's terms inlined; its

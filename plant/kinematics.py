@@ -1,4 +1,4 @@
-"""Planar two-link arm kinematics (model.md section 1-2).
+"""Planar two-link arm kinematics (docs/model.md).
 
 Each arm is a two-link chain whose base sits on the x axis. Arm 1 (joints 1, 2)
 has its base at (+d2/2, 0), arm 2 (joints 3, 4) at (-d2/2, 0) (Eq. 1).

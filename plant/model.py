@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Callable, NamedTuple, Sequence
 
 from .dynamics import ForceSolveError, accelerations, arms
 from .integrators import rk4
@@ -33,9 +33,9 @@ class NonFiniteStateError(RuntimeError):
     """The plant state became NaN or infinite."""
 
 
-@dataclass(frozen=True)
-class PlantState:
-    """Everything the plant carries from one communication point to the next.
+class PlantState(NamedTuple):
+    """Everything the plant carries from one communication point to the next (a value: a step
+    returns a new one).
 
     Attributes
     ----------
@@ -128,7 +128,7 @@ class DualArmModel:
 
     def rk4_piece(self, x, tau, mass, a: float, b: float, guess=None):
         """The default :data:`PieceIntegrator`: classical RK4 in substeps of at most ``max_substep``."""
-        return rk4(lambda y, g: self.derivative(y, tau, mass, g), x, a, b, self.params.max_substep, guess)
+        return rk4(self.derivative, x, a, b, self.params.max_substep, tau, mass, guess)
 
     def step(self, t: float, state: PlantState, u: Sequence[float], grip: bool, h: float,
              integrate: PieceIntegrator | None = None) -> PlantState:
@@ -158,7 +158,7 @@ class DualArmModel:
         load_position = state.load_position
         if state.held and not grip:   # released: the load stays where the grasp left it
             load_position = self.outputs(t, state).load
-        return PlantState(x=x, F=self.forces(x, tau, mass, guess), held=bool(grip), load_position=load_position)
+        return PlantState(x, self.forces(x, tau, mass, guess), bool(grip), load_position)
 
     def outputs(self, t: float, state: PlantState) -> PlantOutputs:
         """The plant's outputs at time t in ``state``: the load at the grasp midpoint while it is

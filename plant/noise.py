@@ -1,4 +1,4 @@
-"""The joint noise torque T_d(t) (model.md section 5, [choice] of Fig. 5b).
+"""The joint noise torque T_d(t) (docs/model.md, [choice] of Fig. 5b).
 
 Each joint gets an independent normal torque with mean 0 and standard deviation
 ``std``, held constant over intervals of ``period`` seconds. The value on

@@ -1,6 +1,6 @@
-"""Plant parameters (model.md sections 1, 3 and 5; the paper's appendix i).
+"""Plant parameters (docs/model.md; the paper's appendix i).
 
-The field names are the DualArmPlant FMU's parameter names (interfaces.md), with
+The field names are the DualArmPlant FMU's parameter names (docs/fmus.md), with
 vector parameters (``m[i]``, ``theta_start[i]``, ...) as 4-tuples.
 """
 from __future__ import annotations
@@ -84,6 +84,5 @@ class PlantParameters:
         object.__setattr__(self, "noise_seed", int(seed))
 
     def load_mass(self, t: float) -> float:
-        """The load mass m(t) [kg] (model.md section 3, [choice] of Fig. 5a)."""
+        """The load mass m(t) [kg] (docs/model.md, [choice] of Fig. 5a)."""
         return self.load_mass_final if t >= self.load_mass_change_time else self.load_mass_initial
-

@@ -2,7 +2,7 @@
 
 Over a step [t, t + h] the inputs are held, but the noise torque jumps at every interval
 boundary j P and the load mass at ``load_mass_change_time``; each piece between two of those is
-smooth and is integrated on its own (model.md sections 3 and 5).
+smooth and is integrated on its own (docs/model.md).
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The MIMO fuzzy unit that tunes the sliding-surface slope and the control gain (model.md section 7).
+"""The MIMO fuzzy unit that tunes the sliding-surface slope and the control gain (docs/model.md).
 
 Kept in parts, as scikit-fuzzy does: membership functions are pure functions
 (:mod:`.membership`), the rules are data (:mod:`.rules`, Table 1), defuzzification is its own

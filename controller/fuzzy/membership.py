@@ -1,4 +1,4 @@
-"""Membership functions of the fuzzy unit, pure functions of a point (model.md section 7).
+"""Membership functions of the fuzzy unit, pure functions of a point (docs/model.md).
 
 Inputs: five triangles NB, NS, Z, PS, PB on the normalised universe [-1, 1], peaking at -1,
 -0.5, 0, 0.5, 1 with half-width 0.5 (neighbours overlap at 0.5). Outputs: five triangles VS, S,
@@ -118,7 +118,7 @@ def validate_centers(name: str, centers: Sequence[float]) -> tuple[float, ...]:
 
 def output_membership_functions(
         centers: Sequence[float]) -> tuple[tuple[float, float, float], ...]:
-    """Triangles VS, S, M, B, VB of an output variable (model.md section 7, the [choice]).
+    """Triangles VS, S, M, B, VB of an output variable (docs/model.md, the [choice]).
 
     Each triangle peaks at its centre and has its feet at the neighbouring centres; the outer
     feet are mirrored, ``c1 - (c2 - c1)`` and ``c5 + (c5 - c4)``.

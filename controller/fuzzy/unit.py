@@ -28,7 +28,7 @@ N_JOINTS = 4
 
 @dataclass(frozen=True)
 class FuzzyParameters:
-    """Design parameters of the fuzzy unit (model.md section 7; the same for every joint).
+    """Design parameters of the fuzzy unit (docs/model.md; the same for every joint).
 
     Parameters
     ----------

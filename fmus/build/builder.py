@@ -31,6 +31,7 @@ of the description, no generation date is written, and the zip is written by
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 import importlib.metadata
 import json
@@ -159,26 +160,47 @@ def _import_staged(resources: dict[str, bytes], module_name: str, class_name: st
         real_staging = os.path.realpath(staging)
         used = {Path(os.path.relpath(os.path.realpath(f), real_staging)).as_posix() for f in loaded}
     indent(root, space="  ")
-    description = b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8", xml_declaration=False) + b"\n"
+    header = b'<?xml version="1.0" encoding="UTF-8"?>\n'
+    description = header + tostring(root, encoding="utf-8", xml_declaration=False) + b"\n"
     return cls, description, used
+
+
+@functools.lru_cache(maxsize=None)
+def _distributions() -> dict[str, list[str]]:
+    """Top-level module name -> the installed distributions that provide it (slow: once)."""
+    return importlib.metadata.packages_distributions()
+
+
+def _module_level_imports(tree: ast.Module):
+    """The import statements a module runs when it is imported (not those inside functions)."""
+    pending = list(tree.body)
+    while pending:
+        node = pending.pop()
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            yield node
+        elif isinstance(node, (ast.If, ast.Try, ast.With)):
+            pending.extend(ast.iter_child_nodes(node))
+        elif isinstance(node, ast.ExceptHandler):
+            pending.extend(node.body)
 
 
 def _requirements(resources: dict[str, bytes], owned: tuple[str, ...], extra: Iterable[str]) -> list[str]:
     """The distributions the embedded modules import, pinned to the build's versions, then ``extra``.
 
-    Read from the import statements of the embedded files: a top-level name that is neither
-    embedded nor in the standard library is looked up among the installed distributions.
+    Read from the module-level import statements of the embedded files (embedded code imports
+    what it needs at module level, see :mod:`fmus.build.loader`): a top-level name that is
+    neither embedded nor in the standard library is looked up among the installed distributions.
     """
     names = set()
     for arcname, data in resources.items():
         if arcname.endswith(".py"):
-            for node in ast.walk(ast.parse(data, arcname)):
+            for node in _module_level_imports(ast.parse(data, arcname)):
                 if isinstance(node, ast.Import):
                     names.update(alias.name.partition(".")[0] for alias in node.names)
-                elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                elif node.level == 0 and node.module:
                     names.add(node.module.partition(".")[0])
     names -= {*owned, *sys.stdlib_module_names, "__future__"}
-    distributions = importlib.metadata.packages_distributions()
+    distributions = _distributions() if names else {}
     pinned = sorted({f"{d}=={importlib.metadata.version(d)}" for name in names for d in distributions.get(name, ())})
     return [*pinned, *(line.strip() for line in extra if line.strip())]
 

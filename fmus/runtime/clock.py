@@ -2,25 +2,26 @@
 changed to h, so that it equals a master's ``start + k * step`` bit for bit (never accumulated)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 __all__ = ["Clock"]
 
 
-@dataclass(frozen=True)
-class Clock:
-    """The time ``t_base + k * h`` (``k = 0``: the base itself)."""
+class Clock(NamedTuple):
+    """The time ``t_base + k * h`` (``k = 0``: the base itself). A value: a step makes a new one."""
 
+    time: float
     t_base: float
     h: float = 0.0
     k: int = 0
 
-    @property
-    def time(self) -> float:
-        return self.t_base + self.k * self.h
+    @classmethod
+    def start(cls, t0: float) -> "Clock":
+        return cls(t0, t0)
 
     def after(self, h: float) -> "Clock":
         """The clock one step of ``h`` later (a new step size starts a new base)."""
         if h == self.h:
-            return Clock(self.t_base, h, self.k + 1)
-        return Clock(self.time, h, 1)
+            k = self.k + 1
+            return Clock(self.t_base + k * h, self.t_base, h, k)
+        return Clock(self.time + h, self.time, h, 1)

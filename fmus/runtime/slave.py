@@ -46,8 +46,8 @@ from pythonfmu.fmi2slave import Fmi2Slave
 from .clock import Clock
 from .model_description import model_description
 from .status import status_reporter
-from .table import VariableTable
-from .variables import BOOLEAN, FIXED, INTEGER, OUTPUT, PARAMETER, REAL
+from .table import VariableTable, all_finite
+from .variables import BOOLEAN, INTEGER, PARAMETER, REAL
 
 __all__ = ["AdapterSlave", "StepDiscarded"]
 
@@ -77,15 +77,6 @@ class _Snapshot:
     model_ready: bool
     error: str | None
     model: Any
-
-
-def _all_finite(values) -> bool:
-    """True if every value is a finite number (inf - inf and nan - nan are nan)."""
-    try:
-        total = sum(values)
-    except TypeError:
-        return False
-    return total - total == 0.0
 
 
 class AdapterSlave(Fmi2Slave):
@@ -157,7 +148,7 @@ class AdapterSlave(Fmi2Slave):
         self.start_time = 0.0
         self.stop_time: float | None = None
         self._phase = _INSTANTIATED
-        self._clock = Clock(0.0)
+        self._clock = Clock.start(0.0)
         self._time = 0.0            # self._clock.time, the hot paths' copy
         self._dirty = True          # outputs must be recomputed before they are read
         self._needs_setup = True    # setup_model must run (again) before the model is used
@@ -248,21 +239,15 @@ class AdapterSlave(Fmi2Slave):
         that the hot path formats nothing).
         """
         values = self.values
-        outputs = self.table.real_outputs
-        if _all_finite([values[vr] for vr in outputs]):
+        if all_finite([values[vr] for vr in self.table.real_outputs]):
             return True
-        for vr in outputs:
-            x = values[vr]
-            if isinstance(x, bool) or not isinstance(x, (int, float)):
-                problem = f"is not a float but {type(x).__name__}"
-            elif not math.isfinite(x):
-                problem = "is not a finite number"
-            else:
-                continue
-            what = what() if callable(what) else what
-            self._fail(_ERROR, f"{what}: output {self.table[vr].name} = {x!r} at t={self._time!r} {problem}")
-            return False
-        return True  # the sum overflowed, the values are fine
+        bad = self.table.bad_output(values)
+        if bad is None:
+            return True  # the sum overflowed, the values are fine
+        vr, problem = bad
+        what = what() if callable(what) else what
+        self._fail(_ERROR, f"{what}: output {self.table[vr].name} = {values[vr]!r} at t={self._time!r} {problem}")
+        return False
 
     # ------------------------------------------------------------------ model set-up
 
@@ -295,7 +280,7 @@ class AdapterSlave(Fmi2Slave):
                 self._fail(_ERROR, f"setupExperiment: startTime = {start_time!r} is not finite")
                 return
             self.start_time = self._time = float(start_time)
-            self._clock = Clock(self.start_time)
+            self._clock = Clock.start(self.start_time)
             self.stop_time = stop_time
         except Exception as exc:
             self._fail_hook(_ERROR, "setupExperiment", exc)
@@ -379,15 +364,46 @@ class AdapterSlave(Fmi2Slave):
         return False
 
     # ------------------------------------------------------------------ FMI: getters and setters
+    # One path for every type: get_real, get_integer and get_boolean are made by _getter from one
+    # body, the setters by _setter (no extra call on the hot path).
 
-    def get_real(self, vrs: list[int]) -> list[float]:
-        return self._get(vrs, REAL)
+    def _getter(type_: str):
+        def get(self, vrs: list[int]) -> list:
+            """The values of ``vrs``, brought up to date first."""
+            if self._dirty:
+                self._refresh()
+            values = self.values
+            if self.table.of_type[type_].issuperset(vrs):
+                return [values[vr] for vr in vrs]
+            return self._bad_get(vrs, type_)
 
-    def get_integer(self, vrs: list[int]) -> list[int]:
-        return self._get(vrs, INTEGER)
+        get.__name__ = f"get_{type_.lower()}"
+        get.__qualname__ = f"AdapterSlave.{get.__name__}"
+        return get
 
-    def get_boolean(self, vrs: list[int]) -> list[bool]:
-        return self._get(vrs, BOOLEAN)
+    def _setter(type_: str):
+        def set_(self, vrs: list[int], values: list) -> None:
+            """Set inputs and parameters: the fast path for unbounded inputs with plain values,
+            else every value checked, then all of them applied or none."""
+            table = self.table
+            if table.free_inputs[type_].issuperset(vrs) and (type_ != REAL or all_finite(values)):
+                store = self.values
+                if type_ == BOOLEAN:
+                    values = [bool(x) for x in values]
+                for vr, x in zip(vrs, values):
+                    store[vr] = x
+                if not self._dirty and not table.feedthrough.isdisjoint(vrs):
+                    self._dirty = True
+                return
+            self._set_checked(vrs, values, type_)
+
+        set_.__name__ = f"set_{type_.lower()}"
+        set_.__qualname__ = f"AdapterSlave.{set_.__name__}"
+        return set_
+
+    get_real, get_integer, get_boolean = _getter(REAL), _getter(INTEGER), _getter(BOOLEAN)
+    set_real, set_integer, set_boolean = _setter(REAL), _setter(INTEGER), _setter(BOOLEAN)
+    del _getter, _setter
 
     def get_string(self, vrs: list[int]) -> list[str]:
         if vrs:
@@ -395,81 +411,34 @@ class AdapterSlave(Fmi2Slave):
                                f"this FMU has no String variables")
         return [""] * len(vrs)
 
-    def set_real(self, vrs: list[int], values: list[float]) -> None:
-        self._set(vrs, values, REAL)
-
-    def set_integer(self, vrs: list[int], values: list[int]) -> None:
-        self._set(vrs, values, INTEGER)
-
-    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
-        self._set(vrs, values, BOOLEAN)
-
     def set_string(self, vrs: list[int], values: list[str]) -> None:
         if vrs:
             self._fail(_ERROR, f"setString: value references {list(vrs)} at t={self._time!r}: "
                                f"this FMU has no String variables")
 
-    def _get(self, vrs: list[int], type_: str) -> list:
-        """The values of ``vrs``, all of type ``type_``, brought up to date first."""
-        if self._dirty:
-            self._refresh()
-        values = self.values
-        if self.table.of_type[type_].issuperset(vrs):
-            return [values[vr] for vr in vrs]
+    def _bad_get(self, vrs: list[int], type_: str) -> list:
+        """The answer to a get with a wrong value reference: an error, and a list of the right length."""
         of_type = self.table.of_type[type_]
         try:
             self._fail(_ERROR, f"{_GET_CALL[type_]} at t={self._time!r}: " + "; ".join(
                 self.table.describe_wrong_ref(vr, type_) for vr in vrs if vr not in of_type))
         except Exception as exc:
             self._fail_hook(_ERROR, _GET_CALL[type_], exc)
+        values = self.values
         return [values[vr] if vr in of_type else _DEFAULT[type_] for vr in vrs]
 
-    def _set(self, vrs: list[int], values: list, type_: str) -> None:
-        """Set inputs and parameters of type ``type_``: the fast path for unbounded inputs with
-        plain values, else every value checked, then all of them applied or none."""
-        table = self.table
-        if table.free_inputs[type_].issuperset(vrs) and (type_ != REAL or _all_finite(values)):
-            store = self.values
-            if type_ == BOOLEAN:
-                values = [bool(x) for x in values]
-            for vr, x in zip(vrs, values):
-                store[vr] = x
-            if not self._dirty and not table.feedthrough.isdisjoint(vrs):
-                self._dirty = True
-            return
+    def _set_checked(self, vrs: list[int], values: list, type_: str) -> None:
+        """The general setter: validate every value, then apply all of them or none."""
         call = _SET_CALL[type_]
         try:
-            problems, changes = self._validate(vrs, values, type_)
+            problems, changes = self.table.check_values(vrs, values, type_,
+                                                        initialized=self._phase in (_STEP, _TERMINATED))
             for problem in problems:
                 self._fail(_ERROR, f"{call} at t={self._time!r}: {problem}")
             if not problems:
                 self._apply(call, changes)
         except Exception as exc:
             self._fail_hook(_ERROR, call, exc)
-
-    def _validate(self, vrs, values, type_: str) -> tuple[list[str], list[tuple[int, Any]]]:
-        """(problems, changes): why values are rejected, and the checked (vr, value) pairs."""
-        problems: list[str] = []
-        changes: list[tuple[int, Any]] = []
-        of_type = self.table.of_type[type_]
-        if len(vrs) != len(values):
-            return [f"{len(vrs)} value references but {len(values)} values"], changes
-        for vr, x in zip(vrs, values):
-            if vr not in of_type:
-                problems.append(self.table.describe_wrong_ref(vr, type_))
-                continue
-            v = self.table[vr]
-            if v.causality == OUTPUT:
-                problems.append(f"output {v.name} cannot be set (value {x!r} rejected)")
-            elif v.causality == PARAMETER and v.variability == FIXED and self._phase in (_STEP, _TERMINATED):
-                problems.append(f"fixed parameter {v.name} cannot be changed after initialization "
-                                f"(value {x!r} rejected)")
-            else:
-                try:
-                    changes.append((vr, v.checked(x)))
-                except ValueError as exc:
-                    problems.append(str(exc))
-        return problems, changes
 
     def _apply(self, call: str, changes: list[tuple[int, Any]]) -> None:
         store = self.values

@@ -5,14 +5,24 @@ The value reference of a variable is its position in the flattened table (0-base
 """
 from __future__ import annotations
 
-from typing import Iterable, Sequence
+import math
+from typing import Any, Iterable, Sequence
 
-from .variables import BOOLEAN, INPUT, INTEGER, OUTPUT, PARAMETER, REAL, TUNABLE, Variable
+from .variables import BOOLEAN, FIXED, INPUT, INTEGER, OUTPUT, PARAMETER, REAL, TUNABLE, Variable
 
-__all__ = ["VariableTable", "flatten", "check_table"]
+__all__ = ["VariableTable", "flatten", "check_table", "all_finite"]
 
 _DEFAULT_STARTS = {REAL: 0.0, INTEGER: 0, BOOLEAN: False}
 _TYPES = (REAL, INTEGER, BOOLEAN)
+
+
+def all_finite(values) -> bool:
+    """True if every value is a finite number (inf - inf and nan - nan are nan): one sum, no loop."""
+    try:
+        total = sum(values)
+    except TypeError:
+        return False
+    return total - total == 0.0
 
 
 def flatten(entries: Iterable) -> tuple[Variable, ...]:
@@ -130,3 +140,43 @@ class VariableTable:
             v = self.variables[vr]
             return f"value reference {vr} ({v.name}) is {v.type}, not {type_}"
         return f"value reference {vr!r} does not exist"
+
+    def check_values(self, vrs, values, type_: str, initialized: bool) -> tuple[list[str], list[tuple[int, Any]]]:
+        """(problems, changes) of setting ``values`` of type ``type_`` to ``vrs``: why a value is
+        rejected (a wrong reference, an output, a fixed parameter once ``initialized``, a value
+        its variable rejects), and the checked (vr, value) pairs of the others."""
+        problems: list[str] = []
+        changes: list[tuple[int, Any]] = []
+        of_type = self.of_type[type_]
+        if len(vrs) != len(values):
+            return [f"{len(vrs)} value references but {len(values)} values"], changes
+        for vr, x in zip(vrs, values):
+            if vr not in of_type:
+                problems.append(self.describe_wrong_ref(vr, type_))
+                continue
+            v = self.variables[vr]
+            if v.causality == OUTPUT:
+                problems.append(f"output {v.name} cannot be set (value {x!r} rejected)")
+            elif v.causality == PARAMETER and v.variability == FIXED and initialized:
+                problems.append(f"fixed parameter {v.name} cannot be changed after initialization "
+                                f"(value {x!r} rejected)")
+            else:
+                try:
+                    changes.append((vr, v.checked(x)))
+                except ValueError as exc:
+                    problems.append(str(exc))
+        return problems, changes
+
+    def bad_output(self, values: Sequence) -> tuple[int, str] | None:
+        """(value reference, what is wrong) of the first Real output in ``values`` that is not a
+        finite float, or None if they all are."""
+        outputs = self.real_outputs
+        if all_finite([values[vr] for vr in outputs]):
+            return None
+        for vr in outputs:
+            x = values[vr]
+            if isinstance(x, bool) or not isinstance(x, (int, float)):
+                return vr, f"is not a float but {type(x).__name__}"
+            if not math.isfinite(x):
+                return vr, "is not a finite number"
+        return None  # the sum overflowed, the values are fine

@@ -44,9 +44,9 @@ def format_summary(name: str, s: dict) -> str:
         lines.append(f"  F1 + F2 at end   the load is not held at t = {s['end_time']:g} s "
                      f"(no force balance to compare with m g / mu)")
     else:
-        lines.append(f"  F1 + F2 at end   {s['final_grip_force']:.4f} N   (m g / mu = {s['final_weight_over_mu']:.4f} N "
-                     f"with mu = {s['mu']:g}, g = {s['g']:g} m/s2, "
-                     f"{100 * (s['final_grip_force'] / s['final_weight_over_mu'] - 1):+.3f} %)")
+        force, weight = s["final_grip_force"], s["final_weight_over_mu"]
+        lines.append(f"  F1 + F2 at end   {force:.4f} N   (m g / mu = {weight:.4f} N with mu = {s['mu']:g}, "
+                     f"g = {s['g']:g} m/s2, {100 * (force / weight - 1):+.3f} %)")
     if "wall_time" in s:
         lines.append(f"  wall time        {s['wall_time']:.2f} s for {s['simulated_time']:g} s simulated "
                      f"(real-time factor {s['real_time_factor']:.2f}; loading, initializing and "

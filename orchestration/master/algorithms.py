@@ -1,9 +1,10 @@
 """Co-simulation algorithms: in which order values are exchanged at a communication point.
 
 An :class:`Algorithm` decides the *data exchange*; the
-:class:`~orchestration.master.execution.Execution` performs it. At each communication point t_k the execution runs the algorithm's list of
-:class:`Transfer` s (read these outputs of instance A, set these inputs of instance B, ...),
-then steps every FMU from t_k to t_k + h. The transfers are asked for once, in
+:class:`~orchestration.master.execution.Execution` performs it. At each communication point t_k
+the execution runs the algorithm's list of :class:`~orchestration.master.network.Transfer` s
+(read these outputs of instance A, set these inputs of instance B, ...), then steps every FMU
+from t_k to t_k + h. The transfers are asked for once, in
 :meth:`Algorithm.setup`, and compiled by the execution into batched FMI calls, so the hot loop
 does no graph work.
 

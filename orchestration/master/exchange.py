@@ -102,16 +102,22 @@ class Reader:
             self._where.append((list(groups).index(storage), len(members)))
             members.append(index)
         self._storages = tuple(groups)
-        self._sources = tuple((signals.arrays[s], np.asarray(groups[s], dtype=np.intp)) for s in groups)
+        # (live array, the slots read; None where they are the whole array in order: one copy)
+        self._sources = tuple((signals.arrays[s], None if groups[s] == list(range(signals.arrays[s].size))
+                               else np.asarray(groups[s], dtype=np.intp)) for s in groups)
 
     def allocate(self, rows: int) -> list[np.ndarray]:
         """Empty buffers for ``rows`` rows."""
-        return [np.empty((rows, index.size), dtype=live.dtype) for live, index in self._sources]
+        return [np.empty((rows, live.size if index is None else index.size), dtype=live.dtype)
+                for live, index in self._sources]
 
     def read_into(self, buffers: Sequence[np.ndarray], row: int) -> None:
         """Copy the current values into row ``row`` of ``buffers``."""
         for (live, index), buffer in zip(self._sources, buffers):
-            live.take(index, out=buffer[row])
+            if index is None:
+                buffer[row] = live
+            else:
+                live.take(index, out=buffer[row])
 
     def column(self, buffers: Sequence[np.ndarray], j: int, rows: int) -> np.ndarray:
         """The first ``rows`` values of variable ``j`` (Booleans as bool)."""

@@ -102,7 +102,8 @@ class TimeSeriesRecorder(Observer):
 
         Real -> float64, Integer/Enumeration -> int32, Boolean -> bool, String -> object.
         """
-        dtype = [("time", np.float64)] + [(str(ref), _RESULT_DTYPES[kind]) for ref, kind in zip(self._refs, self._kinds)]
+        dtype = [("time", np.float64)] + [(str(ref), _RESULT_DTYPES[kind])
+                                          for ref, kind in zip(self._refs, self._kinds)]
         out = np.empty(self._n, dtype=dtype)
         out["time"] = self._time[: self._n]
         if self._reader is not None:

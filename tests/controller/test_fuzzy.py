@@ -1,4 +1,4 @@
-"""Tests of the MIMO fuzzy unit (controller/fuzzy, model.md section 7, paper Table 1).
+"""Tests of the MIMO fuzzy unit (controller/fuzzy, docs/model.md, paper Table 1).
 
 They need nothing beyond the project; the comparisons with scikit-fuzzy are in
 test_fuzzy_vs_skfuzzy.py.

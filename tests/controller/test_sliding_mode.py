@@ -1,4 +1,4 @@
-"""The sliding-mode law and the u_eq filter (model.md section 6)."""
+"""The sliding-mode law and the u_eq filter (docs/model.md)."""
 import math
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Tests of the reference trajectory and inverse kinematics (model.md section 4)."""
+"""Tests of the reference trajectory and inverse kinematics (docs/model.md)."""
 from __future__ import annotations
 
 import dataclasses

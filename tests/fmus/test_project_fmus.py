@@ -119,7 +119,8 @@ def _structured(columns: dict[str, np.ndarray]) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- the contract
 
-# interfaces.md, as data: name -> (causality, type, unit or None where interfaces.md names none).
+# The public contract of the FMUs, written out independently of their tables: name -> (causality, type,
+# unit or None where the contract names none).
 # "x[4]" stands for x[1] .. x[4].
 CONTRACT = {
     PLANT: {
@@ -185,7 +186,7 @@ def _expand(spec: str) -> list[str]:
 
 
 def _outputs(name: str) -> list[str]:
-    """The outputs of the FMU ``name`` that interfaces.md lists (all of them, see the test)."""
+    """The outputs of the FMU ``name`` that docs/fmus.md lists (all of them, see the test)."""
     return [s for spec, (causality, _, _) in CONTRACT[name].items() if causality == "output"
             for s in _expand(spec)]
 
@@ -271,7 +272,7 @@ def test_causality_variability_initial_and_starts_are_legal_and_the_libraries_de
 
 
 def _expected_controller_dependencies() -> dict[str, set[str]]:
-    """interfaces.md / model.md section 6: what each controller output depends on directly."""
+    """docs/fmus.md: what each controller output depends on directly."""
     def joint(i):
         return {f"{name}[{i}]" for name in CONTROLLER_INPUTS}
 
@@ -573,7 +574,7 @@ def test_the_controller_handles_variable_step_sizes_bit_for_bit_as_the_library(p
 
 
 def test_the_three_fmus_in_one_closed_loop_equal_the_libraries_bit_for_bit(project_fmus):
-    """interfaces.md's wiring, Gauss-Seidel at 1 ms, across the grasp at 2 s."""
+    """The closed loop's wiring (docs/fmus.md), Gauss-Seidel at 1 ms, across the grasp at 2 s."""
     trajectory = Instance(project_fmus[TRAJECTORY], name="trajectory").start()
     controller = Instance(project_fmus[CONTROLLER], name="controller").start()
     plant = Instance(project_fmus[PLANT], name="plant").start()

@@ -1,4 +1,4 @@
-"""The arm and load equations (model.md sections 2-3)."""
+"""The arm and load equations (docs/model.md)."""
 import math
 
 import numpy as np
@@ -60,7 +60,7 @@ def test_mass_matrix_is_symmetric_positive_definite():
 
 
 def test_jacobian_transpose_columns_are_signed_tip_derivatives():
-    """Columns: +d(tip1_x)/dth, -d(tip1_y)/dth, -d(tip2_x)/dth, -d(tip2_y)/dth (model.md 2)."""
+    """Columns: +d(tip1_x)/dth, -d(tip1_y)/dth, -d(tip2_x)/dth, -d(tip2_y)/dth (docs/model.md)."""
     params = PlantParameters()
     b1, b2 = arm_bases(params.d2)
     L = params.L

@@ -1,4 +1,4 @@
-"""The plant's step function (what the plant FMU calls) and the noise (model.md section 5)."""
+"""The plant's step function (what the plant FMU calls) and the noise (docs/model.md)."""
 import math
 
 import numpy as np
@@ -65,11 +65,11 @@ def test_step_is_split_at_noise_boundaries_and_the_mass_change():
 def test_rk4_threads_the_warm_start_and_takes_equal_substeps():
     calls = []
 
-    def derivative(x, guess):
+    def derivative(x, tau, mass, guess):
         calls.append(guess)
-        return [-xi for xi in x], len(calls)
+        return [tau[0] * xi for xi in x], len(calls)
 
-    x, guess = rk4(derivative, (1.0,), 0.0, 1e-3, 2.5e-4, guess="start")
+    x, guess = rk4(derivative, (1.0,), 0.0, 1e-3, 2.5e-4, (-1.0,), 0.0, guess="start")
     assert calls == ["start", *range(1, 16)] and guess == 16    # 4 substeps, 4 stages each
     assert x[0] == pytest.approx(math.exp(-1e-3), rel=1e-14)
 
@@ -104,7 +104,7 @@ def test_rk4_step_matches_a_tight_integration_open_loop(h):
 def test_rk4_plant_in_the_closed_loop_matches_the_tight_reference():
     """SMC, noise on, 0 to 3.5 s (grip at 2 s, mass step at 3 s), h = 1 ms.
 
-    model.md section 9: one RK4 substep per 1 ms gives 3.9e-7 rad, two 2.2e-8 rad;
+    docs/model.md: one RK4 substep per 1 ms gives 3.9e-7 rad, two 2.2e-8 rad;
     the default substep of 0.25 ms must stay well inside the 1e-6 rad the
     co-simulation is held to.
     """

@@ -16,6 +16,12 @@ import numpy as np
 
 from plant.parameters import PlantParameters
 
+__all__ = ["CONTROLLERS", "LABELS", "ERROR_BOUND_DEG", "ZOOM_S", "REQUIRED", "PAPER_FIGURE", "FigureParameters",
+           "column", "check_results", "check_columns", "held", "grip_time", "mass_change_time", "events",
+           "symmetric_limits", "fit_circle", "LoadAndNoise", "load_and_noise", "TipPaths", "tip_paths", "Angles",
+           "angles", "TrackingErrors", "tracking_errors", "Forces", "forces", "Torques", "torques", "Gains",
+           "gains", "Lyapunov", "lyapunov", "within"]
+
 CONTROLLERS = ("fsmc", "smc")
 LABELS = {"fsmc": "MIMO-FSMC", "smc": "SMC"}
 ERROR_BOUND_DEG = 0.5  # the paper's claim on every joint's tracking error (section 4)
@@ -330,10 +336,3 @@ def lyapunov(result: np.ndarray) -> Lyapunov:
 def within(t: np.ndarray, t0: float, length: float) -> np.ndarray:
     """The points of ``t`` in [t0, t0 + length] (with a little slack for rounding)."""
     return (t >= t0 - 1e-9) & (t <= t0 + length + 1e-9)
-
-
-__all__ = ["CONTROLLERS", "LABELS", "ERROR_BOUND_DEG", "ZOOM_S", "REQUIRED", "PAPER_FIGURE", "FigureParameters",
-           "column", "check_results", "check_columns", "held", "grip_time", "mass_change_time", "events",
-           "symmetric_limits", "fit_circle", "LoadAndNoise", "load_and_noise", "TipPaths", "tip_paths", "Angles",
-           "angles", "TrackingErrors", "tracking_errors", "Forces", "forces", "Torques", "torques", "Gains",
-           "gains", "Lyapunov", "lyapunov", "within"]

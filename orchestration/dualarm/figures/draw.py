@@ -116,7 +116,8 @@ def tip_paths(fig: Figure, d: TipPaths, load_depth: float, controller: str) -> N
             ax.plot(xa[d.grip_index], ya[d.grip_index], marker="D", ms=5, mfc="white", mec=c, ls="none", zorder=6)
     ax.plot([], [], marker="o", mfc="white", mec="k", ls="none", label="tip at $t$ = 0")
     if d.grip_index is not None:
-        ax.plot([], [], marker="D", mfc="white", mec="k", ls="none", label=f"tip at grip ($t$ = {d.t[d.grip_index]:g} s)")
+        ax.plot([], [], marker="D", mfc="white", mec="k", ls="none",
+                label=f"tip at grip ($t$ = {d.t[d.grip_index]:g} s)")
     ax.plot([], [], marker="s", color="k", ls="none", label=f"tip at $t$ = {d.t[-1]:g} s")
     ax.margins(0.06)
     ax.set_aspect("equal", adjustable="datalim")

@@ -1,4 +1,4 @@
-"""The paper's claims (model.md section 8) as checks on a run, shared by the reference and the
+"""The paper's claims (docs/model.md) as checks on a run, shared by the reference and the
 co-simulation tests.
 
 A run is a result: the structured array with the result-file names (``time``,

@@ -60,7 +60,7 @@ STEPS = (2e-3, 1e-3, 5e-4, 2.5e-4)
 @pytest.mark.parametrize("controller", CONTROLLERS)
 def test_gauss_seidel_converges_to_the_continuous_loop_at_first_order(cosimulation, controller):
     """Noise off, 0 to 2.5 s: the max angle error against the continuous reference decreases
-    monotonically as h halves, with an observed order near 1 (model.md section 9).
+    monotonically as h halves, with an observed order near 1 (docs/model.md).
 
     Measured (max over the four joints and over each run's own grid, rad):
 
@@ -73,7 +73,7 @@ def test_gauss_seidel_converges_to_the_continuous_loop_at_first_order(cosimulati
 
     The least-squares slope of log(err) on log(h) over all four h must lie in [0.8, 1.2] (the
     issue's criterion). The coarsest pair is not yet asymptotic (MIMO-FSMC: 1.41, as on the
-    independent implementation of model.md), which pulls the fit up to 1.197, near the upper
+    independent implementation of the same equations), which pulls the fit up to 1.197, near the upper
     bound; so the asymptotic order is also asserted on its own: each of the two finer pairs
     (1 -> 0.5 ms, 0.5 -> 0.25 ms) must lie in [0.8, 1.2].
 

@@ -1,4 +1,4 @@
-"""The monolithic reference reproduces the paper's claims (model.md section 8)."""
+"""The monolithic reference reproduces the paper's claims (docs/model.md)."""
 import numpy as np
 import pytest
 
@@ -42,7 +42,7 @@ def test_non_chattering_and_lyapunov_decay(reference_run):
 
 @pytest.mark.slow
 def test_continuous_mode_is_near_the_sampled_one():
-    """First-order closeness at h = 1 ms, SMC, noise off (model.md section 9: 2.2e-3 rad)."""
+    """First-order closeness at h = 1 ms, SMC, noise off (docs/model.md: 2.2e-3 rad)."""
     args = (PlantParameters(noise_std=0.0), ControllerParameters(fuzzy=False), TrajectoryParameters())
     cont = monolithic.simulate_continuous(*args, stop=2.3)
     samp = monolithic.simulate_sampled(*args, stop=2.3)
