@@ -60,9 +60,14 @@ if __name__.startswith(MODULE_PREFIX):
     # instantiates the FMU, a reference it never took; every instantiation runs this source once
     # more, so this line gives that reference back. Without it, the third instance crashes.
     ctypes.pythonapi.Py_IncRef(ctypes.py_object(globals()))
+    _here = os.path.dirname(os.path.abspath(__file__))
     if "_SLAVE_CLASS" not in globals():  # the second run of this source reuses the first's class
-        _here = os.path.dirname(os.path.abspath(__file__))
         with open(os.path.join(_here, CONFIG_NAME), encoding="utf-8") as _file:
             _config = json.load(_file)
         _SLAVE_CLASS = load_isolated(_here, _config["module"], _config["class"], tuple(_config["owned"]))
     FMU_CLASS = _SLAVE_CLASS
+    # pythonfmu puts resources/ first on sys.path at every instantiation, only to import this
+    # module (the slave's modules are loaded in isolation above). Take it off again, or sys.path
+    # grows by one entry per instance in a process that runs thousands of them.
+    sys.path[:] = [_entry for _entry in sys.path
+                   if not (isinstance(_entry, str) and _entry and os.path.abspath(_entry) == _here)]

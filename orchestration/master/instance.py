@@ -1,13 +1,24 @@
-"""One FMU instance's lifecycle: extract, load, instantiate, and terminate and free at the end.
+"""One FMU instance's lifecycle: load, instantiate, and terminate and free at the end.
 
-:class:`FmuInstance` owns an instance's fmpy object, its extraction folder, its log and the
-status of its last failed call; the :class:`~orchestration.master.execution.Execution` drives it.
+:class:`FmuInstance` owns an instance's fmpy object, its log and the status of its last failed
+call; the :class:`~orchestration.master.execution.Execution` drives it.
+
+An FMU is extracted once per process and content (:func:`extracted`), and every instance of it, in this
+Execution and the next, loads its binary from there: ``dlopen`` of one path maps the library
+once. A library that cannot be unloaded (pythonfmu's, and so the project's FMUs, stay mapped until
+the process exits) is then mapped once per FMU file, not once per Execution, and a study that runs
+thousands of Executions in one worker does not run out of memory. The folders are removed when the
+process exits.
 """
 
 from __future__ import annotations
 
+import atexit
+import hashlib
 import logging
+import os
 import shutil
+import threading
 from pathlib import Path
 from typing import Sequence
 
@@ -18,9 +29,31 @@ from .fmu_log import FmuLog
 from .system import Component
 from .timing import Timer
 
-__all__ = ["FmuInstance", "close_all"]
+__all__ = ["FmuInstance", "close_all", "extracted"]
 
 logger = logging.getLogger(__name__)
+
+_extractions: dict[str, str] = {}
+_extractions_lock = threading.Lock()
+
+
+def extracted(fmu: str | Path) -> str:
+    """The folder where the FMU file ``fmu`` is extracted: once per process and content (the same
+    bytes read from another path, as from every reading of an SSP archive, share it), removed
+    when the process exits."""
+    with open(fmu, "rb") as file:
+        digest = hashlib.file_digest(file, "sha256").hexdigest()
+    with _extractions_lock:
+        folder = _extractions.get(digest)
+        if folder is None or not os.path.isdir(folder):
+            folder = _extractions[digest] = fmpy.extract(str(fmu))
+        return folder
+
+
+@atexit.register
+def _remove_extractions() -> None:
+    for folder in _extractions.values():
+        shutil.rmtree(folder, ignore_errors=True)
 
 #: Instances that returned fmi2Fatal: never called again (FMI 2.0, 2.1.3), kept alive.
 _ABANDONED: list = []
@@ -55,8 +88,6 @@ class FmuInstance:
         self.failed_status: int | None = None
         self.initialized = False
         self.timer = Timer()
-        self._unzipdir: str | None = None
-        self._owns_unzipdir = False
         self._instantiated = False
         self._callbacks = None
 
@@ -66,15 +97,11 @@ class FmuInstance:
         return list(self.log.messages)
 
     def load(self) -> None:
-        """Extract the FMU (unless it is a folder) and load its binary."""
+        """Load the FMU's binary (from :func:`extracted`, unless the FMU is a folder)."""
         md = self.component.model_description
         path = Path(self.component.fmu_path)
-        if path.is_dir():
-            self._unzipdir = str(path)
-        else:
-            self._unzipdir = fmpy.extract(str(path))
-            self._owns_unzipdir = True
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._unzipdir,
+        folder = str(path) if path.is_dir() else extracted(path)
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder,
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
 
     def instantiate(self, logging_on: bool) -> None:
@@ -84,10 +111,9 @@ class FmuInstance:
         self._instantiated = True
 
     def close(self) -> None:
-        """Terminate (when FMI allows it) and free the instance, unload the library, clean up."""
+        """Terminate (when FMI allows it) and free the instance, unload the library."""
         fmu, self.fmu = self.fmu, None
         if fmu is None:
-            self._remove_unzipdir()
             return
         if self.failed_status == fmi2Fatal:
             # FMI 2.0, 2.1.3: after fmi2Fatal "it is not possible to call any other function for
@@ -98,7 +124,6 @@ class FmuInstance:
             _ABANDONED.append((fmu, self._callbacks))
             self.log.close()
             self._instantiated = self.initialized = False
-            self._remove_unzipdir()
             return
         try:
             if self.initialized and (self.failed_status is None or self.failed_status <= fmi2Discard):
@@ -115,12 +140,6 @@ class FmuInstance:
         finally:
             self._instantiated = self.initialized = False
             self.log.close()
-            self._remove_unzipdir()
-
-    def _remove_unzipdir(self) -> None:
-        if self._owns_unzipdir and self._unzipdir:
-            shutil.rmtree(self._unzipdir, ignore_errors=True)
-            self._unzipdir = None
 
 
 def close_all(instances: Sequence[FmuInstance]) -> None:

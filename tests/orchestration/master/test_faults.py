@@ -9,7 +9,7 @@ import signal
 import fmpy.fmi2
 import pytest
 
-from orchestration.master import CosimulationError, Execution, Observer, System, TimeSeriesRecorder
+from orchestration.master import CosimulationError, Execution, Observer, System, TimeSeriesRecorder, partial_path
 from tiny_fmus import build_tiny_fmus
 
 H = 0.1
@@ -23,13 +23,14 @@ def fmus(tmp_path_factory):
 @pytest.fixture
 def lifecycle(monkeypatch):
     """Spy on fmpy's FMU2Slave: instances instantiated, freed, and extraction dirs."""
-    calls = {"instantiated": [], "freed": [], "dirs": []}
+    calls = {"instantiated": [], "freed": [], "dirs": [], "fmus": []}
     instantiate, free_instance = fmpy.fmi2.FMU2Slave.instantiate, fmpy.fmi2.FMU2Slave.freeInstance
 
     def spy_instantiate(self, *args, **kwargs):
         instantiate(self, *args, **kwargs)
         calls["instantiated"].append(self.instanceName)
         calls["dirs"].append(self.unzipDirectory)
+        calls["fmus"].append(self.guid)
 
     def spy_free(self):
         calls["freed"].append(self.instanceName)
@@ -45,7 +46,9 @@ def assert_all_freed(lifecycle, n, except_fatal=()):
     assert len(lifecycle["instantiated"]) == n
     expected = sorted(set(lifecycle["instantiated"]) - set(except_fatal))
     assert sorted(lifecycle["freed"]) == expected
-    assert not any(os.path.exists(d) for d in lifecycle["dirs"])  # extractions removed
+    # the instances of one FMU file load its one extraction, kept for the process's next Execution
+    assert len(set(lifecycle["dirs"])) == len(set(lifecycle["fmus"]))
+    assert all(os.path.isdir(d) for d in lifecycle["dirs"])
 
 
 def failing_system(fmus, fail_time, fail_mode=0):
@@ -82,7 +85,8 @@ def test_a_failing_step_names_the_instance_the_function_and_the_time(
     assert error.time == pytest.approx(0.2)  # the step from 0.2 to 0.3 reaches fail_time
     assert any("tiny source fails at t=0.2" in m for m in error.messages)  # the FMU's own log
     assert "instance 'src': fmi2DoStep failed at t=0.2" in str(error)
-    rows = read_rows(path)
+    assert not path.exists()  # the run did not reach its stop: its rows are in NAME.partial.csv
+    rows = read_rows(partial_path(path))
     assert rows[0][:3] == ["time", "src.y", "src.n"]
     assert [float(r[0]) for r in rows[1:]] == pytest.approx([0.0, 0.1, 0.2])  # every row before the fault
     assert execution.closed
@@ -102,7 +106,7 @@ def test_a_failing_initialization_frees_every_instance(fmus, tmp_path, lifecycle
     assert (info.value.instance, info.value.function) == ("src", "fmi2ExitInitializationMode")
     assert any("fails to initialize" in m for m in info.value.messages)
     assert info.value.status == 4  # pythonfmu turns a Python exception into fmi2Fatal
-    assert read_rows(path) == [["time", "src.y", "src.n", "src.flag", "src.label", "gain.y", "gain.tag_out", "int.x"]]
+    assert not path.exists() and not partial_path(path).exists()  # no row, no file
     assert_all_freed(lifecycle, 3, except_fatal=["src"])
 
 
@@ -124,7 +128,7 @@ def test_ctrl_c_writes_the_rows_and_frees_every_instance(fmus, tmp_path, lifecyc
     )
     with pytest.raises(KeyboardInterrupt):
         execution.run(1.0)
-    assert len(read_rows(path)) == 1 + 6  # header, t0..t5 (recorded before the interrupt)
+    assert len(read_rows(partial_path(path))) == 1 + 6  # header, t0..t5 (recorded before the interrupt)
     assert execution.closed
     assert_all_freed(lifecycle, 3)
 
@@ -137,7 +141,7 @@ def test_ctrl_c_inside_an_fmu_stops_cleanly_at_the_next_communication_point(fmus
     execution = Execution(system, step=H, observers=[TimeSeriesRecorder(path=path)])
     with pytest.raises(KeyboardInterrupt):
         execution.run(1.0)
-    assert [float(r[0]) for r in read_rows(path)[1:]] == pytest.approx([0.0, 0.1, 0.2, 0.3])
+    assert [float(r[0]) for r in read_rows(partial_path(path))[1:]] == pytest.approx([0.0, 0.1, 0.2, 0.3])
     assert_all_freed(lifecycle, 3)  # no fmi2Fatal: every instance terminated and freed
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
 
