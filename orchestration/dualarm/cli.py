@@ -5,12 +5,15 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
 from fmus.build import build_all
-from orchestration.master import Execution, ProgressObserver, TimeSeriesRecorder, write_csv
+from orchestration.master import (Execution, Interrupted, ProgressLog, ProgressObserver, TimeSeriesRecorder,
+                                  raise_interrupted, write_result)
 
 from . import monolithic
 from .closed_loop import closed_loop, plant_parameters
@@ -20,6 +23,9 @@ from .settings import CONTROLLERS, parse_settings, run_parameters
 from .summary import format_summary, summarize
 
 log = logging.getLogger("dualarm")
+
+#: The default of --max-steps: more communication steps than this are refused.
+MAX_STEPS = 10 ** 8
 
 
 def _controllers(choice: str) -> list[str]:
@@ -44,22 +50,56 @@ def _add_run_options(p: argparse.ArgumentParser, default_controller: str) -> Non
     p.add_argument("--set", dest="settings", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
                    help="set a parameter, e.g. plant.noise_std=0 or controller.lambda_smc=2 (repeatable)")
     p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default results/)")
+    p.add_argument("--max-steps", type=int, default=MAX_STEPS, metavar="N",
+                   help=f"refuse a run of more than N communication steps (default {MAX_STEPS:.0e})")
+
+
+def _check_run(args) -> None:
+    """Refuse, before anything is built, a run that cannot be what was meant."""
+    if args.step > args.stop:
+        raise ValueError(f"--step {args.step:g} s is longer than the run (--stop {args.stop:g} s): "
+                         f"not one communication step would be taken")
+    steps = args.stop / args.step
+    if steps > args.max_steps:
+        raise ValueError(f"--stop {args.stop:g} s at --step {args.step:g} s is {steps:.3g} communication "
+                         f"steps, more than --max-steps {args.max_steps}; raise --max-steps to run it")
+
+
+def _stopped_early(name: str, exc: BaseException, result, stop: float, written: Path | None) -> str:
+    """The message for a run that did not reach its stop."""
+    reached = f"at t = {result['time'][-1]:g} s of {stop:g} s" if result.size else f"before t = 0 (of {stop:g} s)"
+    kept = f"the {result.size} rows computed are in {written}" if written else "no row was computed"
+    what = str(exc) if isinstance(exc, Interrupted) else f"the run failed: {exc}"
+    return f"{name}: {what} {reached}; {kept}"
+
+
+def _exit_status(exc: BaseException) -> int:
+    """128 + the signal for an interrupted run (as a shell reports it), 2 for a failed one."""
+    if isinstance(exc, Interrupted):
+        return 128 + exc.signal
+    return 128 + signal.SIGINT if isinstance(exc, KeyboardInterrupt) else 2
 
 
 def cmd_reference(args) -> int:
+    _check_run(args)
     settings = parse_settings(args.settings)
     for controller in _controllers(args.controller):
         params = run_parameters(settings, controller)
-        path = args.out / f"reference-{args.mode}-{controller}.csv"
         recorder = monolithic.RowRecorder()
         started = time.perf_counter()
+        stopped = None
         try:
             monolithic.simulate(args.mode, params.plant, params.controller, params.trajectory,
                                 stop=args.stop, step=args.step, recorder=recorder)
-        finally:
-            if recorder.rows:   # a failed run still writes what it computed
-                write_csv(path, recorder.result())
-        print(f"{controller}: {len(recorder.rows)} rows in {time.perf_counter() - started:.2f} s -> {path}")
+        except (Exception, KeyboardInterrupt) as exc:
+            stopped = exc
+        result = recorder.result()   # written also after a failure: the rows before it are kept
+        path = write_result(args.out / f"reference-{args.mode}-{controller}.csv", result, stopped is None)
+        if stopped is not None:
+            print(f"dualarm reference: {_stopped_early(controller, stopped, result, args.stop, path)}",
+                  file=sys.stderr)
+            return _exit_status(stopped)
+        print(f"{controller}: {result.size} rows in {time.perf_counter() - started:.2f} s -> {path}")
     return 0
 
 
@@ -77,7 +117,13 @@ def cmd_build(args) -> int:
     return 0
 
 
+def _progress() -> list:
+    """A progress bar on a terminal, else a log line on stderr every few seconds."""
+    return [ProgressObserver()] if sys.stdout.isatty() else [ProgressLog()]
+
+
 def cmd_simulate(args) -> int:
+    _check_run(args)
     settings = parse_settings(args.settings)
     fmu_dir = args.fmus if args.fmus is not None else _build(args.out / "fmus")
     results, summaries = {}, []
@@ -85,33 +131,33 @@ def cmd_simulate(args) -> int:
     for controller in _controllers(args.controller):
         system = closed_loop(fmu_dir, controller, settings)
         plant = plant_parameters(system)
-        path = args.out / f"{controller}.csv"
         recorder = TimeSeriesRecorder()
         started = time.perf_counter()
+        stopped = None
         try:
-            with Execution(system, 0.0, args.step, args.algorithm, [recorder, ProgressObserver()]) as execution:
+            with Execution(system, 0.0, args.step, args.algorithm, [recorder, *_progress()]) as execution:
                 execution.run(args.stop)
-        except Exception as exc:
-            failure = exc
-        finally:   # written also after a failure or Ctrl-C: the rows before it are kept
-            wall = time.perf_counter() - started
-            result = recorder.result()
-            if result.size:
-                write_csv(path, result)
-        if failure is not None:
-            kept = f"the {result.size} rows computed before it are in {path}" if result.size else "no row was computed"
-            failure = f"{controller}: {failure}\n({kept})"
+        except (Exception, KeyboardInterrupt) as exc:
+            stopped = exc
+        wall = time.perf_counter() - started
+        result = recorder.result()   # written also after a failure: the rows before it are kept
+        path = write_result(args.out / f"{controller}.csv", result, stopped is None)
+        if result.size:
+            summary = summarize(result, plant, wall, stopped_before=None if stopped is None else args.stop)
+            summaries.append(format_summary(controller, summary))
+        if stopped is not None:
+            failure = _stopped_early(controller, stopped, result, args.stop, path), _exit_status(stopped)
             break
         results[controller] = result
         print(f"{controller}: wrote {path}")
-        summaries.append(format_summary(controller, summarize(result, plant, wall)))
     if results:
         for figure in write_figures(results, args.out, params=FigureParameters.from_plant(plant)):
             print(f"wrote {figure}")
     print("\n".join(summaries))
     if failure is not None:
-        print(f"dualarm simulate: the co-simulation failed: {failure}", file=sys.stderr)
-        return 2
+        message, status = failure
+        print(f"dualarm simulate: {message}", file=sys.stderr)
+        return status
     return 0
 
 
@@ -166,11 +212,22 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
                         format="%(levelname)s %(name)s: %(message)s")
+    # SIGTERM unwinds and cleans up, as Ctrl-C does (signal handlers belong to the main thread)
+    handle_term = (threading.current_thread() is threading.main_thread()
+                   and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL)
+    if handle_term:
+        signal.signal(signal.SIGTERM, raise_interrupted)
     try:
         return args.func(args)
     except (ValueError, RuntimeError, OSError) as exc:
         print(f"dualarm {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as exc:
+        print(f"dualarm {args.command}: {exc or 'interrupted'}", file=sys.stderr)
+        return _exit_status(exc)
+    finally:
+        if handle_term:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 if __name__ == "__main__":

@@ -10,12 +10,14 @@ from plant.parameters import PlantParameters
 __all__ = ["summarize", "format_summary"]
 
 
-def summarize(result: np.ndarray, plant: PlantParameters, wall_time: float | None = None) -> dict:
+def summarize(result: np.ndarray, plant: PlantParameters, wall_time: float | None = None,
+              stopped_before: float | None = None) -> dict:
     """Max and RMS |e| per joint [deg], the final F1 + F2 against m g / mu, speed.
 
     ``result`` is a run's structured array (``controller.e[i]``, ``plant.F[1]``, ...); ``plant``
     the parameters the run used (mu and g of m g / mu). The force balance is compared only if
-    the load is held at the end (``final_grip_force`` is None otherwise).
+    the load is held at the end (``final_grip_force`` is None otherwise). ``stopped_before``: the
+    stop time of a run that failed or was interrupted before it (its result is partial).
     """
     out: dict = {"max_error_deg": [], "rms_error_deg": []}
     for i in range(1, 5):
@@ -29,6 +31,7 @@ def summarize(result: np.ndarray, plant: PlantParameters, wall_time: float | Non
     t = np.asarray(result["time"], dtype=float)
     out["simulated_time"] = float(t[-1] - t[0])
     out["end_time"] = float(t[-1])
+    out["stopped_before"] = stopped_before
     if wall_time is not None:
         out["wall_time"] = wall_time
         out["real_time_factor"] = out["simulated_time"] / wall_time if wall_time > 0 else math.inf
@@ -36,7 +39,9 @@ def summarize(result: np.ndarray, plant: PlantParameters, wall_time: float | Non
 
 
 def format_summary(name: str, s: dict) -> str:
-    lines = [f"{name}:",
+    partial = s.get("stopped_before") is not None
+    lines = [f"{name}:" + (f" PARTIAL: the run ended at t = {s['end_time']:g} s, before its stop at "
+                           f"{s['stopped_before']:g} s" if partial else ""),
              "  joint            " + "".join(f"{i:>9d}" for i in range(1, 5)),
              "  max |e| [deg]    " + "".join(f"{v:9.4f}" for v in s["max_error_deg"]),
              "  RMS |e| [deg]    " + "".join(f"{v:9.4f}" for v in s["rms_error_deg"])]

@@ -27,10 +27,11 @@ from .errors import (
     UnknownVariableError,
 )
 from .execution import Execution
-from .observers import Observer, ProgressObserver, RunInfo
+from .interrupt import Interrupted, raise_interrupted
+from .observers import Observer, ProgressLog, ProgressObserver, RunInfo
 from .recorders import TimeSeriesRecorder
 from .refs import Connection, VariableRef
-from .results import read_csv, write_csv
+from .results import partial_path, read_csv, write_csv, write_result
 from .run import simulate
 from .ssp import read_ssd, read_ssp, write_ssd, write_ssp
 from .system import Component, System
@@ -38,9 +39,9 @@ from .timing import TimingReport
 
 __all__ = [
     "System", "Component", "VariableRef", "Connection", "Execution", "simulate", "Algorithm", "GaussSeidel",
-    "Jacobi", "Observer", "RunInfo", "TimeSeriesRecorder", "ProgressObserver", "TimingReport", "read_ssd",
-    "read_ssp", "write_ssd", "write_ssp", "read_csv", "write_csv", "OrchestrationError",
-    "SystemDescriptionError", "StartValueError", "SSPError", "InvalidConnectionError", "UnknownVariableError",
-    "CausalityError", "TypeMismatchError", "InputAlreadyConnectedError", "AlgebraicLoopError",
-    "CosimulationError",
+    "Jacobi", "Observer", "RunInfo", "TimeSeriesRecorder", "ProgressObserver", "ProgressLog", "TimingReport",
+    "read_ssd", "read_ssp", "write_ssd", "write_ssp", "read_csv", "write_csv", "write_result", "partial_path",
+    "OrchestrationError", "SystemDescriptionError", "StartValueError", "SSPError", "InvalidConnectionError",
+    "UnknownVariableError", "CausalityError", "TypeMismatchError", "InputAlreadyConnectedError",
+    "AlgebraicLoopError", "CosimulationError", "Interrupted", "raise_interrupted",
 ]

@@ -28,7 +28,7 @@ from .algorithms import Algorithm, make_algorithm
 from .errors import CosimulationError, OrchestrationError
 from .exchange import SET, STORAGE, Signals, compile_do_steps, compile_transfers
 from .instance import FmuInstance, close_all
-from .interrupt import deferred_interrupt
+from .interrupt import Interrupted, deferred_interrupt
 from .network import Network
 from .observers import Observer, RunInfo
 from .refs import RefLike, VariableRef
@@ -299,7 +299,7 @@ class Execution:
     def _advance(self, stop_step: int, interrupted: list) -> None:
         """The hot loop: step every FMU, exchange, notify; FMI failures become CosimulationError.
 
-        ``interrupted`` becomes non-empty on Ctrl-C (see :func:`~.interrupt.deferred_interrupt`):
+        ``interrupted`` becomes non-empty on Ctrl-C or SIGTERM (see :func:`~.interrupt.deferred_interrupt`):
         the loop then stops at the communication point it has reached, between FMU calls.
         """
         t0, h = self.start, self.step_size
@@ -311,7 +311,7 @@ class Execution:
         try:
             while k < stop_step:
                 if interrupted:
-                    raise KeyboardInterrupt
+                    raise Interrupted(interrupted[0])
                 for action in do_steps:
                     action(t, h, fmi2True)
                 k += 1

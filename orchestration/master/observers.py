@@ -6,12 +6,14 @@ and is then told of every communication point, t0 included. It reads values thro
 :class:`~orchestration.master.exchange.Signals` it is handed at initialization
 (``value(ref)`` or a fast ``reader(refs)``), never through the execution.
 
-Provided: :class:`~orchestration.master.recorders.TimeSeriesRecorder` (its own module) and
-:class:`ProgressObserver`, a progress bar shown only on a terminal.
+Provided: :class:`~orchestration.master.recorders.TimeSeriesRecorder` (its own module),
+:class:`ProgressObserver`, a progress bar shown only on a terminal, and :class:`ProgressLog`,
+a log line every few seconds (for runs whose output goes to a file or a pipe).
 """
 
 from __future__ import annotations
 
+import logging
 import math
 import sys
 import time as _time
@@ -24,7 +26,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .exchange import Signals
     from .system import System
 
-__all__ = ["Observer", "RunInfo", "ProgressObserver"]
+__all__ = ["Observer", "RunInfo", "ProgressObserver", "ProgressLog"]
 
 
 @dataclass(frozen=True)
@@ -132,3 +134,40 @@ class ProgressObserver(Observer):
             stream.flush()
         self._active = False
         self._next = math.inf
+
+
+class ProgressLog(Observer):
+    """An INFO log line (logger ``orchestration.master.progress``) every ``interval`` seconds of
+    wall time: the simulated time, the share of the run done and the real-time factor.
+
+    Parameters
+    ----------
+    interval : float, optional
+        Seconds between two lines (default 5); none for a run that ends sooner.
+    """
+
+    logger = logging.getLogger(__name__.rpartition(".")[0] + ".progress")
+
+    def __init__(self, interval: float = 5.0):
+        self.interval = float(interval)
+        self._clock = _time.perf_counter
+        self._due = math.inf
+
+    def run_started(self, run: RunInfo) -> None:
+        self._run = run
+        self._started = self._clock()
+        self._due = self._started + self.interval
+
+    def communication_point(self, step: int, time: float) -> None:
+        now = self._clock()
+        if now >= self._due:
+            self._due = now + self.interval
+            run = self._run
+            done = step - run.first_step
+            total = max(run.stop_step - run.first_step, 1)
+            self.logger.info("t = %.6g s of %.6g s (%.1f %%), %.3gx real time", time,
+                             run.start + run.stop_step * run.step_size, 100 * done / total,
+                             done * run.step_size / (now - self._started))
+
+    def run_finished(self, step: int, time: float, error: BaseException | None) -> None:
+        self._due = math.inf

@@ -11,7 +11,7 @@ import numpy as np
 
 from .observers import Observer
 from .refs import RefLike, VariableRef
-from .results import write_csv
+from .results import write_csv, write_result
 
 if TYPE_CHECKING:  # pragma: no cover
     from .exchange import Reader, Signals
@@ -35,7 +35,8 @@ class TimeSeriesRecorder(Observer):
         instance (system order, then modelDescription order). Inputs, locals and parameters
         may be listed too.
     path : path-like, optional
-        CSV result file written at the end of every run, even a failed one.
+        CSV result file written at the end of every run; a run that failed or was interrupted
+        writes its rows to ``NAME.partial.csv`` instead (:func:`~.results.write_result`).
     capacity : int, optional
         Initial number of rows; the arrays grow by doubling as needed.
 
@@ -94,8 +95,8 @@ class TimeSeriesRecorder(Observer):
 
     def run_finished(self, step: int, time: float, error: BaseException | None) -> None:
         if self.path is not None:
-            self.write_csv(self.path)
-            logger.info("wrote %d rows to %s", self._n, self.path)
+            written = write_result(self.path, self.result(), complete=error is None)
+            logger.info("wrote %d rows to %s", self._n, written)
 
     def result(self) -> np.ndarray:
         """The recorded rows as a structured array (fields ``time``, ``instance.variable``...).

@@ -6,17 +6,24 @@ form, so reading a file back gives the very float64 values recorded; Integers as
 Booleans as 0 and 1, Strings as CSV text. In memory a result is a numpy structured array with
 the same field names (what :class:`~orchestration.master.recorders.TimeSeriesRecorder` records
 and :func:`read_csv` returns), so two results compare column by column.
+
+A file is written atomically (to a temporary file in the same folder, then renamed), so an
+interrupted write leaves the previous file or none, never a truncated one. A run that did not
+reach its stop is written by :func:`write_result` as ``NAME.partial.csv`` beside ``NAME.csv``
+(and the stale file of the other kind is removed), so a partial result never looks complete.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import os
+import secrets
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_csv", "read_csv"]
+__all__ = ["write_csv", "write_result", "partial_path", "read_csv"]
 
 
 def _cells(column: np.ndarray) -> list[str]:
@@ -28,7 +35,8 @@ def _cells(column: np.ndarray) -> list[str]:
 
 
 def write_csv(path: str | os.PathLike, data: np.ndarray) -> Path:
-    """Write the structured array ``data`` (first field ``time``) as a result file; returns the path.
+    """Write the structured array ``data`` (first field ``time``) as a result file, atomically;
+    returns the path.
 
     The folder is created if missing.
     """
@@ -38,15 +46,44 @@ def write_csv(path: str | os.PathLike, data: np.ndarray) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     columns = [_cells(data[name]) for name in names]
-    with open(path, "w", newline="") as file:
-        if any(data.dtype[name] == object for name in names):
-            writer = csv.writer(file)
-            writer.writerow(names)
-            writer.writerows(zip(*columns))
-        else:  # nothing to quote: join the cells directly (much faster)
-            file.write(",".join(names) + "\n")
-            file.writelines(",".join(row) + "\n" for row in zip(*columns))
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    try:
+        with open(temporary, "x", newline="") as file:
+            if any(data.dtype[name] == object for name in names):
+                writer = csv.writer(file)
+                writer.writerow(names)
+                writer.writerows(zip(*columns))
+            else:  # nothing to quote: join the cells directly (much faster)
+                file.write(",".join(names) + "\n")
+                file.writelines(",".join(row) + "\n" for row in zip(*columns))
+        os.replace(temporary, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.remove(temporary)
+        raise
     return path
+
+
+def partial_path(path: str | os.PathLike) -> Path:
+    """Where :func:`write_result` puts an incomplete result meant for ``path``:
+    ``results/fsmc.csv`` -> ``results/fsmc.partial.csv``."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}.partial{path.suffix}")
+
+
+def write_result(path: str | os.PathLike, data: np.ndarray, complete: bool) -> Path | None:
+    """Write a run's result: to ``path`` if the run reached its stop, else to
+    :func:`partial_path` of it; the other of the two files, left by an earlier run, is removed.
+    A result without rows is not written (and both files are removed).
+
+    Returns the path written, or None.
+    """
+    path = Path(path)
+    target, stale = (path, partial_path(path)) if complete else (partial_path(path), path)
+    for old in (stale,) if data.size else (stale, target):
+        with contextlib.suppress(FileNotFoundError):
+            os.remove(old)
+    return write_csv(target, data) if data.size else None
 
 
 def read_csv(path: str | os.PathLike) -> np.ndarray:

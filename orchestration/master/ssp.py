@@ -19,7 +19,8 @@ dictionaries, connections to system connectors, connection transformations, para
 mappings.
 
 An .ssp is a zip archive holding ``SystemStructure.ssd`` and the FMUs under ``resources/``; it
-is extracted to a temporary directory that lives as long as the returned System. Archives written
+is extracted to a temporary directory that lives as long as the returned System, and a source
+that points outside it (``../x.fmu``, an absolute ``file:`` URI) is refused. Archives written
 here are reproducible (sorted entries, fixed dates): the same system gives the same bytes.
 """
 
@@ -65,7 +66,8 @@ _KINDS = {"input": "input", "output": "output", "parameter": "parameter", "calcu
 
 
 # ---------------------------------------------------------------------------- reading
-def read_ssd(path: str | os.PathLike, base: str | os.PathLike | None = None) -> System:
+def read_ssd(path: str | os.PathLike, base: str | os.PathLike | None = None, *,
+             within: str | os.PathLike | None = None) -> System:
     """Load a :class:`~orchestration.system.System` from an SSP System Structure Description.
 
     Parameters
@@ -74,6 +76,9 @@ def read_ssd(path: str | os.PathLike, base: str | os.PathLike | None = None) -> 
         The .ssd file.
     base : path-like, optional
         Directory relative component sources are resolved against (default: the .ssd's).
+    within : path-like, optional
+        A folder that every source (FMU, parameter file) must lie in: :func:`read_ssp` passes
+        the extracted archive, so an .ssp cannot make the master load files from elsewhere.
 
     Returns
     -------
@@ -88,6 +93,7 @@ def read_ssd(path: str | os.PathLike, base: str | os.PathLike | None = None) -> 
     """
     path = Path(path)
     base = Path(base) if base is not None else path.parent
+    within = Path(within).resolve() if within is not None else None
     try:
         root = ET.parse(path).getroot()
     except (OSError, ET.ParseError) as exc:
@@ -105,13 +111,13 @@ def read_ssd(path: str | os.PathLike, base: str | os.PathLike | None = None) -> 
         tag = child.tag.split("}")[-1]
         if tag != "Component":
             raise SSPError(f"{path}: element <{tag} name={child.get('name')!r}> is not supported (only Components)")
-        _read_component(system, child, base, path)
+        _read_component(system, child, base, path, within)
 
     for connection in element.findall("ssd:Connections/ssd:Connection", NS):
         _read_connection(system, connection, path)
     # system bindings take precedence over component bindings (SSP 1.0, ParameterBinding)
     for binding in element.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
-        for name, value, kind in _read_binding(binding, path.parent, path):
+        for name, value, kind in _read_binding(binding, path.parent, path, within):
             try:
                 ref = VariableRef.parse(name)
             except ValueError:
@@ -121,7 +127,7 @@ def read_ssd(path: str | os.PathLike, base: str | os.PathLike | None = None) -> 
     return system
 
 
-def _read_component(system: System, element: ET.Element, base: Path, path: Path) -> None:
+def _read_component(system: System, element: ET.Element, base: Path, path: Path, within: Path | None) -> None:
     name = element.get("name")
     kind = element.get("type", FMU_TYPE)
     if kind != FMU_TYPE:
@@ -129,7 +135,7 @@ def _read_component(system: System, element: ET.Element, base: Path, path: Path)
     source = element.get("source")
     if not source:
         raise SSPError(f"{path}: component {name!r} has no source")
-    component = system.add_instance(name, _resolve(source, base, path))
+    component = system.add_instance(name, _resolve(source, base, path, within))
     for connector in element.findall("ssd:Connectors/ssd:Connector", NS):
         cname, ckind = connector.get("name"), connector.get("kind")
         variable = component.variables.get(cname)
@@ -141,17 +147,22 @@ def _read_component(system: System, element: ET.Element, base: Path, path: Path)
                 f"causality is {variable.causality}"
             )
     for binding in element.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
-        for pname, value, vkind in _read_binding(binding, path.parent, path):
+        for pname, value, vkind in _read_binding(binding, path.parent, path, within):
             _apply(system, VariableRef(name, pname), value, vkind, path)
 
 
-def _resolve(source: str, base: Path, path: Path) -> Path:
+def _resolve(source: str, base: Path, path: Path, within: Path | None) -> Path:
     parsed = urlparse(source)
     if parsed.scheme == "file":
-        return Path(unquote(parsed.path))
-    if parsed.scheme and len(parsed.scheme) > 1:  # one letter: a Windows drive
+        resolved = Path(unquote(parsed.path))
+    elif parsed.scheme and len(parsed.scheme) > 1:  # one letter: a Windows drive
         raise SSPError(f"{path}: source {source!r}: only relative paths and file: URIs are supported")
-    return base / unquote(source)
+    else:
+        resolved = base / unquote(source)
+    if within is not None and not resolved.resolve().is_relative_to(within):
+        raise SSPError(f"{path}: source {source!r} points outside the archive ({resolved.resolve()}): "
+                       f"an .ssp must carry the files it uses")
+    return resolved
 
 
 def _read_connection(system: System, element: ET.Element, path: Path) -> None:
@@ -171,7 +182,8 @@ def _read_connection(system: System, element: ET.Element, path: Path) -> None:
     system.connect(VariableRef(start, element.get("startConnector")), VariableRef(end, element.get("endConnector")))
 
 
-def _read_binding(binding: ET.Element, base: Path, path: Path) -> list[tuple[str, str, str]]:
+def _read_binding(binding: ET.Element, base: Path, path: Path,
+                  within: Path | None) -> list[tuple[str, str, str]]:
     """``(name, value text, type)`` of each parameter of a binding, prefix applied."""
     kind = binding.get("type", PARAMETER_SET_TYPE)
     if kind != PARAMETER_SET_TYPE:
@@ -182,7 +194,7 @@ def _read_binding(binding: ET.Element, base: Path, path: Path) -> list[tuple[str
     if source:
         if binding.get("sourceBase", "SSD") != "SSD":
             raise SSPError(f"{path}: parameter source {source!r} relative to the component is not supported")
-        ssv = _resolve(source, base, path)
+        ssv = _resolve(source, base, path, within)
         try:
             parameter_set = ET.parse(ssv).getroot()
         except (OSError, ET.ParseError) as exc:
@@ -236,7 +248,7 @@ def read_ssp(path: str | os.PathLike) -> System:
             if SSD_NAME not in archive.namelist():
                 raise SSPError(f"{path} has no {SSD_NAME}")
             archive.extractall(directory)
-        system = read_ssd(Path(directory) / SSD_NAME)
+        system = read_ssd(Path(directory) / SSD_NAME, within=directory)
     except BaseException:
         shutil.rmtree(directory, ignore_errors=True)
         raise

@@ -163,5 +163,6 @@ def test_a_failed_simulation_keeps_the_rows_before_the_failure(fmu_dir, tmp_path
     assert code == 2
     err = capsys.readouterr().err
     assert "trajectory" in err and "cannot reach" in err and "t = 2.0" in err
-    table = read_csv(tmp_path / "smc.csv")
+    assert "the 2000 rows computed are in" in err and not (tmp_path / "smc.csv").exists()
+    table = read_csv(tmp_path / "smc.partial.csv")
     assert len(table["time"]) == 2000 and table["time"][-1] == pytest.approx(1.999)

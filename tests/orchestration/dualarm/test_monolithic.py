@@ -103,5 +103,7 @@ def test_failed_run_still_writes_what_it_computed(tmp_path, capsys):
     code = cli.main(["reference", "--controller", "smc", "--stop", "3", "--set", "trajectory.circle_r=3",
                      "--out", str(tmp_path)])
     assert code == 2
-    table = read_csv(tmp_path / "reference-sampled-smc.csv")
+    table = read_csv(tmp_path / "reference-sampled-smc.partial.csv")
     assert table["time"][-1] == pytest.approx(1.999) and len(table["time"]) == 2000
+    assert not (tmp_path / "reference-sampled-smc.csv").exists()
+    assert "the 2000 rows computed are in" in capsys.readouterr().err
