@@ -19,7 +19,7 @@ from typing import Sequence
 
 from plant.arm import TwoLinkArm
 from plant.parameters import PlantParameters
-from plant.validate import check_positive, check_vector
+from plant.validate import check_on_links, check_positive, check_vector
 
 from .fuzzy import FuzzyParameters, FuzzyUnit
 
@@ -65,6 +65,7 @@ class ControllerParameters:
             check_positive(name, getattr(self, name))
         for name in ("m_nom", "I_nom", "L_nom", "k_nom"):
             object.__setattr__(self, name, check_vector(name, getattr(self, name), 4, positive=True))
+        check_on_links("k_nom", self.k_nom, "L_nom", self.L_nom)
         # the fuzzy unit validates its own parameters (scale factors, centres)
         object.__setattr__(self, "lambda_centers", tuple(self.lambda_centers))
         object.__setattr__(self, "Gamma_centers", tuple(self.Gamma_centers))

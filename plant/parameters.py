@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .validate import check_finite, check_positive, check_vector
+from .validate import check_finite, check_on_links, check_positive, check_vector
 
 _FOUR = 4
 
@@ -68,6 +68,7 @@ class PlantParameters:
     def __post_init__(self) -> None:
         for name in ("m", "I", "L", "k"):
             object.__setattr__(self, name, check_vector(name, getattr(self, name), _FOUR, positive=True))
+        check_on_links("k", self.k, "L", self.L)
         object.__setattr__(self, "b", check_vector("b", self.b, _FOUR, nonnegative=True))
         for name in ("theta_start", "omega_start"):
             object.__setattr__(self, name, check_vector(name, getattr(self, name), _FOUR))

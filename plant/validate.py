@@ -41,3 +41,13 @@ def check_vector(name: str, values: Sequence[float], length: int, positive: bool
         else:
             out.append(check_finite(item, v))
     return tuple(out)
+
+
+def check_on_links(k_name: str, k: Sequence[float], L_name: str, L: Sequence[float]) -> None:
+    """Each centre-of-mass distance k[i] lies on its link: k[i] <= L[i] (a link's mass is between
+    its joint and the next; k[i] = L[i] is a point mass at the link's end)."""
+    for i, (ki, Li) in enumerate(zip(k, L), start=1):
+        if ki > Li:
+            raise ValueError(f"{k_name}[{i}] = {ki!r} m lies beyond the end of link {i} "
+                             f"({L_name}[{i}] = {Li!r} m): a link's centre of mass is on the link, "
+                             f"0 < {k_name}[{i}] <= {L_name}[{i}]")

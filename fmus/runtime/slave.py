@@ -58,6 +58,7 @@ _HOOKS = ("setup_model", "compute_outputs", "advance", "get_model_state", "set_m
 _GET_CALL = {REAL: "getReal", INTEGER: "getInteger", BOOLEAN: "getBoolean"}
 _SET_CALL = {REAL: "setReal", INTEGER: "setInteger", BOOLEAN: "setBoolean"}
 _DEFAULT = {REAL: 0.0, INTEGER: 0, BOOLEAN: False}
+_NO_FREE_INPUTS = {REAL: frozenset(), INTEGER: frozenset(), BOOLEAN: frozenset()}
 
 
 class StepDiscarded(Exception):
@@ -155,6 +156,8 @@ class AdapterSlave(Fmi2Slave):
         self._model_ready = False   # setup_model has run
         self._error: str | None = None
         self._report = status_reporter(self.resources, cls.model_identifier)
+        #: The value references the setters' fast path may store, by type (none once terminated).
+        self._free_inputs = cls.table.free_inputs
 
     @property
     def time(self) -> float:
@@ -300,6 +303,7 @@ class AdapterSlave(Fmi2Slave):
 
     def terminate(self) -> None:
         self._phase = _TERMINATED
+        self._free_inputs = _NO_FREE_INPUTS  # every set now takes the checked path, which refuses
 
     # ------------------------------------------------------------------ FMI: doStep
 
@@ -385,14 +389,13 @@ class AdapterSlave(Fmi2Slave):
         def set_(self, vrs: list[int], values: list) -> None:
             """Set inputs and parameters: the fast path for unbounded inputs with plain values,
             else every value checked, then all of them applied or none."""
-            table = self.table
-            if table.free_inputs[type_].issuperset(vrs) and (type_ != REAL or all_finite(values)):
+            if self._free_inputs[type_].issuperset(vrs) and (type_ != REAL or all_finite(values)):
                 store = self.values
                 if type_ == BOOLEAN:
                     values = [bool(x) for x in values]
                 for vr, x in zip(vrs, values):
                     store[vr] = x
-                if not self._dirty and not table.feedthrough.isdisjoint(vrs):
+                if not self._dirty and not self.table.feedthrough.isdisjoint(vrs):
                     self._dirty = True
                 return
             self._set_checked(vrs, values, type_)
@@ -430,6 +433,11 @@ class AdapterSlave(Fmi2Slave):
     def _set_checked(self, vrs: list[int], values: list, type_: str) -> None:
         """The general setter: validate every value, then apply all of them or none."""
         call = _SET_CALL[type_]
+        if self._phase == _TERMINATED:
+            names = ", ".join(self.table[vr].name if 0 <= vr < len(self.table) else f"#{vr}" for vr in vrs)
+            self._fail(_ERROR, f"{call} of {names} after fmi2Terminate: FMI 2.0 allows no set in the "
+                               f"Terminated state (fmi2Reset first)")
+            return
         try:
             problems, changes = self.table.check_values(vrs, values, type_,
                                                         initialized=self._phase in (_STEP, _TERMINATED))
