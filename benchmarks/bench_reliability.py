@@ -1,0 +1,125 @@
+"""Reliability at scale: repeated CLI runs and many Executions in one process (prints its figures).
+
+    python benchmarks/bench_reliability.py [--cli-runs 300] [--jobs 2] [--executions 3000]
+
+Builds the three FMUs once into a temporary folder, then
+
+1. runs ``dualarm simulate --controller both --stop 2 --fmus DIR`` ``--cli-runs`` times (``--jobs``
+   at a time), each a fresh process that writes its CSVs and figures and exits, and counts the exit
+   statuses: an abort at exit (glibc's heap checks, exit status 134) or any other failure is listed
+   with the end of its stderr;
+2. runs ``--executions`` Executions of the closed loop (MIMO-FSMC, 10 communication steps each: load,
+   instantiate, initialize, step, close) one after the other in this process, as a study's worker
+   does, and prints at checkpoints the resident memory, the number of memory mappings, the length
+   of ``sys.path`` and the failures so far.
+
+Either part is skipped with a count of 0. Exit status 1 if a run failed, an Execution raised, the
+number of mappings grew or the resident memory grew by more than ``--max-rss-growth`` MiB.
+"""
+from __future__ import annotations
+
+import argparse
+import collections
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout, installed or not
+
+from fmus.build import build_all  # noqa: E402
+from orchestration.dualarm.closed_loop import closed_loop  # noqa: E402
+from orchestration.master import Execution  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+DUALARM = [sys.executable, "-m", "orchestration.dualarm.cli"]   # run in ROOT: this checkout's code
+
+
+def cli_runs(fmu_dir: Path, runs: int, jobs: int, work: Path) -> bool:
+    """Part 1; True if every run exited 0."""
+    print(f"\n{runs} runs of `dualarm simulate --controller both --stop 2` ({jobs} at a time)")
+
+    def one(i: int) -> tuple[int, str]:
+        out = work / f"run{i}"
+        process = subprocess.run([*DUALARM, "simulate", "--controller", "both", "--stop", "2",
+                                  "--fmus", str(fmu_dir), "--out", str(out)],
+                                 capture_output=True, text=True, cwd=ROOT)
+        for path in out.glob("*"):
+            path.unlink()
+        out.rmdir()
+        return process.returncode, process.stderr
+
+    started = time.perf_counter()
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        results = list(pool.map(one, range(runs)))
+    statuses = collections.Counter(status for status, _ in results)
+    aborts = sum(1 for status, _ in results if status in (134, -6))
+    print(f"  exit statuses: {dict(sorted(statuses.items()))}; aborts at exit: {aborts}; "
+          f"{time.perf_counter() - started:.0f} s")
+    for i, (status, stderr) in enumerate(results):
+        if status != 0:
+            print(f"  run {i}: exit status {status}; stderr ends:\n    "
+                  + "\n    ".join(stderr.strip().splitlines()[-5:]))
+    return statuses == collections.Counter({0: runs})
+
+
+def _memory() -> tuple[float, int]:
+    """Resident memory [MiB] and the number of memory mappings of this process (Linux)."""
+    with open("/proc/self/status") as status:
+        rss = next(int(line.split()[1]) for line in status if line.startswith("VmRSS:")) / 1024
+    with open("/proc/self/maps") as maps:
+        return rss, sum(1 for _ in maps)
+
+
+def executions(fmu_dir: Path, count: int, max_rss_growth: float) -> bool:
+    """Part 2; True if no Execution failed and neither memory nor mappings grew."""
+    print(f"\n{count} Executions of the closed loop (MIMO-FSMC, 10 steps of 1 ms each) in this process")
+    print("  " + " ".join(f"{title:>10s}" for title in
+                          ("executions", "RSS [MiB]", "mappings", "sys.path", "failures", "ms each")))
+    checkpoints = sorted({1, 10, 100, 1000, count, *range(500, count + 1, 500)} & set(range(1, count + 1)))
+    failures, first, previous, last = 0, None, 0, time.perf_counter()
+    for checkpoint in checkpoints:
+        for n in range(previous + 1, checkpoint + 1):
+            try:
+                with Execution(closed_loop(fmu_dir, "fsmc"), step=1e-3) as execution:
+                    execution.run(0.01)
+            except Exception as exc:
+                failures += 1
+                print(f"  execution {n} failed: {exc}")
+        now = time.perf_counter()
+        rss, mappings = _memory()
+        first = first or (rss, mappings)
+        each = 1e3 * (now - last) / (checkpoint - previous)
+        previous, last = checkpoint, now
+        print(f"  {checkpoint:10d} {rss:10.1f} {mappings:10d} {len(sys.path):10d} {failures:10d} {each:10.1f}")
+    rss, mappings = _memory()
+    print(f"  growth after the first Execution: RSS {rss - first[0]:+.1f} MiB (at most {max_rss_growth:g} "
+          f"allowed), mappings {mappings - first[1]:+d}")
+    return failures == 0 and rss - first[0] <= max_rss_growth and mappings <= first[1]
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cli-runs", type=int, default=300, help="CLI runs (default 300; 0 skips)")
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="CLI runs at a time (default: cores)")
+    parser.add_argument("--executions", type=int, default=3000,
+                        help="Executions in this process (default 3000; 0 skips)")
+    parser.add_argument("--max-rss-growth", type=float, default=100.0, metavar="MIB",
+                        help="resident memory the Executions may add after the first one (default 100 MiB)")
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix="bench_reliability_") as tmp:
+        fmu_dir = Path(tmp, "fmus")
+        build_all(fmu_dir)
+        ok = True
+        if args.cli_runs > 0:
+            ok &= cli_runs(fmu_dir, args.cli_runs, max(args.jobs, 1), Path(tmp))
+        if args.executions > 0:
+            ok &= executions(fmu_dir, args.executions, args.max_rss_growth)
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
