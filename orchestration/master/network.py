@@ -2,7 +2,9 @@
 
 The direct-feedthrough graph comes from each modelDescription's ModelStructure (FMI 2.0,
 section 2.2.8): an output's ``dependencies`` lists the inputs it depends on directly; ``""``
-means none; a missing attribute means *all* inputs. A :class:`Transfer` is one batch of the data
+means none; a missing attribute means *all* inputs. Where the user stated the dependencies
+(:meth:`System.set_dependencies`, ``feedthrough=False``) the statement replaces the
+ModelStructure's, in steps and in initialization mode. A :class:`Transfer` is one batch of the data
 exchange that an algorithm schedules and the execution compiles into one FMI call per type.
 """
 
@@ -49,6 +51,9 @@ class Network:
         Read variable -> the connected inputs of its instance it depends on directly.
     initial_feedthrough : dict
         The same in initialization mode (from ModelStructure/InitialUnknowns where given).
+
+    Both come from the user's statements where there are some (:meth:`System.dependencies`),
+    else from the modelDescription's ModelStructure.
     """
 
     instances: tuple[str, ...]
@@ -61,8 +66,9 @@ class Network:
     def from_system(cls, system: System, observed: Iterable[VariableRef] = ()) -> "Network":
         """Build the network of ``system``; ``observed`` are extra variables to read.
 
-        Variables that are not outputs (an input, a local, a parameter) are read after all of
-        their instance's inputs have been set.
+        Variables that are not outputs (an input, a local, a parameter) are given a dependency
+        on all of their instance's connected inputs, so that an algorithm ordering along the
+        graph (Gauss-Seidel) reads them after those inputs have been set.
         """
         # instance order, then modelDescription order: batches list variables as the FMU does
         position = {
@@ -86,6 +92,10 @@ class Network:
             for ref in (r for r in reads if r.instance == name):
                 all_inputs = frozenset(connected[name])
                 variable = system.variable(ref)
+                declared = system.dependencies(ref) if variable.causality == "output" else None
+                if declared is not None:  # the user's statement, in place of the ModelStructure
+                    feedthrough[ref] = initial[ref] = declared & all_inputs
+                    continue
                 if variable.causality != "output" or ref.name not in steady:
                     feedthrough[ref] = initial[ref] = all_inputs
                     continue

@@ -13,6 +13,31 @@ Supported subset (what a flat system of FMUs needs):
   ``prefix``; they become start values. As the standard says, names matching no variable are
   ignored (with a warning); later bindings override earlier ones, system bindings override
   component bindings.
+* Enumerations: a connector of an Enumeration variable is typed ``<ssc:Enumeration name="T"/>``,
+  ``T`` defined in the SSD's ``ssd:Enumerations`` (``ssc:Item name= value=``, the FMU's items);
+  an Enumeration parameter value is written by item name (``<ssv:Enumeration value="Fast"/>``)
+  and read back by name or number, resolved through the FMU variable's own items (SSP 1.0:
+  the item mapping of the parameterized variable decides).
+* The direct-feedthrough statements of :meth:`System.set_feedthrough` and
+  :meth:`System.set_dependencies`, as an annotation of type ``org.dualarm-fsmc.dependencies``
+  (:data:`DEPENDENCIES_ANNOTATION`), the last child of the ``ssd:Component`` as the schema
+  requires; other tools ignore it::
+
+      <ssd:Annotations>
+        <ssc:Annotation type="org.dualarm-fsmc.dependencies">
+          <Dependencies feedthrough="false"/>          <!-- no output depends on any input -->
+        </ssc:Annotation>
+      </ssd:Annotations>
+
+  or, per output (an ``Output`` without ``Input`` children has no direct feedthrough)::
+
+          <Dependencies>
+            <Output name="y"><Input name="u"/><Input name="enable"/></Output>
+            <Output name="tag_out"/>
+          </Dependencies>
+
+  (``ssd:Annotations``, of the schema's type ``ssc:TAnnotations``, holds ``ssc:Annotation``
+  elements; ``ssc:Annotations`` is read too.) Other annotations are ignored.
 
 Not supported (a clear :class:`~orchestration.errors.SSPError`): nested systems, signal
 dictionaries, connections to system connectors, connection transformations, parameter
@@ -39,11 +64,11 @@ from xml.etree import ElementTree as ET
 
 from .errors import SSPError
 from .refs import VariableRef
-from .system import System
-from .values import format_text, parse_text
+from .system import Component, System
+from .values import format_text, item_name, parse_text
 
 __all__ = ["read_ssd", "read_ssp", "build_ssd", "write_ssd", "write_ssp", "PARAMETER_SET", "SSD_NAME",
-           "NS", "SSD", "SSC", "SSV"]
+           "NS", "SSD", "SSC", "SSV", "DEPENDENCIES_ANNOTATION"]
 
 logger = logging.getLogger(__name__)
 
@@ -57,6 +82,8 @@ PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
 #: system, so a tool that applies parameter sets by name (ecos: ``--parameterSet``) takes all.
 PARAMETER_SET = "start-values"
 SSD_NAME = "SystemStructure.ssd"
+#: The type of this project's SSP annotation on a component: its direct-feedthrough statements.
+DEPENDENCIES_ANNOTATION = "org.dualarm-fsmc.dependencies"
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
 for _prefix, _uri in NS.items():
@@ -88,8 +115,9 @@ def read_ssd(path: str | os.PathLike, base: str | os.PathLike | None = None, *,
     ------
     SSPError
         Unreadable file, or an unsupported or inconsistent construct.
-    InvalidConnectionError, StartValueError
-        A connection or start value that a Python-built system would reject too.
+    InvalidConnectionError, StartValueError, DependencyError
+        A connection, start value or dependency statement that a Python-built system would
+        reject too.
     """
     path = Path(path)
     base = Path(base) if base is not None else path.parent
@@ -149,6 +177,35 @@ def _read_component(system: System, element: ET.Element, base: Path, path: Path,
     for binding in element.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
         for pname, value, vkind in _read_binding(binding, path.parent, path, within):
             _apply(system, VariableRef(name, pname), value, vkind, path)
+    annotations = [*element.findall("ssd:Annotations/ssc:Annotation", NS),
+                   *element.findall("ssc:Annotations/ssc:Annotation", NS)]  # the latter: lenient
+    for annotation in annotations:
+        if annotation.get("type") == DEPENDENCIES_ANNOTATION:
+            _read_dependencies(system, name, annotation, path)
+
+
+_BOOLEANS = {"true": True, "1": True, "false": False, "0": False}
+
+
+def _read_dependencies(system: System, instance: str, annotation: ET.Element, path: Path) -> None:
+    """Apply a component's ``org.dualarm-fsmc.dependencies`` annotation."""
+    where = f"{path}: component {instance!r}: annotation {DEPENDENCIES_ANNOTATION}"
+    content = annotation.find("Dependencies")
+    if content is None:
+        raise SSPError(f"{where} has no <Dependencies> element")
+    feedthrough = content.get("feedthrough", "true").strip()
+    if feedthrough not in _BOOLEANS:
+        raise SSPError(f"{where}: feedthrough={feedthrough!r} is not true or false")
+    if not _BOOLEANS[feedthrough]:
+        system.set_feedthrough(instance, False)
+    for output in content:
+        if output.tag != "Output" or not output.get("name"):
+            raise SSPError(f"{where}: expected <Output name=...> elements, found <{output.tag}>")
+        inputs = [item.get("name") for item in output]
+        if any(item.tag != "Input" for item in output) or not all(inputs):
+            raise SSPError(f"{where}: output {output.get('name')!r}: expected <Input name=...> elements")
+        system.set_dependencies(VariableRef(instance, output.get("name")),
+                                [VariableRef(instance, n) for n in inputs])
 
 
 def _resolve(source: str, base: Path, path: Path, within: Path | None) -> Path:
@@ -265,6 +322,7 @@ def build_ssd(system: System, sources: dict[str, str],
     element = ET.SubElement(root, f"{{{SSD}}}System", {"name": system.name})
     elements = ET.SubElement(element, f"{{{SSD}}}Elements")
     starts = system.start_values
+    enumerations: dict[tuple, str] = {}  # (FMU type name, items) -> its unique name in the SSD
     for component in system.components():
         node = ET.SubElement(
             elements,
@@ -280,11 +338,11 @@ def build_ssd(system: System, sources: dict[str, str],
                 connector = ET.SubElement(
                     parent, f"{{{SSD}}}Connector", {"name": variable.name, "kind": variable.causality}
                 )
-                type_attrib = {}
-                if variable.type == "Enumeration" and variable.declaredType is not None:
-                    type_attrib["name"] = variable.declaredType.name
-                if variable.type != "Enumeration" or type_attrib:
-                    ET.SubElement(connector, f"{{{SSC}}}{variable.type}", type_attrib)
+                if variable.type != "Enumeration":
+                    ET.SubElement(connector, f"{{{SSC}}}{variable.type}")
+                elif variable.declaredType is not None and variable.declaredType.items:
+                    ET.SubElement(connector, f"{{{SSC}}}Enumeration",
+                                  {"name": _enumeration_name(enumerations, variable.declaredType)})
         values = [(ref, value) for ref, value in starts.items() if ref.instance == component.name]
         if values:
             bindings = ET.SubElement(node, f"{{{SSD}}}ParameterBindings")
@@ -295,9 +353,15 @@ def build_ssd(system: System, sources: dict[str, str],
             )
             parameters = ET.SubElement(parameter_set, f"{{{SSV}}}Parameters")
             for ref, value in values:
-                kind = system.variable(ref).type
+                variable = system.variable(ref)
+                kind = variable.type
+                # SSV: an Enumeration value is an item name (a number only if the FMU lists no items)
+                text = (item_name(variable, value) if kind == "Enumeration" else None) or format_text(kind, value)
                 parameter = ET.SubElement(parameters, f"{{{SSV}}}Parameter", {"name": ref.name})
-                ET.SubElement(parameter, f"{{{SSV}}}{kind}", {"value": format_text(kind, value)})
+                ET.SubElement(parameter, f"{{{SSV}}}{kind}", {"value": text})
+        annotation = _dependencies_annotation(system, component)
+        if annotation is not None:  # the last child of ssd:Component (SSP 1.0 schema)
+            ET.SubElement(node, f"{{{SSD}}}Annotations").append(annotation)
     if system.connections:
         connections = ET.SubElement(element, f"{{{SSD}}}Connections")
         for connection in system.connections:
@@ -311,14 +375,55 @@ def build_ssd(system: System, sources: dict[str, str],
                     "endConnector": connection.target.name,
                 },
             )
+    if enumerations:  # after ssd:System (SSP 1.0: System, Enumerations, Units, DefaultExperiment, ...)
+        definitions = ET.SubElement(root, f"{{{SSD}}}Enumerations")
+        for (_, items), name in enumerations.items():
+            enumeration = ET.SubElement(definitions, f"{{{SSC}}}Enumeration", {"name": name})
+            for item, value in items:
+                ET.SubElement(enumeration, f"{{{SSC}}}Item", {"name": item, "value": str(value)})
     if default_experiment is not None:
-        # after ssd:System (SSP 1.0: System, Enumerations, Units, DefaultExperiment, ...)
+        # after ssd:System and ssd:Enumerations
         start, stop = default_experiment
         ET.SubElement(root, f"{{{SSD}}}DefaultExperiment", {"startTime": repr(float(start)),
                                                            "stopTime": repr(float(stop))})
     tree = ET.ElementTree(root)
     ET.indent(tree)
     return tree
+
+
+def _enumeration_name(enumerations: dict[tuple, str], declared) -> str:
+    """The SSD name of an FMU's enumeration type: its own, made unique (``Mode_2``) if another
+    FMU's type of the same name has other items."""
+    key = (declared.name, tuple((item.name, int(item.value)) for item in declared.items))
+    if key not in enumerations:
+        taken = set(enumerations.values())
+        name, n = declared.name, 1
+        while name in taken:
+            n += 1
+            name = f"{declared.name}_{n}"
+        enumerations[key] = name
+    return enumerations[key]
+
+
+def _dependencies_annotation(system: System, component: Component) -> ET.Element | None:
+    """The ``ssc:Annotation`` holding the component's feedthrough statements, or None."""
+    if component.name in system.without_feedthrough:
+        content = ET.Element("Dependencies", {"feedthrough": "false"})
+    else:
+        declared = system.declared_dependencies
+        outputs = [v for v in component.variables_with("output")
+                   if VariableRef(component.name, v.name) in declared]
+        if not outputs:
+            return None
+        order = {v.name: i for i, v in enumerate(component.model_description.modelVariables)}
+        content = ET.Element("Dependencies")
+        for variable in outputs:
+            output = ET.SubElement(content, "Output", {"name": variable.name})
+            for name in sorted(declared[VariableRef(component.name, variable.name)], key=order.__getitem__):
+                ET.SubElement(output, "Input", {"name": name})
+    annotation = ET.Element(f"{{{SSC}}}Annotation", {"type": DEPENDENCIES_ANNOTATION})
+    annotation.append(content)
+    return annotation
 
 
 def write_ssd(system: System, path: str | os.PathLike, sources: dict[str, str] | None = None) -> None:
@@ -335,9 +440,11 @@ def write_ssd(system: System, path: str | os.PathLike, sources: dict[str, str] |
 
     Notes
     -----
-    Every input and output becomes a connector; the start values become one inline
-    ParameterBinding per component (Reals in shortest round-trip form, so reading the file
-    back gives the same values).
+    Every input and output becomes a connector (an Enumeration's type defined in the SSD's
+    ``ssd:Enumerations``); the start values become one inline ParameterBinding per component
+    (Reals in shortest round-trip form, so reading the file back gives the same values;
+    Enumerations by item name); the feedthrough statements become the component's
+    ``org.dualarm-fsmc.dependencies`` annotation.
     """
     path = Path(path)
     if sources is None:

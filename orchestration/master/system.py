@@ -1,7 +1,8 @@
 """System description: FMU instances, start values and checked connections.
 
 A :class:`System` is plain data about a co-simulation: which FMUs take part (under which
-instance names), which start values to apply, and which output drives which input. It knows
+instance names), which start values to apply, which output drives which input, and, where an
+FMU's ModelStructure does not say the truth, which inputs its outputs depend on. It knows
 the FMUs only through their modelDescription.xml (read with fmpy), which is enough to check a
 connection when it is made, in the manner of libcosim: an unknown variable, a wrong causality,
 a type mismatch or an input driven twice is an error at ``connect`` time, not at step 3000.
@@ -15,13 +16,14 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Iterable, Iterator
 
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ModelVariable
 
 from .errors import (
     CausalityError,
+    DependencyError,
     InputAlreadyConnectedError,
     StartValueError,
     SystemDescriptionError,
@@ -86,9 +88,14 @@ class System:
         self._components: dict[str, Component] = {}
         self._starts: dict[VariableRef, Any] = {}
         self._sources: dict[VariableRef, VariableRef] = {}  # target input -> source output
+        # the user's statements in place of the ModelStructure's: instances without any
+        # feedthrough, and single outputs -> the inputs (names) they depend on directly
+        self._no_feedthrough: set[str] = set()
+        self._dependencies: dict[VariableRef, frozenset[str]] = {}
 
     # ------------------------------------------------------------------ instances
-    def add_instance(self, name: str, fmu_path: str | os.PathLike, *, validate: bool = True) -> Component:
+    def add_instance(self, name: str, fmu_path: str | os.PathLike, *, validate: bool = True,
+                     feedthrough: bool = True) -> Component:
         """Add an instance of an FMI 2.0 co-simulation FMU.
 
         Parameters
@@ -99,6 +106,10 @@ class System:
             The .fmu file (or an extracted FMU directory).
         validate : bool, optional
             Validate the modelDescription with fmpy (default True).
+        feedthrough : bool, optional
+            False states that no output of this instance depends directly on any input, in
+            steps and in initialization mode alike, whatever its ModelStructure says (see
+            :meth:`set_feedthrough`). Default True: the ModelStructure's dependencies.
 
         Returns
         -------
@@ -128,6 +139,8 @@ class System:
             )
         component = Component(name, path, md)
         self._components[name] = component
+        if not feedthrough:
+            self.set_feedthrough(name, False)
         return component
 
     @property
@@ -149,14 +162,18 @@ class System:
         return iter(self._components.values())
 
     def find_variable(self, ref: RefLike) -> ModelVariable | None:
-        """The ModelVariable named by ``ref``, or None if the instance or variable is unknown."""
-        ref = VariableRef.parse(ref)
+        """The ModelVariable named by ``ref``, or None if the instance or variable is unknown.
+
+        A name without an instance part (``"y"``) raises ``SystemDescriptionError``.
+        """
+        ref = _parse(ref)
         component = self._components.get(ref.instance)
         return None if component is None else component.variables.get(ref.name)
 
     def variable(self, ref: RefLike) -> ModelVariable:
-        """The ModelVariable named by ``ref`` (``SystemDescriptionError`` if unknown)."""
-        ref = VariableRef.parse(ref)
+        """The ModelVariable named by ``ref`` (``SystemDescriptionError`` if unknown or not of
+        the form ``"instance.variable"``)."""
+        ref = _parse(ref)
         component = self.component(ref.instance)
         try:
             return component.variables[ref.name]
@@ -190,12 +207,11 @@ class System:
         Raises
         ------
         StartValueError
-            Unknown variable, a variable that may not be set, or a value of the wrong type.
+            Unknown variable, a variable that may not be set, a value of the wrong type, a
+            value outside the variable's declared ``min``/``max`` (on the variable or its
+            declaredType), or no item of its enumeration (by value or by name).
         """
-        try:
-            ref = VariableRef.parse(ref)
-        except ValueError as exc:
-            raise StartValueError(str(exc)) from None
+        ref = _parse(ref, StartValueError)
         variable = self.find_variable(ref)
         if variable is None:
             raise StartValueError(f"cannot set the start value of {ref}: {self._why_unknown(ref)}")
@@ -207,7 +223,7 @@ class System:
             )
         try:
             self._starts[ref] = coerce_value(variable, value)
-        except TypeError as exc:
+        except (TypeError, ValueError) as exc:
             raise StartValueError(f"cannot set {ref} ({variable.type}) to {value!r}: {exc}") from None
 
     @property
@@ -234,9 +250,12 @@ class System:
         ------
         UnknownVariableError, CausalityError, TypeMismatchError, InputAlreadyConnectedError
             Subclasses of :class:`~orchestration.master.errors.InvalidConnectionError`; the message
-            names both ends.
+            names both ends. A name without an instance part is an ``UnknownVariableError``.
         """
-        src, dst = VariableRef.parse(source), VariableRef.parse(target)
+        try:
+            src, dst = VariableRef.parse(source), VariableRef.parse(target)
+        except ValueError as exc:
+            raise UnknownVariableError(source, target, str(exc)) from None
         src_var, dst_var = self.find_variable(src), self.find_variable(dst)
         for ref, var in ((src, src_var), (dst, dst_var)):
             if var is None:
@@ -259,11 +278,116 @@ class System:
 
     def source_of(self, target: RefLike) -> VariableRef | None:
         """The output driving input ``target``, or None if it is unconnected."""
-        return self._sources.get(VariableRef.parse(target))
+        return self._sources.get(_parse(target))
 
     def unconnected_inputs(self) -> list[VariableRef]:
         """The inputs that no connection drives (they keep their start values)."""
         return [ref for ref in self.inputs() if ref not in self._sources]
+
+    # ------------------------------------------------------------------ direct feedthrough
+    def set_feedthrough(self, instance: str, feedthrough: bool) -> None:
+        """State whether any output of ``instance`` depends directly on its inputs.
+
+        Parameters
+        ----------
+        instance : str
+            An instance of the system.
+        feedthrough : bool
+            False: no output depends directly on any input (in steps and in initialization
+            mode), whatever the FMU's ModelStructure says; this replaces earlier
+            :meth:`set_dependencies` statements for the instance. True: take the
+            ModelStructure's dependencies again, forgetting every statement made for it.
+
+        Raises
+        ------
+        SystemDescriptionError
+            Unknown instance.
+
+        Notes
+        -----
+        Many exporters declare no output dependencies, which FMI 2.0 reads as "every output
+        depends on every input": an FMU without feedthrough then closes an algebraic loop
+        that Gauss-Seidel refuses. Stating the truth here opens it.
+        """
+        self.component(instance)  # SystemDescriptionError if unknown
+        if not isinstance(feedthrough, bool):
+            raise TypeError(f"feedthrough must be True or False, not {feedthrough!r}")
+        self._forget_dependencies(instance)
+        if not feedthrough:
+            self._no_feedthrough.add(instance)
+
+    def set_dependencies(self, output: RefLike, inputs: Iterable[RefLike]) -> None:
+        """State that ``output`` depends directly on exactly ``inputs`` (of its own instance).
+
+        Parameters
+        ----------
+        output : str or VariableRef
+            ``"instance.variable"`` of an output.
+        inputs : iterable of str or VariableRef
+            ``"instance.variable"`` of inputs of the same instance; empty: no direct
+            feedthrough. Used in place of the ModelStructure's ``Outputs`` and
+            ``InitialUnknowns`` dependencies of this output.
+
+        Raises
+        ------
+        DependencyError
+            ``output`` is not an output, an input is not an input or belongs to another
+            instance, or ``inputs`` is a single string.
+        SystemDescriptionError
+            An unknown instance or variable, or a name without an instance part.
+
+        Notes
+        -----
+        On an instance declared without feedthrough (:meth:`set_feedthrough`), the statement
+        refines that one: the instance's other outputs keep no dependencies.
+        """
+        ref = _parse(output)
+        variable = self.variable(ref)
+        if variable.causality != "output":
+            raise DependencyError(f"cannot declare the dependencies of {ref}: it is {_a(variable.causality)}, "
+                                  "not an output")
+        if isinstance(inputs, (str, VariableRef)):
+            raise DependencyError(f"the dependencies of {ref} are a list of inputs, not the single {inputs!r}")
+        names = []
+        for item in inputs:
+            dependency = _parse(item)
+            if dependency.instance != ref.instance:
+                raise DependencyError(f"{ref} cannot depend on {dependency}: an output depends directly only "
+                                      f"on inputs of its own instance '{ref.instance}'")
+            dependency_variable = self.variable(dependency)
+            if dependency_variable.causality != "input":
+                raise DependencyError(f"{ref} cannot depend on {dependency}: it is "
+                                      f"{_a(dependency_variable.causality)}, not an input")
+            names.append(dependency.name)
+        if ref.instance in self._no_feedthrough:  # refine: the other outputs keep none
+            self._no_feedthrough.discard(ref.instance)
+            for other in self.outputs(ref.instance):
+                self._dependencies[other] = frozenset()
+        self._dependencies[ref] = frozenset(names)
+
+    def dependencies(self, output: RefLike) -> frozenset[str] | None:
+        """The inputs (names) of its instance that ``output`` was declared to depend on directly,
+        or None if nothing was declared (then the modelDescription's ModelStructure holds)."""
+        ref = _parse(output)
+        if ref.instance in self._no_feedthrough:
+            return frozenset()
+        return self._dependencies.get(ref)
+
+    @property
+    def without_feedthrough(self) -> tuple[str, ...]:
+        """The instances declared without feedthrough (``feedthrough=False``), in system order."""
+        return tuple(name for name in self._components if name in self._no_feedthrough)
+
+    @property
+    def declared_dependencies(self) -> dict[VariableRef, frozenset[str]]:
+        """A copy of the single outputs' statements of :meth:`set_dependencies` (output -> input
+        names); instances in :attr:`without_feedthrough` are not listed here."""
+        return dict(self._dependencies)
+
+    def _forget_dependencies(self, instance: str) -> None:
+        self._no_feedthrough.discard(instance)
+        for ref in [r for r in self._dependencies if r.instance == instance]:
+            del self._dependencies[ref]
 
     # ------------------------------------------------------------------ helpers
     def _why_unknown(self, ref: VariableRef) -> str:
@@ -277,6 +401,14 @@ class System:
             f"System({self.name!r}, instances={list(self._components)}, "
             f"connections={len(self._sources)}, start_values={len(self._starts)})"
         )
+
+
+def _parse(ref: RefLike, error: type[SystemDescriptionError] = SystemDescriptionError) -> VariableRef:
+    """``VariableRef.parse``, raising the master's ``error`` for a name without an instance part."""
+    try:
+        return VariableRef.parse(ref)
+    except ValueError as exc:
+        raise error(f"{exc} (a variable is named 'instance.variable')") from None
 
 
 def _a(word: str) -> str:

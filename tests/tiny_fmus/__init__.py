@@ -5,6 +5,8 @@ TinySource.fmu              y = offset + slope*t, n (Integer), flag (Boolean), l
 TinyGain.fmu                y = sign*k*u if enable else 0 (feedthrough from u, sign, enable); tag_out = tag
 TinyIntegrator.fmu          x(t+h) = x(t) + h*u(t); x has no direct feedthrough (dependencies="")
 TinyIntegratorDefaultXml    the same with pythonfmu's XML: x without a dependencies attribute
+TinyGainTyped.fmu           typed.typed_gain: TinyGain whose XML declares sign an Enumeration, k min/max
+TinyLinear.fmu              in C, c_fmu.build_c_fmu: x' = ax + bu, y = cx + du (exact); stop_at
 ==========================  =====================================================================
 """
 

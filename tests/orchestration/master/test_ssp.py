@@ -231,3 +231,87 @@ def test_the_extracted_archive_lives_as_long_as_its_system(fmus, tmp_path):
     del system
     gc.collect()
     assert not folder.exists()
+
+
+@pytest.fixture(scope="module")
+def typed(fmus, tmp_path_factory):
+    """TinyGain whose modelDescription declares sign an Enumeration (Sign) and k a bounded Real."""
+    from tiny_fmus.typed import typed_gain
+
+    return typed_gain(fmus["gain"], tmp_path_factory.mktemp("typed_gain_ssp"))
+
+
+def enumeration_system(fmus, typed):
+    system = System("typed")
+    system.add_instance("src", fmus["source"])
+    system.add_instance("g", typed)
+    system.set_start("g.k", 2.0)
+    system.set_start("g.sign", "negative")
+    system.connect("src.y", "g.u")
+    return system
+
+
+def test_enumerations_are_written_as_ssp_expects_and_read_back(fmus, typed, tmp_path):
+    from xml.etree import ElementTree as ET
+
+    from orchestration.master.ssp import NS
+
+    system = enumeration_system(fmus, typed)
+    write_ssp(system, tmp_path / "typed.ssp")
+    write_ssd(system, tmp_path / "ssd" / "SystemStructure.ssd")
+    with zipfile.ZipFile(tmp_path / "typed.ssp") as archive:
+        root = ET.fromstring(archive.read("SystemStructure.ssd"))
+    g = root.find("ssd:System/ssd:Elements/ssd:Component[@name='g']", NS)
+    (connector_type,) = g.find("ssd:Connectors/ssd:Connector[@name='sign']", NS)
+    assert connector_type.tag == f"{{{NS['ssc']}}}Enumeration" and connector_type.attrib == {"name": "Sign"}
+    assert [child.tag.split("}")[1] for child in root] == ["System", "Enumerations"]  # the schema's order
+    (enumeration,) = root.findall("ssd:Enumerations/ssc:Enumeration", NS)
+    assert enumeration.get("name") == "Sign"
+    assert [(i.get("name"), i.get("value")) for i in enumeration.findall("ssc:Item", NS)] == [
+        ("negative", "-1"), ("off", "0"), ("positive", "1")]
+    (value,) = g.find(".//ssv:Parameter[@name='sign']", NS)
+    assert value.tag == f"{{{NS['ssv']}}}Enumeration" and value.attrib == {"value": "negative"}  # the item's name
+
+    expected = simulate(system, 0.5, step=0.1, progress=False)
+    for loaded in (read_ssp(tmp_path / "typed.ssp"), read_ssd(tmp_path / "ssd" / "SystemStructure.ssd")):
+        assert loaded.start_values == system.start_values == {VariableRef("g", "k"): 2.0, VariableRef("g", "sign"): -1}
+        assert np.array_equal(simulate(loaded, 0.5, step=0.1, progress=False), expected)
+
+
+def test_the_ssd_with_enumerations_is_valid_against_the_ssp_schema(fmus, typed, tmp_path):
+    lxml = import_or_skip("lxml.etree", "the SSD is validated against the SSP 1.0 schema")
+    schema_dir = os.path.join(os.path.dirname(fmpy.__file__), "ssp", "schema")
+    schema = lxml.XMLSchema(file=os.path.join(schema_dir, "SystemStructureDescription.xsd"))
+    write_ssd(enumeration_system(fmus, typed), tmp_path / "x.ssd")
+    assert schema.validate(lxml.parse(str(tmp_path / "x.ssd"))), schema.error_log
+
+
+@pytest.mark.parametrize("text, start", [("off", 0), ("positive", 1), ("-1", -1)])
+def test_a_hand_written_enumeration_value_is_read_by_item_name_or_number(fmus, typed, tmp_path, text, start):
+    fmus = {**fmus, "typed": typed}
+    elements = f"""
+      <ssd:Component name="g" source="resources/TinyGainTyped.fmu"><ssd:ParameterBindings>
+        <ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet version="1.0" name="p"><ssv:Parameters>
+          <ssv:Parameter name="sign"><ssv:Enumeration value="{text}"/></ssv:Parameter>
+        </ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>
+      </ssd:ParameterBindings></ssd:Component>"""
+    assert read_ssd(hand_written(tmp_path, fmus, elements)).start_values == {VariableRef("g", "sign"): start}
+
+
+@pytest.mark.parametrize("name, kind, text, words", [
+    ("sign", "Enumeration", "sideways", r"'sideways' is no item of the enumeration Sign \(items: negative=-1, off=0"),
+    ("sign", "Enumeration", "2", "2 is the value of no item of the enumeration Sign"),
+    ("k", "Real", "7.5", r"cannot set g\.k \(Real\) to 7\.5: 7\.5 is outside the allowed range \[-10\.0, 5\.0\]"),
+])
+def test_a_bad_value_in_an_ssd_is_rejected_like_set_start(fmus, typed, tmp_path, name, kind, text, words):
+    from orchestration.master import StartValueError
+
+    fmus = {**fmus, "typed": typed}
+    elements = f"""
+      <ssd:Component name="g" source="resources/TinyGainTyped.fmu"><ssd:ParameterBindings>
+        <ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet version="1.0" name="p"><ssv:Parameters>
+          <ssv:Parameter name="{name}"><ssv:{kind} value="{text}"/></ssv:Parameter>
+        </ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding>
+      </ssd:ParameterBindings></ssd:Component>"""
+    with pytest.raises(StartValueError, match=words):
+        read_ssd(hand_written(tmp_path, fmus, elements))

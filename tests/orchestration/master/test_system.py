@@ -119,7 +119,7 @@ def test_unconnected_inputs_are_returned_and_logged(system, caplog):
     with caplog.at_level(logging.WARNING, logger="orchestration"):
         Execution(system, step=0.1).close()
     warnings = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
-    assert any("gain.sign" in w and "gain.enable" in w and "unconnected" in w for w in warnings)
+    assert warnings == ["gain: 3 unconnected input(s) keep their start values (sign, enable, tag)"]
 
 
 def test_start_values_are_checked_and_converted(system):
@@ -165,3 +165,66 @@ def test_bad_step_and_algorithm_are_rejected(system):
         Execution(system, step=0.0)
     with pytest.raises(ValueError, match="unknown algorithm"):
         Execution(system, algorithm="newton")
+
+
+def test_a_name_without_an_instance_part_raises_the_masters_error(system):
+    with pytest.raises(UnknownVariableError, match=r"cannot connect y -> gain\.u: 'y' is not of the form") as info:
+        system.connect("y", "gain.u")
+    assert info.value.source == "y" and info.value.target == "gain.u"
+    with pytest.raises(UnknownVariableError, match="'u' is not of the form 'instance.variable'"):
+        system.connect("src.y", "u")
+    calls = [(StartValueError, lambda: system.set_start("k", 1.0)),
+             (SystemDescriptionError, lambda: system.variable("y")),
+             (SystemDescriptionError, lambda: system.find_variable("y")),
+             (SystemDescriptionError, lambda: system.source_of("u")),
+             (SystemDescriptionError, lambda: system.set_dependencies("y", []))]
+    for error, call in calls:
+        with pytest.raises(error, match="is not of the form 'instance.variable'") as info:
+            call()
+        assert type(info.value) is not ValueError  # the master's own type (still a ValueError subclass)
+    assert system.connections == () and system.start_values == {}
+
+
+@pytest.fixture(scope="module")
+def typed(fmus, tmp_path_factory):
+    """TinyGain whose modelDescription declares sign an Enumeration and k a Gain in [-10, 10], max 5."""
+    from tiny_fmus.typed import typed_gain
+
+    return typed_gain(fmus["gain"], tmp_path_factory.mktemp("typed_gain"))
+
+
+def test_start_values_are_checked_against_min_max_and_enumeration_items(system, typed):
+    system.add_instance("g", typed)
+    system.set_start("g.k", -10)        # the declared type's min
+    system.set_start("g.k", 5.0)        # the variable's own max, which overrides the type's 10
+    system.set_start("g.sign", "off")   # an item name
+    system.set_start("g.sign", -1)      # an item value
+    system.set_start("gain.k", 1e6)     # no bounds declared
+    assert system.start_values == {VariableRef("g", "k"): 5.0, VariableRef("g", "sign"): -1,
+                                   VariableRef("gain", "k"): 1e6}
+    items = r"Sign \(items: negative=-1, off=0, positive=1\)"
+    for ref, value, words in (
+        ("g.k", 5.5, r"cannot set g\.k \(Real\) to 5\.5: 5\.5 is outside the allowed range \[-10\.0, 5\.0\]"),
+        ("g.k", -10.5, r"-10\.5 is outside the allowed range \[-10\.0, 5\.0\]"),
+        ("g.k", float("nan"), "nan is outside the allowed range"),
+        ("g.sign", 2, rf"cannot set g\.sign \(Enumeration\) to 2: 2 is the value of no item of the enumeration "
+                      rf"{items}"),
+        ("g.sign", "sideways", rf"'sideways' is no item of the enumeration {items}"),
+        ("g.sign", 0.5, "expected an integer"),
+    ):
+        with pytest.raises(StartValueError, match=words):
+            system.set_start(ref, value)
+    assert system.start_values[VariableRef("g", "k")] == 5.0  # a rejected value changes nothing
+
+
+def test_an_enumeration_start_value_reaches_the_fmu_as_its_items_value(fmus, typed):
+    from orchestration.master import simulate
+
+    system = System()
+    system.add_instance("src", fmus["source"])
+    system.add_instance("g", typed)
+    system.set_start("g.k", 2.0)
+    system.set_start("g.sign", "negative")
+    system.connect("src.y", "g.u")
+    result = simulate(system, 0.5, step=0.1, progress=False)
+    assert list(result["g.y"]) == [-2.0 * y for y in result["src.y"]]

@@ -79,9 +79,55 @@ def test_observers_read_values_through_the_signals_not_the_execution(fmus):
     watcher, recorder = Watcher(), TimeSeriesRecorder(["g2.y"])
     with Execution(chain(fmus), step=0.1, observers=[watcher, recorder]) as execution:
         execution.run(1.0)
-    assert watcher.run == RunInfo(start=0.0, step_size=0.1, first_step=0, stop_step=10)
+    assert watcher.run == RunInfo(start=0.0, step_size=0.1, first_step=0, stop_step=10, first_time=0.0, stop_time=1.0)
     assert watcher.end == (10, pytest.approx(1.0), None)
     assert watcher.reader.types == ("Real", "Boolean")
     np.testing.assert_array_equal(watcher.reader.column(watcher.buffers, 0, 11), recorder.result()["g2.y"])
     assert watcher.seen == list(recorder.result()["g2.y"])
     assert watcher.reader.column(watcher.buffers, 1, 11).dtype == np.bool_
+
+
+class _Bounded:
+    """A modelDescription variable's attributes as fmpy gives them (bounds as text)."""
+
+    def __init__(self, type_, min=None, max=None, declared=None):
+        self.type, self.min, self.max, self.declaredType = type_, min, max, declared
+
+
+class _Type:
+    def __init__(self, name, min=None, max=None, items=()):
+        self.name, self.min, self.max = name, min, max
+        self.items = [type("Item", (), {"name": n, "value": str(v)})() for n, v in items]
+
+
+def test_values_are_checked_against_bounds_and_items():
+    from orchestration.master.values import check_value, item_name
+
+    count = _Bounded("Integer", declared=_Type("Count", min="0", max="9"))
+    assert coerce_value(count, 9.0) == 9
+    with pytest.raises(ValueError, match=r"10 is outside the allowed range \[0, 9\]"):
+        coerce_value(count, 10)
+    check_value(_Bounded("Integer", min="-3", declared=_Type("Count", min="0", max="9")), -3)  # own min wins
+    with pytest.raises(ValueError, match=r"outside the allowed range \[-inf, 1\.5\]"):
+        check_value(_Bounded("Real", max="1.5"), 2.0)
+    check_value(_Bounded("Real"), float("nan"))  # no bounds declared: anything goes
+    mode = _Bounded("Enumeration", declared=_Type("Mode", items=[("slow", 1), ("fast", 3)]))
+    assert coerce_value(mode, "fast") == 3 and item_name(mode, 3) == "fast" and item_name(mode, 2) is None
+    with pytest.raises(ValueError, match=r"2 is the value of no item of the enumeration Mode \(items: slow=1, fast=3"):
+        coerce_value(mode, 2)
+    with pytest.raises(ValueError, match="'medium' is no item of the enumeration Mode"):
+        coerce_value(mode, "medium")
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_a_recorded_input_is_the_value_set_at_this_or_the_previous_exchange(fmus, algorithm):
+    """docs/master.md, "What a recorded value at t_k means"."""
+    recorder = TimeSeriesRecorder(["g1.y", "g2.u"])
+    with Execution(chain(fmus), step=0.1, algorithm=algorithm, observers=[recorder]) as execution:
+        execution.run(0.5)
+    source, recorded = recorder.result()["g1.y"], recorder.result()["g2.u"]
+    if algorithm == "gauss-seidel":
+        np.testing.assert_array_equal(recorded, source)            # set at t_k
+    else:
+        np.testing.assert_array_equal(recorded[1:], source[:-1])   # set at t_{k-1}
+        assert recorded[0] == source[0] == 2.0                      # t0: set in initialization mode
