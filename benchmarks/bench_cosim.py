@@ -40,10 +40,10 @@ def run_once(fmu_dir: Path, controller: str, stop: float, step: float, timing: b
     started = clock()
     system = closed_loop(fmu_dir, controller)
     recorder = TimeSeriesRecorder()  # all outputs, like `dualarm simulate`
-    execution = Execution(system, 0.0, step, "gauss-seidel", [recorder], timing=timing)
+    execution = Execution(system, 0.0, step, "gauss-seidel", [recorder], stop=stop, timing=timing)
     described = clock()
     try:
-        execution.initialize(stop)
+        execution.initialize()
         initialized = clock()
         execution.run(stop)
         stepped = clock()

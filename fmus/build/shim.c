@@ -54,6 +54,8 @@ typedef struct {
 
 enum { fmi2OK = 0, fmi2Warning = 1, fmi2Error = 3, fmi2Fatal = 4 };
 enum { fmi2CoSimulation = 1 };
+enum { fmi2False = 0 };
+enum { fmi2Terminated = 3 };   /* fmi2StatusKind */
 
 static __thread int reported;   /* worst status reported by Python during the current call */
 static void *real;              /* pythonfmu's export library */
@@ -850,5 +852,24 @@ FORWARD(fmi2CancelStep, (fmi2Component c), (c))
 FORWARD(fmi2GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), (c, k, v))
 FORWARD(fmi2GetRealStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Real *v), (c, k, v))
 FORWARD(fmi2GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Integer *v), (c, k, v))
-FORWARD(fmi2GetBooleanStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v), (c, k, v))
+
+/* pythonfmu answers fmi2Terminated with true after any discarded step, which tells a master
+   that the FMU asks to end the simulation (FMI 2.0, 4.2.3). These FMUs never ask that: a
+   discarded step is a step they could not compute, and a master may retry it or stop. */
+EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v)
+{
+    Instance *instance = c;
+    fmi2Status status;
+    REAL(fmi2GetBooleanStatus, f, (fmi2Component, const fmi2StatusKind, fmi2Boolean *));
+    if (!live(instance))
+        return not_an_instance("fmi2GetBooleanStatus", instance);
+    if (k == fmi2Terminated) {
+        if (!v)
+            return refuse(instance, "fmi2GetBooleanStatus: the pointer to the value is NULL");
+        *v = fmi2False;
+        return fmi2OK;
+    }
+    WITH_REPORTED(status, status = f(instance->real, k, v));
+    return status;
+}
 FORWARD(fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind k, fmi2String *v), (c, k, v))

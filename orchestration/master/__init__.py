@@ -8,8 +8,9 @@ connection is made), an :class:`Execution` runs it, an ``Algorithm`` (:class:`Ga
 
 Modules, leaves first: ``errors``, ``refs``, ``values`` (import nothing of the project);
 ``system``, ``ssp``, ``network``, ``algorithms``; ``instance``, ``fmu_log``, ``exchange``,
-``interrupt``, ``timing``; ``execution``; ``observers``, ``recorders``, ``results`` (the CSV
-format); ``run`` (:func:`simulate`).
+``interrupt``, ``timing``, ``loops``, ``stepping``; ``execution``; ``observers``, ``recorders``, ``results`` (the CSV
+format); ``run`` (:func:`simulate`); ``cli`` (``python -m orchestration.master SYSTEM``, not
+imported here).
 """
 
 from .algorithms import Algorithm, GaussSeidel, Jacobi
@@ -17,6 +18,7 @@ from .errors import (
     AlgebraicLoopError,
     CausalityError,
     CosimulationError,
+    DependencyError,
     InputAlreadyConnectedError,
     InvalidConnectionError,
     OrchestrationError,
@@ -28,20 +30,22 @@ from .errors import (
 )
 from .execution import Execution
 from .interrupt import Interrupted, raise_interrupted
+from .loops import LoopSettings
 from .observers import Observer, ProgressLog, ProgressObserver, RunInfo
 from .recorders import TimeSeriesRecorder
 from .refs import Connection, VariableRef
-from .results import partial_path, read_csv, write_csv, write_result
+from .results import partial_path, read_csv, resample, write_csv, write_result
 from .run import simulate
 from .ssp import read_ssd, read_ssp, write_ssd, write_ssp
+from .stepping import StepController
 from .system import Component, System
 from .timing import TimingReport
 
 __all__ = [
     "System", "Component", "VariableRef", "Connection", "Execution", "simulate", "Algorithm", "GaussSeidel",
-    "Jacobi", "Observer", "RunInfo", "TimeSeriesRecorder", "ProgressObserver", "ProgressLog", "TimingReport",
-    "read_ssd", "read_ssp", "write_ssd", "write_ssp", "read_csv", "write_csv", "write_result", "partial_path",
-    "OrchestrationError", "SystemDescriptionError", "StartValueError", "SSPError", "InvalidConnectionError",
-    "UnknownVariableError", "CausalityError", "TypeMismatchError", "InputAlreadyConnectedError",
+    "Jacobi", "LoopSettings", "StepController", "Observer", "RunInfo", "TimeSeriesRecorder", "ProgressObserver", "ProgressLog", "TimingReport",
+    "read_ssd", "read_ssp", "write_ssd", "write_ssp", "read_csv", "write_csv", "write_result", "partial_path", "resample",
+    "OrchestrationError", "SystemDescriptionError", "StartValueError", "DependencyError", "SSPError",
+    "InvalidConnectionError", "UnknownVariableError", "CausalityError", "TypeMismatchError", "InputAlreadyConnectedError",
     "AlgebraicLoopError", "CosimulationError", "Interrupted", "raise_interrupted",
 ]

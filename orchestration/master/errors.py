@@ -29,6 +29,11 @@ class StartValueError(SystemDescriptionError):
     """A start value names an unknown variable, one that may not be set, or has the wrong type."""
 
 
+class DependencyError(SystemDescriptionError):
+    """A dependency statement (:meth:`System.set_dependencies`) names a variable that is not an
+    output, an input that is not an input, or an input of another instance."""
+
+
 class SSPError(SystemDescriptionError):
     """An SSP file (.ssd or .ssp) cannot be read, or uses a feature that is not supported."""
 
@@ -68,23 +73,44 @@ class InputAlreadyConnectedError(InvalidConnectionError):
 
 
 class AlgebraicLoopError(OrchestrationError):
-    """The direct-feedthrough graph has a cycle, which a non-iterative master cannot order.
+    """A cycle of direct feedthrough that is refused, or whose solution was not found.
 
     Attributes
     ----------
     cycle : list of VariableRef
         The variables on the cycle, in data-flow order; the first is repeated at the end.
+    time : float or None
+        The communication point where solving it failed (None: refused when scheduled).
+    residual : float or None
+        The largest |G(x) - x| of the last iteration (None: refused when scheduled).
+    iterations : int or None
+        The evaluations of the loop done before giving up.
     """
 
-    def __init__(self, cycle: Sequence, context: str = ""):
+    def __init__(self, cycle: Sequence, context: str = "", *, residual: float | None = None,
+                 iterations: int | None = None, reason: str = "", time: float | None = None):
         self.cycle = list(cycle)
+        self.residual, self.iterations, self.reason, self.time = residual, iterations, reason, time
+        self.context = context
         path = " -> ".join(str(ref) for ref in self.cycle)
         where = f" during {context}" if context else ""
-        super().__init__(
-            f"algebraic loop{where}: the direct-feedthrough cycle {path} cannot be ordered "
-            "(check the FMUs' ModelStructure dependencies, break the loop with a "
-            "non-feedthrough element, or use the jacobi algorithm)"
-        )
+        if iterations is None:
+            why = f"cannot be solved {reason}" if reason else "cannot be ordered (loops are not solved by this algorithm)"
+            text = (f"algebraic loop{where}: the direct-feedthrough cycle {path} {why}: check the FMUs' ModelStructure "
+                    "dependencies (or declare the true ones: System.set_feedthrough, set_dependencies), "
+                    "break the loop with a non-feedthrough element, or use an algorithm "
+                    "that solves loops")
+        else:
+            when = f" at t={time!r}" if time is not None else ""
+            text = (f"algebraic loop {path} not solved{when}{where}: {reason or 'no convergence'}, "
+                    f"residual {residual:.3g} after {iterations} iteration(s) (see LoopSettings: method, "
+                    "relaxation, tolerances, max_iterations)")
+        super().__init__(text)
+
+    def at(self, time: float, context: str = "") -> "AlgebraicLoopError":
+        """The same failure, located at communication point ``time``."""
+        return AlgebraicLoopError(self.cycle, context or self.context, residual=self.residual,
+                                  iterations=self.iterations, reason=self.reason, time=time)
 
 
 class CosimulationError(OrchestrationError):

@@ -16,6 +16,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
+from .loops import Loop, LoopSettings, LoopSolver
 from .network import Transfer
 from .refs import RefLike, VariableRef
 from .timing import timed as timed_call
@@ -188,13 +189,20 @@ def _compile_call(instance, kind: str, storage: str, vrs: Sequence[int], slots: 
     return get_scattered if kind == "get" else set_gathered
 
 
-def compile_transfers(transfers: Iterable[Transfer], instances: Mapping[str, Any], signals: Signals,
-                      sources: Mapping[VariableRef, VariableRef], timed: bool) -> list[Callable]:
-    """Argument-less callables, one FMI call per transfer and type; each is tagged with its
+def compile_transfers(transfers: Iterable[Transfer | Loop], instances: Mapping[str, Any], signals: Signals,
+                      sources: Mapping[VariableRef, VariableRef], timed: bool,
+                      loops: LoopSettings = LoopSettings()) -> list[Callable]:
+    """Argument-less callables, one FMI call per transfer and type, and one
+    :class:`~.loops.LoopSolver` per loop (solved with ``loops``); each is tagged with its
     ``instance`` and FMI ``function`` (for error reports). ``sources`` maps each connected input
     to the output driving it."""
     actions: list[Callable] = []
     for transfer in transfers:
+        if isinstance(transfer, Loop):
+            calls = compile_transfers(transfer.transfers, instances, signals, sources, timed)
+            slots = [signals.slot(sources[ref])[1] for ref in transfer.torn]
+            actions.append(LoopSolver(transfer, calls, signals.arrays["Real"], slots, loops))
+            continue
         instance = instances[transfer.instance]
         by_storage: dict[str, list] = {}
         for name in transfer.names:

@@ -4,7 +4,13 @@ An :class:`Execution` loads every FMU of a :class:`~orchestration.master.system.
 (:mod:`.instance`), initializes them (instantiate, setup experiment, start values,
 initialization mode with the initial outputs propagated in dependency order), and at every
 communication point t_k = t0 + k*h (computed, never accumulated) runs the algorithm's data
-exchange (compiled once, :mod:`.exchange`), tells the observers and steps every FMU.
+exchange (compiled once, :mod:`.exchange`; algebraic loops solved, :mod:`.loops`), tells the
+observers and steps every FMU. With a ``tolerance``, the communication step is error-controlled
+instead (:mod:`.stepping`).
+
+An FMU may end the simulation itself: a ``fmi2DoStep`` that returns fmi2Discard while
+``fmi2GetBooleanStatus(fmi2Terminated)`` is true ends the run cleanly at the communication point
+before that step (:attr:`Execution.ended_by` names the instance).
 
 Faults: an FMU call returning discard, error or fatal raises
 :class:`~orchestration.master.errors.CosimulationError` (instance, FMI function, time, log
@@ -22,16 +28,18 @@ import weakref
 from typing import Any, Callable, Sequence
 
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import fmi2Fatal, fmi2True
+from fmpy.fmi2 import fmi2Discard, fmi2Fatal, fmi2Terminated, fmi2True
 
 from .algorithms import Algorithm, make_algorithm
-from .errors import CosimulationError, OrchestrationError
+from .errors import AlgebraicLoopError, CosimulationError, OrchestrationError
 from .exchange import SET, STORAGE, Signals, compile_do_steps, compile_transfers
 from .instance import FmuInstance, close_all
 from .interrupt import Interrupted, deferred_interrupt
+from .loops import Loop, LoopSettings, LoopSolver
 from .network import Network
 from .observers import Observer, RunInfo
 from .refs import RefLike, VariableRef
+from .stepping import StepController
 from .system import System
 from .timing import TimingReport
 
@@ -53,12 +61,27 @@ class Execution:
     start : float, optional
         Start time t0 (default 0).
     step : float, optional
-        Fixed communication step h > 0 (default 1e-3); t_k = t0 + k*h.
+        Fixed communication step h > 0 (default 1e-3); t_k = t0 + k*h. With a ``tolerance``,
+        the first step.
     algorithm : {"gauss-seidel", "jacobi"} or Algorithm, optional
         How values are exchanged at each communication point (default Gauss-Seidel).
     observers : sequence of Observer, optional
         Who watches the run (a :class:`~orchestration.master.recorders.TimeSeriesRecorder` to
         keep the results); none by default.
+    stop : float, optional
+        The end of the whole Execution, if known: passed to every FMU in fmi2SetupExperiment
+        (FMUs may refuse to step past it) and a ``run`` beyond it is refused. Default: none
+        (``stopTimeDefined = false``), and ``run`` may be called with any later stop.
+    tolerance : float, optional
+        Error-controlled communication steps (:class:`~.stepping.StepController`): each step
+        of h is compared with two of h/2 on the connected Real outputs and accepted if they
+        agree within ``tolerance * (1 + |y|) * h / 1 s`` (an error of about ``tolerance`` per
+        second of the run); h adapts. Needs every FMU to get and set its state and to handle
+        a variable step. Default: none (the fixed step ``step``).
+    min_step, max_step : float, optional
+        The limits of the error-controlled step (defaults ``step * 1e-6`` and unbounded).
+    loops : LoopSettings, optional
+        How algebraic loops are solved (default :class:`~.loops.LoopSettings()`).
     timing : bool, optional
         Accumulate the time spent inside each instance's FMI calls (see :meth:`timing`).
     logging_on : bool, optional
@@ -70,10 +93,12 @@ class Execution:
     Raises
     ------
     AlgebraicLoopError
-        If the algorithm cannot order the direct-feedthrough graph (raised here, before any
-        FMU is loaded).
+        If the algorithm refuses a loop of the direct-feedthrough graph, or a loop runs through
+        variables that are not Real (raised here, before any FMU is loaded).
     SystemDescriptionError
         If an observer names an unknown variable.
+    OrchestrationError
+        If a ``tolerance`` is given and an FMU cannot get and set its state or vary its step.
 
     Notes
     -----
@@ -94,6 +119,11 @@ class Execution:
         algorithm: str | Algorithm = "gauss-seidel",
         observers: Sequence[Observer] = (),
         *,
+        stop: float | None = None,
+        tolerance: float | None = None,
+        min_step: float | None = None,
+        max_step: float | None = None,
+        loops: LoopSettings | None = None,
         timing: bool = False,
         logging_on: bool = True,
         message_limit: int = 50,
@@ -103,9 +133,18 @@ class Execution:
             raise ValueError(f"start time must be finite, got {start!r}")
         if not (math.isfinite(step) and step > 0):
             raise ValueError(f"communication step must be finite and > 0, got {step!r}")
+        if stop is not None:
+            stop = float(stop)
+            if not (math.isfinite(stop) and stop >= start):
+                raise ValueError(f"stop time must be finite and >= the start {start!r}, got {stop!r}")
         self.system = system
         self.start = start
         self.step_size = step
+        self.stop = stop
+        self.loops = loops if loops is not None else LoopSettings()
+        self.stepper = None if tolerance is None else StepController(tolerance, step, min_step, max_step)
+        #: The instance that ended the simulation (fmi2Terminated after a discarded step), if one did.
+        self.ended_by: str | None = None
         self.algorithm = make_algorithm(algorithm)
         self.observers: list[Observer] = list(observers or ())
         self.timing_enabled = timing
@@ -122,16 +161,23 @@ class Execution:
         self.algorithm.setup(self.network)
         self._init_transfers = list(self.algorithm.initialization_transfers())
         self._step_transfers = list(self.algorithm.communication_transfers())
+        self._check_loops()
         # slots follow the order of the per-step reads, so each read batch fills a contiguous
         # range of the value array and is read straight into it
-        ordered = [VariableRef(t.instance, n) for t in self._step_transfers if t.kind == "get" for n in t.names]
+        reads = [t for item in self._step_transfers for t in (item.transfers if isinstance(item, Loop) else (item,))
+                 if t.kind == "get"]
+        ordered = [VariableRef(t.instance, n) for t in reads for n in t.names]
         self.signals = Signals({ref: system.variable(ref).type for ref in [*ordered, *self.network.reads]})
 
-        unconnected = system.unconnected_inputs()
-        if unconnected:
-            logger.warning("%d unconnected input(s) keep their start values: %s",
-                           len(unconnected), ", ".join(map(str, unconnected)))
+        by_instance: dict[str, list[str]] = {}
+        for ref in system.unconnected_inputs():
+            by_instance.setdefault(ref.instance, []).append(ref.name)
+        for name, inputs in by_instance.items():
+            shown = ", ".join(inputs[:3]) + (f" and {len(inputs) - 3} more" if len(inputs) > 3 else "")
+            logger.warning("%s: %d unconnected input(s) keep their start values (%s)", name, len(inputs), shown)
         self._instances = {c.name: FmuInstance(c, message_limit) for c in system.components()}
+        if self.stepper is not None:
+            self.stepper.check(self._instances.values())
         self._finalizer = weakref.finalize(self, close_all, list(self._instances.values()))
         self._state = "created"
         self._k = 0
@@ -143,12 +189,14 @@ class Execution:
     # ------------------------------------------------------------------ properties
     @property
     def time(self) -> float:
-        """The current communication point t_k = t0 + k*h."""
+        """The current communication point (t_k = t0 + k*h with a fixed step)."""
+        if self.stepper is not None:
+            return self.stepper.time if self.stepper.time is not None else self.start
         return self.start + self._k * self.step_size
 
     @property
     def step_count(self) -> int:
-        """k, the number of communication steps done."""
+        """k, the number of communication steps done (accepted ones, with error control)."""
         return self._k
 
     @property
@@ -179,13 +227,10 @@ class Execution:
         self._state = "closed"
         self._finalizer()
 
-    def initialize(self, stop: float | None = None) -> None:
+    def initialize(self) -> None:
         """Load, instantiate and initialize every FMU; exchange and record the values at t0.
 
-        Parameters
-        ----------
-        stop : float, optional
-            Passed to fmi2SetupExperiment as the stop time.
+        The Execution's ``stop`` (if any) is the stop time given to fmi2SetupExperiment.
 
         Raises
         ------
@@ -202,21 +247,23 @@ class Execution:
             for instance in instances:
                 self._guard(instance, "fmi2Instantiate", instance.instantiate, self.logging_on)
             for instance in instances:
-                self._guard(instance, "fmi2SetupExperiment", instance.fmu.setupExperiment, None, t0, stop)
+                self._guard(instance, "fmi2SetupExperiment", instance.fmu.setupExperiment, None, t0, self.stop)
             self._apply_start_values()
             for instance in instances:
                 self._guard(instance, "fmi2EnterInitializationMode", instance.fmu.enterInitializationMode)
             for action in compile_transfers(self._init_transfers, self._instances, self.signals,
-                                            self.network.sources, timed=False):
-                self._guard_action(action)
+                                            self.network.sources, timed=False, loops=self.loops):
+                self._guard_action(action, "initialization")
             for instance in instances:
                 self._guard(instance, "fmi2ExitInitializationMode", instance.fmu.exitInitializationMode)
                 instance.initialized = True
             self._exchange = compile_transfers(self._step_transfers, self._instances, self.signals,
-                                               self.network.sources, timed=self.timing_enabled)
+                                               self.network.sources, timed=self.timing_enabled, loops=self.loops)
             self._do_steps = compile_do_steps(instances, timed=self.timing_enabled)
             for action in self._exchange:
                 self._guard_action(action)
+            if self.stepper is not None:
+                self.stepper.started(t0, instances, self._do_steps, self._exchange, self.signals, self.network)
             self._state = "initialized"
             for observer in self.observers:
                 observer.simulation_initialized(self.signals)
@@ -233,11 +280,16 @@ class Execution:
     def run(self, stop: float) -> None:
         """Advance to the last communication point t0 + k*h <= stop (within 1e-9 h).
 
-        Initializes first if needed. May be called again with a later ``stop``. The results
-        are the observers' (a :class:`~orchestration.master.recorders.TimeSeriesRecorder`).
+        Initializes first if needed. May be called again with a later ``stop`` (up to the
+        Execution's own ``stop``, if it has one). With error control the run ends exactly at
+        ``stop``. The results are the observers' (a
+        :class:`~orchestration.master.recorders.TimeSeriesRecorder`). A run that an FMU ends
+        (:attr:`ended_by`) returns normally, at the communication point before that FMU's step.
 
         Raises
         ------
+        OrchestrationError
+            ``stop`` beyond the Execution's stop, or the simulation was ended by an FMU.
         CosimulationError
             An FMU call failed. The observers are told (a recorder with a path writes the
             rows recorded so far) and every instance is freed; likewise for any other
@@ -245,22 +297,37 @@ class Execution:
         """
         if self._state == "closed":
             raise OrchestrationError("the execution is closed")
+        if self.ended_by is not None:
+            raise OrchestrationError(f"the simulation was ended at t={self.time!r} by instance '{self.ended_by}'")
         stop = float(stop)
-        stop_step = self._step_index(stop)
-        if stop_step < self._k:
+        if self.stop is not None and stop > self.stop + 1e-9 * self.step_size:
+            raise OrchestrationError(
+                f"run(stop={stop!r}) is beyond the Execution's stop time {self.stop!r}, which the FMUs were "
+                "given in fmi2SetupExperiment; create the Execution with a later stop (or none)")
+        if self.stepper is None:
+            stop_step = self._step_index(stop)
+            if stop_step < self._k:
+                raise ValueError(f"stop={stop!r} is before the current time {self.time!r}")
+            stop_time = self.start + stop_step * self.step_size
+        elif stop < self.time:
             raise ValueError(f"stop={stop!r} is before the current time {self.time!r}")
+        else:
+            stop_step, stop_time = None, stop
         error: BaseException | None = None
         try:
             with deferred_interrupt() as interrupted:
                 if self._state == "created":
-                    self.initialize(stop)
-                run = RunInfo(self.start, self.step_size, self._k, stop_step)
+                    self.initialize()
+                run = RunInfo(self.start, self.step_size, self._k, stop_step, self.time, stop_time)
                 for observer in self.observers:
                     observer.run_started(run)
                 wall = _time.perf_counter()
                 first = self._k
                 try:
-                    self._advance(stop_step, interrupted)
+                    if self.stepper is None:
+                        self._advance(stop_step, interrupted)
+                    else:
+                        self._advance_controlled(stop_time, interrupted)
                 finally:
                     self._wall += _time.perf_counter() - wall
                     self._steps_run += self._k - first
@@ -269,6 +336,7 @@ class Execution:
             raise
         finally:
             self._finish(error)
+        self._log_loops()
 
     def _finish(self, error: BaseException | None) -> None:
         failure = None
@@ -323,9 +391,49 @@ class Execution:
                     callback(k, t)
         except FMICallException as exc:
             self._k = k
-            raise self._fault(action, exc, t) from exc
+            if not self._ended_by_fmu(action, exc, t):
+                raise self._fault(action, exc, t) from exc
+        except AlgebraicLoopError as exc:
+            raise exc.at(t) from None
         finally:
             self._k = k
+
+    def _advance_controlled(self, stop_time: float, interrupted: list) -> None:
+        """Error-controlled steps up to ``stop_time`` (see :class:`~.stepping.StepController`)."""
+        notify = [o.communication_point for o in self.observers]
+        stepper = self.stepper
+        while stepper.time < stop_time:
+            if interrupted:
+                raise Interrupted(interrupted[0])
+            t = stepper.time
+            try:
+                stepper.step(stop_time)
+            except FMICallException as exc:
+                action = stepper.failed_action
+                if self._ended_by_fmu(action, exc, t):
+                    return
+                raise self._fault(action, exc, t) from exc
+            except AlgebraicLoopError as exc:
+                raise exc.at(t) from None
+            self._k += 1
+            for callback in notify:
+                callback(self._k, stepper.time)
+
+    def _ended_by_fmu(self, action, exc: FMICallException, t: float) -> bool:
+        """True if ``exc`` is a discarded fmi2DoStep of an FMU that asks to end the simulation
+        (FMI 2.0, 4.2.3: fmi2GetBooleanStatus(fmi2Terminated)); the run then ends at ``t``."""
+        if exc.status != fmi2Discard or getattr(action, "function", None) != "fmi2DoStep":
+            return False
+        instance = self._instances[action.instance]
+        try:
+            terminated = bool(instance.fmu.getBooleanStatus(fmi2Terminated))
+        except Exception:  # the FMU does not provide the status: an ordinary discard
+            return False
+        if terminated:
+            self.ended_by = instance.name
+            logger.info("instance '%s' ended the simulation in its step from t=%r; the run ends there",
+                        instance.name, t)
+        return terminated
 
     # ------------------------------------------------------------------ faults
     def _failed(self, instance: FmuInstance, status: int) -> None:
@@ -358,11 +466,32 @@ class Execution:
         except Exception as exc:  # fmpy raises bare Exceptions (instantiate, library loading)
             raise CosimulationError(instance.name, function, self.time, instance.messages, detail=str(exc)) from exc
 
-    def _guard_action(self, action: Callable) -> None:
+    def _guard_action(self, action: Callable, context: str = "") -> None:
         try:
             action()
         except FMICallException as exc:
             raise self._fault(action, exc, self.time) from exc
+        except AlgebraicLoopError as exc:
+            raise exc.at(self.time, context) from None
+
+    def _check_loops(self) -> None:
+        """Refuse, before anything is loaded, a loop that cannot be iterated (not Real)."""
+        for loop in (item for item in [*self._init_transfers, *self._step_transfers] if isinstance(item, Loop)):
+            for ref in loop.torn:
+                kind = self.system.variable(ref).type
+                if kind != "Real":
+                    raise AlgebraicLoopError(loop.cycle, reason=f"(it runs through {ref}, a variable of type {kind}, "
+                                                                "and only loops of Real variables are iterated)")
+
+    def loop_statistics(self) -> dict[str, tuple[int, float, int]]:
+        """Each algebraic loop of the steps -> (solves, mean and most iterations per solve)."""
+        return {str(a.loop): (a.solves, a.iterations / a.solves if a.solves else math.nan, a.most)
+                for a in self._exchange if isinstance(a, LoopSolver)}
+
+    def _log_loops(self) -> None:
+        for name, (solves, mean, most) in self.loop_statistics().items():
+            logger.info("algebraic loop %s: %d solves, %.2f iterations on average, %d at most",
+                        name, solves, mean, most)
 
     def _apply_start_values(self) -> None:
         grouped: dict[tuple[str, str], tuple[list[int], list[Any]]] = {}
@@ -391,6 +520,7 @@ class Execution:
             wall=self._wall,
             fmu={name: i.timer.seconds for name, i in self._instances.items()},
             calls={name: i.timer.calls for name, i in self._instances.items()},
+            loops=self.loop_statistics(),
         )
 
     def __repr__(self) -> str:

@@ -31,13 +31,21 @@ __all__ = ["Observer", "RunInfo", "ProgressObserver", "ProgressLog"]
 
 @dataclass(frozen=True)
 class RunInfo:
-    """What a run will do: communication points t = start + k * step_size, k from first_step
-    to stop_step."""
+    """What a run will do: advance from ``first_time`` to ``stop_time``; with a fixed step
+    through the communication points t = start + k * step_size, k from first_step to stop_step
+    (``stop_step`` is None when the step is error-controlled, ``step_size`` then the first step)."""
 
     start: float
     step_size: float
     first_step: int
-    stop_step: int
+    stop_step: int | None
+    first_time: float
+    stop_time: float
+
+    def fraction(self, time: float) -> float:
+        """The share of the run done at ``time``, in [0, 1]."""
+        span = self.stop_time - self.first_time
+        return min(max((time - self.first_time) / span, 0.0), 1.0) if span > 0 else 1.0
 
 
 class Observer:
@@ -104,22 +112,21 @@ class ProgressObserver(Observer):
     def run_started(self, run: RunInfo) -> None:
         self._active = self._is_enabled()
         self._run = run
-        self._every = max((run.stop_step - run.first_step) // self.updates, 1)
-        self._next = run.first_step + self._every if self._active else math.inf
+        self._every = (run.stop_time - run.first_time) / self.updates
+        self._next = run.first_time + self._every if self._active else math.inf
         self._wall = _time.perf_counter()
 
     def communication_point(self, step: int, time: float) -> None:
-        if step >= self._next:
+        if time >= self._next:
             self._draw(step, time)
-            self._next = step + self._every
+            self._next = time + self._every
 
     def _draw(self, step: int, time: float) -> None:
         run = self._run
-        total = max(run.stop_step - run.first_step, 1)
-        fraction = min(max((step - run.first_step) / total, 0.0), 1.0)
+        fraction = run.fraction(time)
         filled = int(round(fraction * self.width))
         wall = _time.perf_counter() - self._wall
-        simulated = (step - run.first_step) * run.step_size
+        simulated = time - run.first_time
         speed = f"  {simulated / wall:5.2f}x real time" if wall > 0 else ""
         bar = "#" * filled + "." * (self.width - filled)
         stream = self._stream()
@@ -163,11 +170,8 @@ class ProgressLog(Observer):
         if now >= self._due:
             self._due = now + self.interval
             run = self._run
-            done = step - run.first_step
-            total = max(run.stop_step - run.first_step, 1)
-            self.logger.info("t = %.6g s of %.6g s (%.1f %%), %.3gx real time", time,
-                             run.start + run.stop_step * run.step_size, 100 * done / total,
-                             done * run.step_size / (now - self._started))
+            self.logger.info("t = %.6g s of %.6g s (%.1f %%), %.3gx real time", time, run.stop_time,
+                             100 * run.fraction(time), (time - run.first_time) / (now - self._started))
 
     def run_finished(self, step: int, time: float, error: BaseException | None) -> None:
         self._due = math.inf

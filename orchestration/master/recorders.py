@@ -43,8 +43,10 @@ class TimeSeriesRecorder(Observer):
     Notes
     -----
     The recorded value of a variable at t_k is the one the master exchanged at t_k: with
-    Gauss-Seidel, feedthrough outputs already reflect the inputs set at t_k; with Jacobi,
-    every output is the one read at t_k before any input was set.
+    Gauss-Seidel, feedthrough outputs already reflect the inputs set at t_k, and a recorded
+    input is the value set at t_k; with Jacobi, every variable is read at t_k before any input
+    was set, so a recorded input is the value set at t_{k-1} (at t0: the one of
+    initialization mode).
     """
 
     def __init__(self, variables: Sequence[RefLike] | None = None, path: str | os.PathLike | None = None,

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["write_csv", "write_result", "partial_path", "read_csv"]
+__all__ = ["write_csv", "write_result", "partial_path", "read_csv", "resample"]
 
 
 def _cells(column: np.ndarray) -> list[str]:
@@ -110,4 +110,30 @@ def read_csv(path: str | os.PathLike) -> np.ndarray:
     out = np.empty(len(rows), dtype=fields)
     for (name, _), column in zip(fields, values):
         out[name] = column
+    return out
+
+
+def resample(result: np.ndarray, times) -> np.ndarray:
+    """``result`` (a structured array with a ``time`` field, e.g. the accepted points of an
+    error-controlled run) on the grid ``times``: Real columns interpolated linearly, the others
+    (Integer, Boolean, String) held from the last point at or before each time.
+
+    Raises
+    ------
+    ValueError
+        If ``times`` leaves the recorded span or ``result`` has no row.
+    """
+    times = np.asarray(times, dtype=np.float64)
+    recorded = result["time"]
+    if recorded.size == 0:
+        raise ValueError("cannot resample a result without rows")
+    if times.size and (times.min() < recorded[0] or times.max() > recorded[-1]):
+        raise ValueError(f"the grid [{times.min():g}, {times.max():g}] leaves the recorded span "
+                         f"[{recorded[0]:g}, {recorded[-1]:g}]")
+    out = np.empty(times.size, dtype=result.dtype)
+    out["time"] = times
+    held = np.searchsorted(recorded, times, side="right") - 1
+    for name in result.dtype.names[1:]:
+        column = result[name]
+        out[name] = np.interp(times, recorded, column) if column.dtype == np.float64 else column[held]
     return out

@@ -54,6 +54,6 @@ def simulate(
     """
     recorder = TimeSeriesRecorder(variables, path=result_path)
     with Execution(system, start, step, algorithm,
-                   [recorder, ProgressObserver(enabled=progress), *observers]) as execution:
+                   [recorder, ProgressObserver(enabled=progress), *observers], stop=stop) as execution:
         execution.run(stop)
     return recorder.result()

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 __all__ = ["TimingReport", "Timer", "timed"]
@@ -30,12 +30,15 @@ class TimingReport:
         included).
     calls : dict
         Instance -> number of FMI calls timed.
+    loops : dict
+        Each algebraic loop -> (solves, mean and most iterations per solve).
     """
 
     steps: int
     wall: float
     fmu: dict[str, float]
     calls: dict[str, int]
+    loops: dict[str, tuple[int, float, int]] = field(default_factory=dict)
 
     @property
     def master(self) -> float:
@@ -59,6 +62,8 @@ class TimingReport:
             f"{self.per_step_us(self.master):10.2f}"
         )
         lines.append(f"{'total':20s} {self.wall:10.4f} {100.0:6.1f}% {self.per_step_us(self.wall):10.2f}")
+        for name, (solves, mean, most) in self.loops.items():
+            lines.append(f"algebraic loop {name}: {solves} solves, iterations {mean:.2f} on average, {most} at most")
         return "\n".join(lines)
 
 

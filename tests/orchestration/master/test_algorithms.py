@@ -7,7 +7,7 @@ import logging
 import numpy as np
 import pytest
 
-from orchestration.master import (AlgebraicLoopError, Execution, OrchestrationError, ProgressObserver, System,
+from orchestration.master import (AlgebraicLoopError, Execution, GaussSeidel, OrchestrationError, ProgressObserver, System,
                                   TimeSeriesRecorder, VariableRef, simulate, write_csv)
 from orchestration.master.algorithms import dependency_schedule, jacobi_schedule
 from orchestration.master.network import Network
@@ -128,7 +128,7 @@ def test_feedback_through_a_non_feedthrough_element_is_no_loop(fmus):
     np.testing.assert_allclose(result["int.x"], (1 - H) ** k, rtol=1e-12)  # x' = -x, forward Euler
 
 
-def test_an_algebraic_loop_is_reported_before_any_fmu_is_loaded(fmus, monkeypatch):
+def test_a_refused_algebraic_loop_is_reported_before_any_fmu_is_loaded(fmus, monkeypatch):
     import fmpy.fmi2
 
     instantiated = []
@@ -139,7 +139,7 @@ def test_an_algebraic_loop_is_reported_before_any_fmu_is_loaded(fmus, monkeypatc
     system.connect("g1.y", "g2.u")
     system.connect("g2.y", "g1.u")
     with pytest.raises(AlgebraicLoopError) as info:
-        Execution(system)
+        Execution(system, algorithm=GaussSeidel(loops=False))
     assert [str(ref) for ref in info.value.cycle] == ["g1.y", "g2.u", "g2.y", "g1.u", "g1.y"]
     assert "g1.y -> g2.u -> g2.y -> g1.u -> g1.y" in str(info.value)
     assert instantiated == []
@@ -153,26 +153,22 @@ def test_a_missing_dependencies_attribute_means_all_inputs(fmus):
     system.connect("int.x", "gain.u")
     system.connect("gain.y", "int.u")
     with pytest.raises(AlgebraicLoopError, match=r"gain\.y -> int\.u -> int\.x -> gain\.u -> gain\.y"):
-        Execution(system)
+        Execution(system, algorithm=GaussSeidel(loops=False))
 
 
-def test_jacobi_runs_a_feedthrough_loop_with_one_step_delays(fmus, caplog):
+def test_jacobi_starts_a_feedthrough_loop_from_its_solution(fmus):
+    """Initialization solves the loop g1.y = 0.5 g2.y, g2.y = g1.y (whatever g1.u's start): 0.
+    (Jacobi's one-step delays in a loop: test_c_fmu and test_loops.)"""
     system = System()
     system.add_instance("g1", fmus["gain"])
     system.add_instance("g2", fmus["gain"])
-    system.set_start("g1.u", 1.0)  # the loop's only excitation
+    system.set_start("g1.u", 1.0)
     system.set_start("g1.k", 0.5)
     system.connect("g1.y", "g2.u")
     system.connect("g2.y", "g1.u")
-    with caplog.at_level(logging.WARNING, logger="orchestration"):
-        result = run(system, stop=0.5, algorithm="jacobi")
-    assert any("algebraic loop during initialization" in r.getMessage() for r in caplog.records)
-    # one step per link: g1.y_k = 0.5 * g2.y_{k-1}, g2.y_k = g1.y_{k-1}
-    g1, g2 = result["g1.y"], result["g2.y"]
-    np.testing.assert_allclose(g1[1:], 0.5 * g2[:-1], rtol=0, atol=1e-15)
-    np.testing.assert_allclose(g2[1:], g1[:-1], rtol=0, atol=1e-15)
-    # t0 sees the initialization exchange (g2.u = 0.5 * 1) and then the exchange at t0
-    np.testing.assert_allclose(g2, [0.5, 0, 0.25, 0, 0.125, 0], rtol=0, atol=1e-15)
+    result = run(system, stop=0.5, algorithm="jacobi")
+    np.testing.assert_array_equal(result["g1.y"], 0.0)
+    np.testing.assert_array_equal(result["g2.y"], 0.0)
 
 
 def test_integer_and_boolean_values_are_exchanged(fmus):

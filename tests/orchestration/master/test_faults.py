@@ -68,20 +68,19 @@ def read_rows(path):
         return list(csv.reader(file))
 
 
-@pytest.mark.parametrize("fail_mode, status", [(0, 4), (1, 2)])  # raise -> fatal, return False -> discard
-def test_a_failing_step_names_the_instance_the_function_and_the_time(
-    fmus, tmp_path, lifecycle, caplog, fail_mode, status
-):
+def test_a_failing_step_names_the_instance_the_function_and_the_time(fmus, tmp_path, lifecycle, caplog):
+    """The source raises in its step: pythonfmu returns fmi2Fatal. (A step that returns False
+    is pythonfmu's request to end the simulation: test_runs.)"""
     path = tmp_path / "result.csv"
     execution = Execution(
-        failing_system(fmus, fail_time=0.25, fail_mode=fail_mode),
+        failing_system(fmus, fail_time=0.25, fail_mode=0),
         step=H,
         observers=[TimeSeriesRecorder(path=path)],
     )
     with pytest.raises(CosimulationError) as info:
         execution.run(1.0)
     error = info.value
-    assert (error.instance, error.function, error.status) == ("src", "fmi2DoStep", status)
+    assert (error.instance, error.function, error.status) == ("src", "fmi2DoStep", 4)
     assert error.time == pytest.approx(0.2)  # the step from 0.2 to 0.3 reaches fail_time
     assert any("tiny source fails at t=0.2" in m for m in error.messages)  # the FMU's own log
     assert "instance 'src': fmi2DoStep failed at t=0.2" in str(error)
@@ -91,11 +90,8 @@ def test_a_failing_step_names_the_instance_the_function_and_the_time(
     assert [float(r[0]) for r in rows[1:]] == pytest.approx([0.0, 0.1, 0.2])  # every row before the fault
     assert execution.closed
     gc.collect()  # the interpreter is intact (freeing a fatal pythonfmu instance corrupts it)
-    if status == 4:
-        assert_all_freed(lifecycle, 3, except_fatal=["src"])
-        assert any("'src' returned fmi2Fatal" in r.getMessage() for r in caplog.records)
-    else:
-        assert_all_freed(lifecycle, 3)
+    assert_all_freed(lifecycle, 3, except_fatal=["src"])
+    assert any("'src' returned fmi2Fatal" in r.getMessage() for r in caplog.records)
 
 
 def test_a_failing_initialization_frees_every_instance(fmus, tmp_path, lifecycle):
