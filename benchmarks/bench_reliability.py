@@ -14,13 +14,16 @@ Builds the three FMUs once into a temporary folder, then
    of ``sys.path`` and the failures so far.
 
 Either part is skipped with a count of 0. Exit status 1 if a run failed, an Execution raised, the
-number of mappings grew or the resident memory grew by more than ``--max-rss-growth`` MiB.
+number of mappings grew by more than ``MAPPINGS_SLACK`` (a library mapped again per Execution
+adds dozens each time; the allocator's arenas add a few once) or the resident memory grew by
+more than ``--max-rss-growth`` MiB.
 """
 from __future__ import annotations
 
 import argparse
 import collections
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -35,6 +38,8 @@ from orchestration.dualarm.closed_loop import closed_loop  # noqa: E402
 from orchestration.master import Execution  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
+#: Memory mappings the Executions may add after the first one (the leak added 39 per Execution).
+MAPPINGS_SLACK = 10
 DUALARM = [sys.executable, "-m", "orchestration.dualarm.cli"]   # run in ROOT: this checkout's code
 
 
@@ -42,17 +47,21 @@ def cli_runs(fmu_dir: Path, runs: int, jobs: int, work: Path) -> bool:
     """Part 1; True if every run exited 0."""
     print(f"\n{runs} runs of `dualarm simulate --controller both --stop 2` ({jobs} at a time)")
 
+    started = time.perf_counter()
+    done = collections.Counter()
+
     def one(i: int) -> tuple[int, str]:
         out = work / f"run{i}"
         process = subprocess.run([*DUALARM, "simulate", "--controller", "both", "--stop", "2",
                                   "--fmus", str(fmu_dir), "--out", str(out)],
                                  capture_output=True, text=True, cwd=ROOT)
-        for path in out.glob("*"):
-            path.unlink()
-        out.rmdir()
+        shutil.rmtree(out, ignore_errors=True)
+        done[process.returncode] += 1
+        if sum(done.values()) % 25 == 0:   # a figure so far, should the benchmark be stopped
+            print(f"  {sum(done.values())} runs, exit statuses so far {dict(sorted(done.items()))}, "
+                  f"{time.perf_counter() - started:.0f} s", flush=True)
         return process.returncode, process.stderr
 
-    started = time.perf_counter()
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         results = list(pool.map(one, range(runs)))
     statuses = collections.Counter(status for status, _ in results)
@@ -75,7 +84,7 @@ def _memory() -> tuple[float, int]:
 
 
 def executions(fmu_dir: Path, count: int, max_rss_growth: float) -> bool:
-    """Part 2; True if no Execution failed and neither memory nor mappings grew."""
+    """Part 2; True if no Execution failed and neither memory nor mappings grew beyond their limits."""
     print(f"\n{count} Executions of the closed loop (MIMO-FSMC, 10 steps of 1 ms each) in this process")
     print("  " + " ".join(f"{title:>10s}" for title in
                           ("executions", "RSS [MiB]", "mappings", "sys.path", "failures", "ms each")))
@@ -97,8 +106,8 @@ def executions(fmu_dir: Path, count: int, max_rss_growth: float) -> bool:
         print(f"  {checkpoint:10d} {rss:10.1f} {mappings:10d} {len(sys.path):10d} {failures:10d} {each:10.1f}")
     rss, mappings = _memory()
     print(f"  growth after the first Execution: RSS {rss - first[0]:+.1f} MiB (at most {max_rss_growth:g} "
-          f"allowed), mappings {mappings - first[1]:+d}")
-    return failures == 0 and rss - first[0] <= max_rss_growth and mappings <= first[1]
+          f"allowed), mappings {mappings - first[1]:+d} (at most {MAPPINGS_SLACK})")
+    return failures == 0 and rss - first[0] <= max_rss_growth and mappings - first[1] <= MAPPINGS_SLACK
 
 
 def main(argv=None) -> int:

@@ -1,19 +1,19 @@
 """The ``dualarm`` command line: build the FMUs, co-simulate them, run the monolithic reference,
-export the closed loop as SSP."""
+export the closed loop as SSP, co-simulate any SSP system (``cosim``: the master's command line,
+:mod:`orchestration.master.cli`, whose helpers the other commands share)."""
 from __future__ import annotations
 
 import argparse
 import logging
-import math
-import signal
 import sys
-import threading
 import time
 from pathlib import Path
 
 from fmus.build import build_all
-from orchestration.master import (Execution, Interrupted, ProgressLog, ProgressObserver, TimeSeriesRecorder,
-                                  raise_interrupted, write_result)
+from orchestration.master import Execution, TimeSeriesRecorder, write_result
+from orchestration.master import cli as master_cli
+from orchestration.master.cli import (MAX_STEPS, check_run, configure_logging, exit_status, positive,
+                                      progress_observers, run_command, stopped_early)
 
 from . import monolithic
 from .closed_loop import closed_loop, plant_parameters
@@ -24,29 +24,16 @@ from .summary import format_summary, summarize
 
 log = logging.getLogger("dualarm")
 
-#: The default of --max-steps: more communication steps than this are refused.
-MAX_STEPS = 10 ** 8
-
 
 def _controllers(choice: str) -> list[str]:
     return list(CONTROLLERS) if choice == "both" else [choice]
 
 
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text!r}")
-    return value
-
-
 def _add_run_options(p: argparse.ArgumentParser, default_controller: str) -> None:
     p.add_argument("--controller", choices=("fsmc", "smc", "both"), default=default_controller,
                    help=f"MIMO-FSMC, classical SMC, or both (default {default_controller})")
-    p.add_argument("--stop", type=_positive, default=6.0, help="stop time [s] (default 6)")
-    p.add_argument("--step", type=_positive, default=1e-3, help="communication step h [s] (default 0.001)")
+    p.add_argument("--stop", type=positive, default=6.0, help="stop time [s] (default 6)")
+    p.add_argument("--step", type=positive, default=1e-3, help="communication step h [s] (default 0.001)")
     p.add_argument("--set", dest="settings", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
                    help="set a parameter, e.g. plant.noise_std=0 or controller.lambda_smc=2 (repeatable)")
     p.add_argument("--out", type=Path, default=Path("results"), help="output folder (default results/)")
@@ -56,28 +43,7 @@ def _add_run_options(p: argparse.ArgumentParser, default_controller: str) -> Non
 
 def _check_run(args) -> None:
     """Refuse, before anything is built, a run that cannot be what was meant."""
-    if args.step > args.stop:
-        raise ValueError(f"--step {args.step:g} s is longer than the run (--stop {args.stop:g} s): "
-                         f"not one communication step would be taken")
-    steps = args.stop / args.step
-    if steps > args.max_steps:
-        raise ValueError(f"--stop {args.stop:g} s at --step {args.step:g} s is {steps:.3g} communication "
-                         f"steps, more than --max-steps {args.max_steps}; raise --max-steps to run it")
-
-
-def _stopped_early(name: str, exc: BaseException, result, stop: float, written: Path | None) -> str:
-    """The message for a run that did not reach its stop."""
-    reached = f"at t = {result['time'][-1]:g} s of {stop:g} s" if result.size else f"before t = 0 (of {stop:g} s)"
-    kept = f"the {result.size} rows computed are in {written}" if written else "no row was computed"
-    what = str(exc) if isinstance(exc, Interrupted) else f"the run failed: {exc}"
-    return f"{name}: {what} {reached}; {kept}"
-
-
-def _exit_status(exc: BaseException) -> int:
-    """128 + the signal for an interrupted run (as a shell reports it), 2 for a failed one."""
-    if isinstance(exc, Interrupted):
-        return 128 + exc.signal
-    return 128 + signal.SIGINT if isinstance(exc, KeyboardInterrupt) else 2
+    check_run(args.stop, args.step, args.max_steps)
 
 
 def cmd_reference(args) -> int:
@@ -96,9 +62,9 @@ def cmd_reference(args) -> int:
         result = recorder.result()   # written also after a failure: the rows before it are kept
         path = write_result(args.out / f"reference-{args.mode}-{controller}.csv", result, stopped is None)
         if stopped is not None:
-            print(f"dualarm reference: {_stopped_early(controller, stopped, result, args.stop, path)}",
+            print(f"dualarm reference: {stopped_early(controller, stopped, result, args.stop, path)}",
                   file=sys.stderr)
-            return _exit_status(stopped)
+            return exit_status(stopped)
         print(f"{controller}: {result.size} rows in {time.perf_counter() - started:.2f} s -> {path}")
     return 0
 
@@ -117,11 +83,6 @@ def cmd_build(args) -> int:
     return 0
 
 
-def _progress() -> list:
-    """A progress bar on a terminal, else a log line on stderr every few seconds."""
-    return [ProgressObserver()] if sys.stdout.isatty() else [ProgressLog()]
-
-
 def cmd_simulate(args) -> int:
     _check_run(args)
     settings = parse_settings(args.settings)
@@ -135,7 +96,8 @@ def cmd_simulate(args) -> int:
         started = time.perf_counter()
         stopped = None
         try:
-            with Execution(system, 0.0, args.step, args.algorithm, [recorder, *_progress()]) as execution:
+            with Execution(system, 0.0, args.step, args.algorithm, [recorder, *progress_observers()],
+                           stop=args.stop) as execution:
                 execution.run(args.stop)
         except (Exception, KeyboardInterrupt) as exc:
             stopped = exc
@@ -146,7 +108,7 @@ def cmd_simulate(args) -> int:
             summary = summarize(result, plant, wall, stopped_before=None if stopped is None else args.stop)
             summaries.append(format_summary(controller, summary))
         if stopped is not None:
-            failure = _stopped_early(controller, stopped, result, args.stop, path), _exit_status(stopped)
+            failure = stopped_early(controller, stopped, result, args.stop, path), exit_status(stopped)
             break
         results[controller] = result
         print(f"{controller}: wrote {path}")
@@ -172,7 +134,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="dualarm",
         description="FMI co-simulation of a MIMO fuzzy sliding-mode controlled dual-arm robot carrying a "
                     "load: build the FMUs, co-simulate them with the fmpy-based master, run the monolithic "
-                    "reference, export the closed loop as SSP.",
+                    "reference, export the closed loop as SSP, co-simulate any SSP system (cosim).",
         epilog="Examples: dualarm simulate --controller both --out results; "
                "dualarm reference --mode continuous --set plant.noise_std=0")
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
@@ -204,30 +166,20 @@ def build_parser() -> argparse.ArgumentParser:
                    help="sampled-data controller (as in the co-simulation) or continuous")
     _add_run_options(p, "both")
     p.set_defaults(func=cmd_reference)
+
+    p = sub.add_parser("cosim", help="co-simulate any SSP system, .ssp or .ssd (python -m orchestration.master)",
+                       description="Co-simulate an SSP system of FMI 2.0 co-simulation FMUs and write the result "
+                                   "as CSV: the master's command line, python -m orchestration.master.")
+    master_cli.add_arguments(p)
+    p.set_defaults(func=master_cli.run)
     return parser
 
 
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
-                        format="%(levelname)s %(name)s: %(message)s")
-    # SIGTERM unwinds and cleans up, as Ctrl-C does (signal handlers belong to the main thread)
-    handle_term = (threading.current_thread() is threading.main_thread()
-                   and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL)
-    if handle_term:
-        signal.signal(signal.SIGTERM, raise_interrupted)
-    try:
-        return args.func(args)
-    except (ValueError, RuntimeError, OSError) as exc:
-        print(f"dualarm {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt as exc:
-        print(f"dualarm {args.command}: {exc or 'interrupted'}", file=sys.stderr)
-        return _exit_status(exc)
-    finally:
-        if handle_term:
-            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    configure_logging(args.verbose)
+    return run_command(f"dualarm {args.command}", args.func, args)
 
 
 if __name__ == "__main__":
