@@ -1,5 +1,6 @@
 """Shared, session-scoped results: the expensive runs are computed once."""
 import functools
+import signal
 
 import pytest
 
@@ -7,6 +8,19 @@ from controller.sliding_mode import ControllerParameters
 from controller.trajectory import TrajectoryParameters
 from orchestration.dualarm import monolithic
 from plant.parameters import PlantParameters
+
+
+@pytest.fixture(scope="session", autouse=True)
+def ctrl_c_reaches_python():
+    """A test suite started in the background of a non-interactive shell inherits SIGINT
+    ignored, and Python then leaves it so: the Ctrl-C tests (in this process and in the
+    command lines they start, which inherit the disposition) need Python's default handler."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        yield
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    else:
+        yield
 
 
 @functools.lru_cache(maxsize=None)
