@@ -35,7 +35,6 @@ from __future__ import annotations
 import copy
 import math
 import traceback
-from dataclasses import dataclass
 from typing import Any, ClassVar, Sequence
 from xml.etree.ElementTree import Element
 
@@ -45,6 +44,7 @@ from pythonfmu.fmi2slave import Fmi2Slave
 
 from .clock import Clock
 from .model_description import model_description
+from .snapshot import Snapshot
 from .status import status_reporter
 from .table import VariableTable, all_finite
 from .variables import BOOLEAN, INTEGER, PARAMETER, REAL
@@ -63,21 +63,6 @@ _NO_FREE_INPUTS = {REAL: frozenset(), INTEGER: frozenset(), BOOLEAN: frozenset()
 
 class StepDiscarded(Exception):
     """Raised by :meth:`AdapterSlave.advance` to end the step with fmi2Discard."""
-
-
-@dataclass(frozen=True)
-class _Snapshot:
-    """A complete FMU state (what fmi2GetFMUstate hands to the master)."""
-
-    model_identifier: str
-    clock: Clock
-    start_time: float
-    values: tuple
-    dirty: bool
-    needs_setup: bool
-    model_ready: bool
-    error: str | None
-    model: Any
 
 
 class AdapterSlave(Fmi2Slave):
@@ -477,10 +462,10 @@ class AdapterSlave(Fmi2Slave):
 
     # ------------------------------------------------------------------ FMI: FMU state
 
-    def _get_fmu_state(self) -> _Snapshot | None:
+    def _get_fmu_state(self) -> Snapshot | None:
         try:
             model = copy.deepcopy(self.get_model_state()) if self._model_ready else None
-            return _Snapshot(
+            return Snapshot(
                 model_identifier=self.model_identifier, clock=self._clock, start_time=self.start_time,
                 values=tuple(self.values),
                 dirty=self._dirty, needs_setup=self._needs_setup, model_ready=self._model_ready,
@@ -489,9 +474,9 @@ class AdapterSlave(Fmi2Slave):
             self._fail_hook(_ERROR, "getFMUstate", exc)
             return None
 
-    def _set_fmu_state(self, state: _Snapshot) -> None:
+    def _set_fmu_state(self, state: Snapshot) -> None:
         try:
-            if not isinstance(state, _Snapshot) or state.model_identifier != self.model_identifier:
+            if not isinstance(state, Snapshot) or state.model_identifier != self.model_identifier:
                 self._fail(_ERROR, f"setFMUstate at t={self._time!r}: not a state of "
                                    f"{self.model_identifier} ({type(state).__name__})")
                 return

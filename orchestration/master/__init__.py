@@ -7,7 +7,7 @@ connection is made), an :class:`Execution` runs it, an ``Algorithm`` (:class:`Ga
 :class:`Jacobi`) decides in which order values are exchanged, and observers watch.
 
 Modules, leaves first: ``errors``, ``refs``, ``values`` (import nothing of the project);
-``system``, ``ssp``, ``network``, ``algorithms``; ``instance``, ``fmu_log``, ``exchange``,
+``system``, ``ssp``, ``ssp_writer``, ``network``, ``algorithms``; ``instance``, ``fmu_log``, ``exchange``,
 ``interrupt``, ``timing``, ``loops``, ``stepping``; ``execution``; ``observers``, ``recorders``, ``results`` (the CSV
 format); ``run`` (:func:`simulate`); ``cli`` (``python -m orchestration.master SYSTEM``, not
 imported here).
@@ -36,7 +36,8 @@ from .recorders import TimeSeriesRecorder
 from .refs import Connection, VariableRef
 from .results import partial_path, read_csv, resample, write_csv, write_result
 from .run import simulate
-from .ssp import read_ssd, read_ssp, write_ssd, write_ssp
+from .ssp import read_ssd, read_ssp
+from .ssp_writer import write_ssd, write_ssp
 from .stepping import StepController
 from .system import Component, System
 from .timing import TimingReport

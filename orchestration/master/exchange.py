@@ -56,6 +56,15 @@ class Signals:
             for s, n in counts.items()
         }
 
+    @classmethod
+    def in_read_order(cls, schedule: Sequence, reads: Iterable[VariableRef], system) -> "Signals":
+        """The values of ``reads`` with their slots in the order ``schedule`` (transfers and loops)
+        reads them, so each read batch fills a contiguous range and is read straight into it."""
+        gets = [t for item in schedule for t in (item.transfers if isinstance(item, Loop) else (item,))
+                if t.kind == "get"]
+        ordered = [VariableRef(t.instance, n) for t in gets for n in t.names]
+        return cls({ref: system.variable(ref).type for ref in [*ordered, *reads]})
+
     def __contains__(self, ref: RefLike) -> bool:
         return VariableRef.parse(ref) in self._slots
 

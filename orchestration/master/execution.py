@@ -28,15 +28,15 @@ import weakref
 from typing import Any, Callable, Sequence
 
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import fmi2Discard, fmi2Fatal, fmi2Terminated, fmi2True
+from fmpy.fmi2 import fmi2Fatal, fmi2True
 
 from .algorithms import Algorithm, make_algorithm
 from .errors import AlgebraicLoopError, CosimulationError, OrchestrationError
 from .exchange import SET, STORAGE, Signals, compile_do_steps, compile_transfers
 from .instance import FmuInstance, close_all
 from .interrupt import Interrupted, deferred_interrupt
-from .loops import Loop, LoopSettings, LoopSolver
-from .network import Network
+from .loops import LoopSettings, log_loop_statistics, loop_statistics, refuse_uniterable
+from .network import Network, warn_unconnected
 from .observers import Observer, RunInfo
 from .refs import RefLike, VariableRef
 from .stepping import StepController
@@ -161,20 +161,9 @@ class Execution:
         self.algorithm.setup(self.network)
         self._init_transfers = list(self.algorithm.initialization_transfers())
         self._step_transfers = list(self.algorithm.communication_transfers())
-        self._check_loops()
-        # slots follow the order of the per-step reads, so each read batch fills a contiguous
-        # range of the value array and is read straight into it
-        reads = [t for item in self._step_transfers for t in (item.transfers if isinstance(item, Loop) else (item,))
-                 if t.kind == "get"]
-        ordered = [VariableRef(t.instance, n) for t in reads for n in t.names]
-        self.signals = Signals({ref: system.variable(ref).type for ref in [*ordered, *self.network.reads]})
-
-        by_instance: dict[str, list[str]] = {}
-        for ref in system.unconnected_inputs():
-            by_instance.setdefault(ref.instance, []).append(ref.name)
-        for name, inputs in by_instance.items():
-            shown = ", ".join(inputs[:3]) + (f" and {len(inputs) - 3} more" if len(inputs) > 3 else "")
-            logger.warning("%s: %d unconnected input(s) keep their start values (%s)", name, len(inputs), shown)
+        refuse_uniterable([*self._init_transfers, *self._step_transfers], lambda ref: system.variable(ref).type)
+        self.signals = Signals.in_read_order(self._step_transfers, self.network.reads, system)
+        warn_unconnected(system)
         self._instances = {c.name: FmuInstance(c, message_limit) for c in system.components()}
         if self.stepper is not None:
             self.stepper.check(self._instances.values())
@@ -336,7 +325,7 @@ class Execution:
             raise
         finally:
             self._finish(error)
-        self._log_loops()
+        log_loop_statistics(self._exchange)
 
     def _finish(self, error: BaseException | None) -> None:
         failure = None
@@ -422,18 +411,12 @@ class Execution:
     def _ended_by_fmu(self, action, exc: FMICallException, t: float) -> bool:
         """True if ``exc`` is a discarded fmi2DoStep of an FMU that asks to end the simulation
         (FMI 2.0, 4.2.3: fmi2GetBooleanStatus(fmi2Terminated)); the run then ends at ``t``."""
-        if exc.status != fmi2Discard or getattr(action, "function", None) != "fmi2DoStep":
+        instance = self._instances.get(getattr(action, "instance", None))
+        if instance is None or not instance.asks_to_end(exc, getattr(action, "function", None)):
             return False
-        instance = self._instances[action.instance]
-        try:
-            terminated = bool(instance.fmu.getBooleanStatus(fmi2Terminated))
-        except Exception:  # the FMU does not provide the status: an ordinary discard
-            return False
-        if terminated:
-            self.ended_by = instance.name
-            logger.info("instance '%s' ended the simulation in its step from t=%r; the run ends there",
-                        instance.name, t)
-        return terminated
+        self.ended_by = instance.name
+        logger.info("instance '%s' ended the simulation in its step from t=%r; the run ends there", instance.name, t)
+        return True
 
     # ------------------------------------------------------------------ faults
     def _failed(self, instance: FmuInstance, status: int) -> None:
@@ -474,24 +457,9 @@ class Execution:
         except AlgebraicLoopError as exc:
             raise exc.at(self.time, context) from None
 
-    def _check_loops(self) -> None:
-        """Refuse, before anything is loaded, a loop that cannot be iterated (not Real)."""
-        for loop in (item for item in [*self._init_transfers, *self._step_transfers] if isinstance(item, Loop)):
-            for ref in loop.torn:
-                kind = self.system.variable(ref).type
-                if kind != "Real":
-                    raise AlgebraicLoopError(loop.cycle, reason=f"(it runs through {ref}, a variable of type {kind}, "
-                                                                "and only loops of Real variables are iterated)")
-
     def loop_statistics(self) -> dict[str, tuple[int, float, int]]:
         """Each algebraic loop of the steps -> (solves, mean and most iterations per solve)."""
-        return {str(a.loop): (a.solves, a.iterations / a.solves if a.solves else math.nan, a.most)
-                for a in self._exchange if isinstance(a, LoopSolver)}
-
-    def _log_loops(self) -> None:
-        for name, (solves, mean, most) in self.loop_statistics().items():
-            logger.info("algebraic loop %s: %d solves, %.2f iterations on average, %d at most",
-                        name, solves, mean, most)
+        return loop_statistics(self._exchange)
 
     def _apply_start_values(self) -> None:
         grouped: dict[tuple[str, str], tuple[list[int], list[Any]]] = {}

@@ -23,7 +23,8 @@ from pathlib import Path
 from typing import Sequence
 
 import fmpy
-from fmpy.fmi2 import FMU2Slave, fmi2Discard, fmi2Fatal
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, fmi2Discard, fmi2Fatal, fmi2Terminated
 
 from .fmu_log import FmuLog
 from .system import Component
@@ -109,6 +110,17 @@ class FmuInstance:
         self._callbacks = self.log.callbacks()  # the FMU keeps a pointer to it: keep it alive
         self.fmu.instantiate(visible=False, callbacks=self._callbacks, loggingOn=logging_on)
         self._instantiated = True
+
+    def asks_to_end(self, exc: FMICallException, function: str | None) -> bool:
+        """Whether the failed call ``function`` was a discarded fmi2DoStep by which the FMU asks to
+        end the simulation (FMI 2.0, 4.2.3: fmi2GetBooleanStatus(fmi2Terminated) is then true);
+        an FMU that does not tell does not ask."""
+        if exc.status != fmi2Discard or function != "fmi2DoStep":
+            return False
+        try:
+            return bool(self.fmu.getBooleanStatus(fmi2Terminated))
+        except Exception:
+            return False
 
     def close(self) -> None:
         """Terminate (when FMI allows it) and free the instance, unload the library."""

@@ -23,6 +23,7 @@ of Real variables are iterated.
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from typing import Callable, Sequence
@@ -34,7 +35,10 @@ from .errors import AlgebraicLoopError
 from .network import Transfer
 from .refs import VariableRef
 
-__all__ = ["Loop", "LoopSettings", "LoopSolver", "LOOP_METHODS"]
+__all__ = ["Loop", "LoopSettings", "LoopSolver", "LOOP_METHODS", "refuse_uniterable", "loop_statistics",
+           "log_loop_statistics"]
+
+logger = logging.getLogger(__name__)
 
 LOOP_METHODS = ("auto", "fixed-point", "newton")
 
@@ -213,3 +217,26 @@ class LoopSolver:
             except np.linalg.LinAlgError:
                 raise _NotConverged(self._residual,
                                     "its Jacobian is singular (the loop has no unique solution)") from None
+
+
+def refuse_uniterable(schedule: Sequence, type_of: Callable[[VariableRef], str]) -> None:
+    """Raise :class:`AlgebraicLoopError` for a loop of ``schedule`` torn at a variable that is not
+    Real (``type_of`` gives a variable's FMI type): only Real loops are iterated."""
+    for loop in (item for item in schedule if isinstance(item, Loop)):
+        for ref in loop.torn:
+            kind = type_of(ref)
+            if kind != "Real":
+                raise AlgebraicLoopError(loop.cycle, reason=f"(it runs through {ref}, a variable of type {kind}, "
+                                                            "and only loops of Real variables are iterated)")
+
+
+def loop_statistics(actions: Sequence) -> dict[str, tuple[int, float, int]]:
+    """Each :class:`LoopSolver` among ``actions`` -> (solves, mean and most iterations per solve)."""
+    return {str(a.loop): (a.solves, a.iterations / a.solves if a.solves else math.nan, a.most)
+            for a in actions if isinstance(a, LoopSolver)}
+
+
+def log_loop_statistics(actions: Sequence) -> None:
+    """An INFO line per loop among ``actions``: its solves and iterations."""
+    for name, (solves, mean, most) in loop_statistics(actions).items():
+        logger.info("algebraic loop %s: %d solves, %.2f iterations on average, %d at most", name, solves, mean, most)

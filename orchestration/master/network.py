@@ -10,13 +10,16 @@ exchange that an algorithm schedules and the execution compiles into one FMI cal
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from typing import Iterable, Literal
 
 from .refs import VariableRef
 from .system import System
 
-__all__ = ["Transfer", "Network"]
+__all__ = ["Transfer", "Network", "warn_unconnected"]
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True, slots=True)
@@ -112,3 +115,13 @@ def _dependencies(unknown, connected_inputs: set[str]) -> frozenset[str]:
     return frozenset(
         v.name for v in unknown.dependencies if v.causality == "input" and v.name in connected_inputs
     )
+
+
+def warn_unconnected(system: System) -> None:
+    """One short warning line per instance whose inputs no connection drives."""
+    by_instance: dict[str, list[str]] = {}
+    for ref in system.unconnected_inputs():
+        by_instance.setdefault(ref.instance, []).append(ref.name)
+    for name, inputs in by_instance.items():
+        shown = ", ".join(inputs[:3]) + (f" and {len(inputs) - 3} more" if len(inputs) > 3 else "")
+        logger.warning("%s: %d unconnected input(s) keep their start values (%s)", name, len(inputs), shown)

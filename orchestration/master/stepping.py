@@ -27,7 +27,7 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import fmi2Discard, fmi2False, fmi2Terminated
+from fmpy.fmi2 import fmi2Discard, fmi2False
 
 from .errors import OrchestrationError
 
@@ -88,6 +88,7 @@ class StepController:
                 signals, network) -> None:
         """Initialization is done: step these FMUs with these compiled calls from ``t0``."""
         self.time = t0
+        self._instances = {instance.name: instance for instance in instances}
         self._fmus = [instance.fmu for instance in instances]
         self._do_steps, self._exchange = list(do_steps), list(exchange)
         self._arrays = signals.arrays
@@ -134,23 +135,14 @@ class StepController:
             self._advance(t, h / 2)
             self._advance(t + h / 2, h / 2)
         except FMICallException as exc:
-            if exc.status != fmi2Discard or self._termination_requested():
+            action = self.failed_action
+            if exc.status != fmi2Discard or self._instances[action.instance].asks_to_end(exc, action.function):
                 raise
             return math.inf   # rejected: rolled back and retried with a smaller step
         half = self._real[self._compared]
         if half.size == 0:
             return 0.0
         return float(np.max(np.abs(half - full) / (self.tolerance * h * (1 + np.abs(half)))))
-
-    def _termination_requested(self) -> bool:
-        action = self.failed_action
-        if getattr(action, "function", None) != "fmi2DoStep":
-            return False
-        fmu = self._fmus[self._do_steps.index(action)]
-        try:
-            return bool(fmu.getBooleanStatus(fmi2Terminated))
-        except Exception:
-            return False
 
     def _advance(self, t: float, h: float) -> None:
         for action in self._do_steps:
