@@ -31,7 +31,11 @@ def test_many_executions_in_one_process_neither_leak_mappings_nor_memory():
     assert process.returncode == 0, process.stdout + process.stderr
     rows = re.findall(r"^\s+(\d+)\s+([\d.]+)\s+(\d+)\s+(\d+)\s+(\d+)", process.stdout, re.M)
     assert [int(r[0]) for r in rows] == [1, 10, 100, 150]
-    assert len({r[2] for r in rows}) == 1 and len({r[3] for r in rows}) == 1   # mappings, sys.path
+    mappings = [int(r[2]) for r in rows]
+    # A leak maps its libraries again per Execution (39 mappings each before issue 9); the
+    # allocator may add an arena or two once, which is no leak.
+    assert max(mappings) - min(mappings) <= 10, mappings
+    assert len({r[3] for r in rows}) == 1   # sys.path
 
 
 def test_repeated_command_line_runs_all_exit_cleanly():
