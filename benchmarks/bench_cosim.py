@@ -14,12 +14,21 @@ FMU, as ``dualarm simulate`` records them), for MIMO-FSMC and SMC. For each cont
   run of the process, MIMO-FSMC's, also pays for the first imports inside the FMUs);
 - what writing the CSV result file costs on top (``dualarm simulate`` writes it);
 - one more run with ``Execution(timing=True)``: the time spent inside each FMU's FMI calls
-  (doStep, get, set) against the master's own time (exchange bookkeeping, observers).
+  (doStep, get, set) against the master's own time (exchange bookkeeping, observers);
+- the same FMUs stepped by ecos (the ecospy engine, if installed) in this process, MIMO-FSMC,
+  recording nothing: the ratio of its stepping wall time to ours (which records everything);
+- the floor: the cost of one call into an FMU that computes nothing (``trivial_slave.py``,
+  built like the project's FMUs), so the report shows how close to the limit the FMUs are.
+
+``--fresh`` instead prints only the end-to-end figure of one MIMO-FSMC run in a fresh process
+(the figure that counts a first run's imports and library loads).
 """
 from __future__ import annotations
 
 import argparse
+import ctypes
 import platform
+import subprocess
 import sys
 import tempfile
 import time
@@ -27,11 +36,12 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from fmus.build import build_all  # noqa: E402
+from fmus.build import build_all, build_fmu  # noqa: E402
 from orchestration.dualarm.closed_loop import closed_loop  # noqa: E402
 from orchestration.master import Execution, TimeSeriesRecorder  # noqa: E402
 
 CONTROLLERS = ("fsmc", "smc")
+HERE = Path(__file__).resolve().parent
 
 
 def run_once(fmu_dir: Path, controller: str, stop: float, step: float, timing: bool = False) -> dict:
@@ -65,12 +75,89 @@ def run_once(fmu_dir: Path, controller: str, stop: float, step: float, timing: b
     }
 
 
+def ecos_stepping(fmu_dir: Path, stop: float, step: float) -> float | None:
+    """Wall time of ecos stepping the MIMO-FSMC closed loop (nothing recorded), or None without
+    ecospy (the project's [test] extra; its library needs Debian's libtbb12)."""
+    try:
+        import ecospy
+    except (ImportError, OSError):
+        return None
+    ecospy.EcosLib.set_log_level("warn")
+    system = closed_loop(fmu_dir, "fsmc")
+    structure = ecospy.EcosSimulationStructure()
+    for component in system.components():
+        structure.add_model(component.name, str(component.fmu_path))
+    connect = {"Real": structure.make_real_connection, "Boolean": structure.make_bool_connection}
+    for c in system.connections:
+        connect[system.variable(c.source).type](f"{c.source.instance}::{c.source.name}",
+                                                f"{c.target.instance}::{c.target.name}")
+    with ecospy.EcosSimulation(step_size=step, structure=structure) as simulation:
+        if simulation.init() is False:
+            raise RuntimeError(f"ecos init failed: {ecospy.EcosLib.get_last_error()}")
+        started = time.perf_counter()
+        simulation.step(round(stop / step))
+        wall = time.perf_counter() - started
+        simulation.terminate()
+    return wall
+
+
+def call_floor(out: Path, calls: int = 20000) -> dict[str, float]:
+    """Microseconds per call into the trivial FMU: doStep, getReal of 8 values, setReal of 4."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    path = build_fmu(HERE / "trivial_slave.py", out)
+    md = read_model_description(path)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="floor")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    refs = {v.name: v.valueReference for v in md.modelVariables}
+    outs = (ctypes.c_uint * 8)(*(refs[f"y[{i}]"] for i in range(1, 9)))
+    ins = (ctypes.c_uint * 4)(*(refs[f"u[{i}]"] for i in range(1, 5)))
+    buffer = (ctypes.c_double * 8)()
+    c = fmu.component
+    clock = time.perf_counter
+
+    def per_call(action) -> float:
+        best = float("inf")
+        for _ in range(3):
+            started = clock()
+            for k in range(calls):
+                action(k)
+            best = min(best, (clock() - started) / calls)
+        return 1e6 * best
+
+    steps = iter(range(10 ** 9))   # the FMU's time goes on across the repetitions
+    times = {"doStep": per_call(lambda k: fmu.fmi2DoStep(c, next(steps) * 1e-3, 1e-3, 1)),
+             "getReal x8": per_call(lambda k: fmu.fmi2GetReal(c, outs, 8, buffer)),
+             "setReal x4": per_call(lambda k: fmu.fmi2SetReal(c, ins, 4, buffer))}
+    fmu.terminate()
+    fmu.freeInstance()
+    return times
+
+
+def fresh_end_to_end(stop: float, step: float) -> None:
+    """One MIMO-FSMC run, system description to close, timed in this (fresh) process."""
+    with tempfile.TemporaryDirectory() as tmp:
+        build_all(Path(tmp))
+        run = run_once(Path(tmp), "fsmc", stop, step)
+    print(f"fresh process, fsmc: end to end {run['total']:.3f} s, real-time factor "
+          f"{run['simulated'] / run['total']:.2f} (stepping {run['simulated'] / run['step']:.2f})")
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--stop", type=float, default=6.0, help="stop time [s] (default 6)")
     parser.add_argument("--step", type=float, default=1e-3, help="communication step [s] (default 0.001)")
     parser.add_argument("--repeat", type=int, default=3, help="untimed runs per controller, best kept (default 3)")
+    parser.add_argument("--fresh", action="store_true", help="only one MIMO-FSMC run in this fresh process")
     args = parser.parse_args(argv)
+    if args.fresh:
+        fresh_end_to_end(args.stop, args.step)
+        return
 
     print(f"co-simulation benchmark: {args.stop:g} s at h = {args.step * 1e3:g} ms, gauss-seidel, "
           f"noise on, all outputs recorded")
@@ -104,6 +191,20 @@ def main(argv=None) -> None:
             print(f"  with timing=True: stepping {timed['step']:.3f} s "
                   f"(real-time factor {sim / timed['step']:.2f}); where the stepping time went:")
             print("    " + str(timed["timing"]).replace("\n", "\n    "))
+            if controller == "fsmc":
+                ecos = ecos_stepping(fmu_dir, args.stop, args.step)
+                print("  ecos stepping (ecospy not installed)" if ecos is None else
+                      f"  ecos stepping the same FMUs (recording nothing): {ecos:.3f} s, "
+                      f"{ecos / best['step']:.2f} x ours")
+        fresh = subprocess.run([sys.executable, __file__, "--fresh", "--stop", str(args.stop),
+                                "--step", str(args.step)], capture_output=True, text=True, check=True)
+        print(f"\n{fresh.stdout.strip()}")
+        floor = call_floor(fmu_dir / "floor")
+        print("\nfloor, one call into an FMU that computes nothing (trivial_slave.py): "
+              + ", ".join(f"{name} {us:.2f} us" for name, us in floor.items()))
+        per_step = floor["doStep"] * 3 + floor["getReal x8"] * 4 + floor["setReal x4"] * 3
+        print(f"  the closed loop's {3} doSteps, 4 gets and 3 sets at that cost: {per_step:.1f} us per step "
+              f"(real-time factor {1e6 * args.step / per_step:.0f})")
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+from .native import NativeLibrary
 from .sliding_mode import ControllerParameters, ControlOutput, SlidingModeLaw, filter_step
 
 __all__ = ["ControllerState", "SampledController"]
@@ -39,11 +40,16 @@ class ControllerState(NamedTuple):
 
 
 class SampledController:
-    """The law of :class:`~controller.sliding_mode.SlidingModeLaw` with its filter, sampled."""
+    """The law of :class:`~controller.sliding_mode.SlidingModeLaw` with its filter, sampled.
 
-    def __init__(self, params: ControllerParameters):
+    ``native`` (a :class:`controller.native.NativeLibrary`, or None for the Python path) is
+    passed on to the law: the same numbers either way.
+    """
+
+    def __init__(self, params: ControllerParameters, native: NativeLibrary | None = None):
         self.params = params
-        self.law = SlidingModeLaw(params)
+        self.law = SlidingModeLaw(params, native)
+        self._evaluate_flat = self.law.evaluate_flat
 
     def output(self, t: float, state: ControllerState, theta_ref, omega_ref, theta, omega
                ) -> tuple[ControlOutput, tuple[float, float]]:
@@ -55,6 +61,24 @@ class SampledController:
             dt = t - state.previous_time
             vdot = tuple((v - pv) / dt for v, pv in zip(out.V, state.previous_V))
         return out, vdot
+
+    def output_flat(self, t: float, state: ControllerState, theta_ref, omega_ref, theta, omega
+                    ) -> tuple[tuple[float, ...], tuple[float, float]]:
+        """:meth:`output` as (the law's 30 values, see
+        :meth:`~controller.sliding_mode.SlidingModeLaw.evaluate_flat`, Vdot): the same numbers."""
+        flat = self._evaluate_flat(theta_ref, omega_ref, theta, omega, state.u_eq_hat)
+        previous_V = state.previous_V
+        if previous_V is None or t <= state.previous_time:
+            return flat, (0.0, 0.0)
+        dt = t - state.previous_time
+        return flat, ((flat[28] - previous_V[0]) / dt, (flat[29] - previous_V[1]) / dt)
+
+    def advance_flat(self, t: float, state: ControllerState, flat: tuple[float, ...], h: float
+                     ) -> ControllerState:
+        """:meth:`advance` from :meth:`output_flat`'s values at t: the same state."""
+        if not (h > 0.0 and math.isfinite(h)):
+            raise ValueError(f"step size must be positive and finite, got {h!r} at t={t!r}")
+        return ControllerState(filter_step(state.u_eq_hat, flat[0:4], h, self.params.T_filter), flat[28:30], t)
 
     def advance(self, t: float, state: ControllerState, out: ControlOutput, h: float) -> ControllerState:
         """The state at t + h: the filter moved over [t, t + h] with ``out.u`` (computed at t) held."""

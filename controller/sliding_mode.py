@@ -22,6 +22,7 @@ from plant.parameters import PlantParameters
 from plant.validate import check_on_links, check_positive, check_vector
 
 from .fuzzy import FuzzyParameters, FuzzyUnit
+from .native import NativeLibrary
 
 _FUZZY_DEFAULTS = FuzzyParameters()
 _PLANT_DEFAULTS = PlantParameters()
@@ -98,15 +99,29 @@ class ControlOutput:
         return out
 
 
-class SlidingModeLaw:
-    """The memoryless part of the controller: (references, measurements, u_eq_hat) -> u."""
+#: The order of :meth:`SlidingModeLaw.evaluate_flat`'s values (each name a 4-vector, V a 2-vector).
+FLAT_ORDER = ("u", "u_eq", "sigma", "lambda", "Gamma", "e", "de", "V")
 
-    def __init__(self, params: ControllerParameters):
+
+class SlidingModeLaw:
+    """The memoryless part of the controller: (references, measurements, u_eq_hat) -> u.
+
+    Parameters
+    ----------
+    params : ControllerParameters
+    native : controller.native.NativeLibrary, optional
+        The compiled law (:func:`controller.native.find`); without it the law runs in Python.
+        Either gives the same numbers (bit for bit) and raises the same errors.
+    """
+
+    def __init__(self, params: ControllerParameters, native: NativeLibrary | None = None):
         self.params = params
         p = params
         self._arms = tuple(TwoLinkArm.from_links(p.m_nom[j:j + 2], p.I_nom[j:j + 2], p.L_nom[j:j + 2],
                                                  p.k_nom[j:j + 2]) for j in (0, 2))
         self._fuzzy = FuzzyUnit(params.fuzzy_parameters()) if params.fuzzy else None
+        self.native = None if native is None else native.law(self._arms, self._fuzzy, p.lambda_smc, p.Gamma_smc)
+        self._native_evaluate = None if self.native is None else self.native.evaluate
 
     def gains(self, e: Sequence[float], de: Sequence[float]):
         """(lambda, Gamma) per joint: from the fuzzy unit, or the fixed SMC values."""
@@ -116,6 +131,29 @@ class SlidingModeLaw:
         return (p.lambda_smc,) * 4, (p.Gamma_smc,) * 4
 
     def evaluate(self, theta_ref, omega_ref, theta, omega, u_eq_hat) -> ControlOutput:
+        """The law's output; compiled where the law has its native twin, else (and wherever the
+        compiled law declines: every error) :meth:`_evaluate_python`."""
+        native = self._native_evaluate
+        if native is not None:
+            f = native(theta_ref, omega_ref, theta, omega, u_eq_hat)
+            if f is not None:
+                return ControlOutput(u=f[0:4], u_eq=f[4:8], sigma=f[8:12], lambda_=f[12:16],
+                                     Gamma=f[16:20], e=f[20:24], de=f[24:28], V=f[28:30])
+        return self._evaluate_python(theta_ref, omega_ref, theta, omega, u_eq_hat)
+
+    def evaluate_flat(self, theta_ref, omega_ref, theta, omega, u_eq_hat) -> tuple[float, ...]:
+        """:meth:`evaluate`'s values as one tuple of 30 floats, in the order of :data:`FLAT_ORDER`:
+        u[4], u_eq[4], sigma[4], lambda[4], Gamma[4], e[4], de[4], V[2] (the hot path: no objects)."""
+        native = self._native_evaluate
+        if native is not None:
+            f = native(theta_ref, omega_ref, theta, omega, u_eq_hat)
+            if f is not None:
+                return f
+        o = self._evaluate_python(theta_ref, omega_ref, theta, omega, u_eq_hat)
+        return (*o.u, *o.u_eq, *o.sigma, *o.lambda_, *o.Gamma, *o.e, *o.de, *o.V)
+
+    def _evaluate_python(self, theta_ref, omega_ref, theta, omega, u_eq_hat) -> ControlOutput:
+        """The readable law (the oracle of the compiled one), which raises the errors."""
         e = tuple(r - y for r, y in zip(theta_ref, theta))
         de = tuple(r - y for r, y in zip(omega_ref, omega))
         lam, gam = self.gains(e, de)

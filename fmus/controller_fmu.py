@@ -4,6 +4,7 @@ A thin adapter over :class:`controller.sampled.SampledController` (docs/model.md
 ``u`` has direct feedthrough: at a communication point it is computed from the inputs set at
 that point; doStep then advances the u_eq filter over the step with that u held.
 """
+from controller import native
 from controller.sampled import ControllerState, SampledController
 from controller.sliding_mode import ControllerParameters
 
@@ -73,38 +74,33 @@ class MimoFsmcController(AdapterSlave):
     )
 
     def setup_model(self):
-        self.ctl = SampledController(read_parameters(self, ControllerParameters))
+        self.ctl = SampledController(read_parameters(self, ControllerParameters), native=native.find())
         self.state = ControllerState()
-        self._in_refs = [self.refs(name) for name in ("theta_ref", "omega_ref", "theta", "omega")]
-        self._out_refs = None
-        self._last = None   # (time, inputs, ControlOutput, Vdot) of the last evaluation
+        self._inputs = self.block([f"{v}[{i}]" for v in ("theta_ref", "omega_ref", "theta", "omega")
+                                   for i in range(1, 5)])
+        self._outputs = self.block([f"{v}[{i}]" for v in ("u", "u_eq", "sigma", "lambda", "Gamma", "e")
+                                    for i in range(1, 5)] + ["V[1]", "V[2]", "Vdot[1]", "Vdot[2]"])
+        self._last = None   # (time, inputs, the law's values, Vdot) of the last evaluation
 
-    def _inputs(self):
-        values = self.values
-        return [[values[vr] for vr in refs] for refs in self._in_refs]
-
-    def _law(self, inputs):
-        """The law's output for ``inputs`` at the current time (reused if nothing changed)."""
+    def _law(self):
+        """The law's values (:meth:`SampledController.output_flat`) for the inputs at the current
+        time (reused if nothing changed)."""
+        inputs = self.values.reals[self._inputs]
         last = self._last
         if last is not None and last[0] == self.time and last[1] == inputs:
             return last[2], last[3]
-        theta_ref, omega_ref, theta, omega = inputs
-        out, vdot = self.ctl.output(self.time, self.state, theta_ref, omega_ref, theta, omega)
-        self._last = (self.time, inputs, out, vdot)
-        return out, vdot
+        flat, vdot = self.ctl.output_flat(self.time, self.state, inputs[0:4], inputs[4:8], inputs[8:12],
+                                          inputs[12:16])
+        self._last = (self.time, inputs, flat, vdot)
+        return flat, vdot
 
     def compute_outputs(self):
-        out, vdot = self._law(self._inputs())
-        named = out.named(vdot)
-        if self._out_refs is None:
-            self._out_refs = [(name, self.ref(name)) for name in named]
-        values = self.values
-        for name, vr in self._out_refs:
-            values[vr] = named[name]
+        flat, vdot = self._law()
+        self.values.reals[self._outputs] = (*flat[0:24], *flat[28:30], *vdot)   # all but de
 
     def advance(self, t, h):
-        out, _ = self._law(self._inputs())   # t is self.time: the base steps from its own time
-        self.state = self.ctl.advance(t, self.state, out, h)
+        flat, _ = self._law()   # t is self.time: the base steps from its own time
+        self.state = self.ctl.advance_flat(t, self.state, flat, h)
         self._last = None
 
     def get_model_state(self):
@@ -116,4 +112,4 @@ class MimoFsmcController(AdapterSlave):
 
     def parameters_changed(self, names):
         self._last = None   # the law is rebuilt; the filter state and the time are kept
-        self.ctl = SampledController(read_parameters(self, ControllerParameters))
+        self.ctl = SampledController(read_parameters(self, ControllerParameters), native=native.find())

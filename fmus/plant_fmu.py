@@ -4,7 +4,8 @@ A thin adapter over :class:`plant.model.DualArmModel` (docs/model.md). The plant
 outputs are its state and functions of time: none depends directly on an input.
 """
 from plant.dynamics import ForceSolveError
-from plant.model import DualArmModel, NonFiniteStateError, PlantState
+from plant import native
+from plant.model import DualArmModel, NonFiniteStateError, PlantOutputs, PlantState
 from plant.parameters import PlantParameters
 
 from fmus.runtime import (BOOLEAN, INPUT, OUTPUT, REAL, AdapterSlave, Variable, parameter_variables,
@@ -66,22 +67,18 @@ class DualArmPlant(AdapterSlave):
     )
 
     def setup_model(self):
-        self.model = DualArmModel(read_parameters(self, PlantParameters))
+        self.model = DualArmModel(read_parameters(self, PlantParameters), native=native.find())
         self.state = self.model.initial_state()
-        self._u_refs = self.refs("u")
-        self._grip_ref = self.ref("grip")
-        self._out_refs = [(name, self.ref(name)) for name in self.model.outputs(self.time, self.state).named()]
+        self._u = self.block(("u[1]", "u[2]", "u[3]", "u[4]"))
+        self._grip = self.ref("grip")
+        self._outputs = self.block(PlantOutputs.NAMES)
 
     def compute_outputs(self):
-        named = self.model.outputs(self.time, self.state).named()
-        values = self.values
-        for name, vr in self._out_refs:
-            values[vr] = named[name]
+        self.values.reals[self._outputs] = self.model.output_vector(self.time, self.state)
 
     def advance(self, t, h):
-        values = self.values
-        u = [values[vr] for vr in self._u_refs]
-        grip = bool(values[self._grip_ref])
+        u = self.values.reals[self._u]
+        grip = bool(self.values.ints[self._grip])
         try:
             self.state = self.model.step(t, self.state, u, grip, h)
         except NonFiniteStateError as exc:

@@ -46,13 +46,14 @@ class LoadTrajectory(AdapterSlave):
 
     def setup_model(self):
         self.trajectory = Trajectory(read_parameters(self, TrajectoryParameters))
-        self._out_refs = [(name, self.ref(name)) for name in self.trajectory.evaluate(self.start_time).named()]
+        self._reals = self.block([*(f"{v}_ref[{i}]" for v in ("theta", "omega") for i in range(1, 5)),
+                                  *(name for name, _ in _M_OUTPUTS)])
+        self._grip = self.ref("grip")
 
     def compute_outputs(self):
-        named = self.trajectory.evaluate(self.time).named()
-        values = self.values
-        for name, vr in self._out_refs:
-            values[vr] = named[name]
+        r = self.trajectory.evaluate(self.time)
+        self.values.reals[self._reals] = (*r.theta, *r.omega, *r.load, *r.tip1, *r.tip2)
+        self.values.ints[self._grip] = r.grip
 
     def advance(self, t, h):
         pass   # a function of time: compute_outputs evaluates it at the new time

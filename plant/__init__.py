@@ -13,6 +13,7 @@ one module (the trajectory uses only ``plant.kinematics``) loads nothing else:
 ``noise``          the joint noise torque T_d(t)
 ``segments``       where a step is split (noise intervals, the load-mass change)
 ``integrators``    classical RK4 with a warm start threaded through
+``native``         the hot path (``accelerations``, an RK4 piece) compiled from ``native.c``
 ``model``          :class:`~plant.model.DualArmModel`: a step takes the time and the
                    :class:`~plant.model.PlantState` and returns the new state
 =================  ===========================================================================

@@ -17,6 +17,7 @@ from typing import Callable, NamedTuple, Sequence
 from .dynamics import ForceSolveError, accelerations, arms
 from .integrators import rk4
 from .kinematics import arm_bases, tip_position
+from .native import NativeLibrary
 from .noise import NoiseTorque
 from .parameters import PlantParameters
 from .segments import step_segments
@@ -70,16 +71,21 @@ class PlantOutputs:
     load: tuple[float, float]
     grasp_error: float
 
+    #: The DualArmPlant FMU's output names, in the order of :meth:`DualArmModel.output_vector`.
+    NAMES = (*(f"{name}[{i}]" for name in ("theta", "omega", "F") for i in range(1, 5)), "load_mass",
+             *(f"Td[{i}]" for i in range(1, 5)), "tip1_x", "tip1_y", "tip2_x", "tip2_y", "load_x", "load_y",
+             "grasp_error")
+
+    @classmethod
+    def from_vector(cls, v: Sequence[float]) -> "PlantOutputs":
+        v = tuple(v)
+        return cls(theta=v[0:4], omega=v[4:8], F=v[8:12], load_mass=v[12], Td=v[13:17], tip1=v[17:19],
+                   tip2=v[19:21], load=v[21:23], grasp_error=v[23])
+
     def named(self) -> dict:
         """The values under the DualArmPlant FMU's output names."""
-        out = {}
-        for name in ("theta", "omega", "F"):
-            out.update({f"{name}[{i}]": v for i, v in enumerate(getattr(self, name), start=1)})
-        out["load_mass"] = self.load_mass
-        out.update({f"Td[{i}]": v for i, v in enumerate(self.Td, start=1)})
-        out.update(tip1_x=self.tip1[0], tip1_y=self.tip1[1], tip2_x=self.tip2[0], tip2_y=self.tip2[1],
-                   load_x=self.load[0], load_y=self.load[1], grasp_error=self.grasp_error)
-        return out
+        return dict(zip(self.NAMES, (*self.theta, *self.omega, *self.F, self.load_mass, *self.Td, *self.tip1,
+                                     *self.tip2, *self.load, self.grasp_error)))
 
 
 class DualArmModel:
@@ -88,11 +94,15 @@ class DualArmModel:
     Parameters
     ----------
     params : PlantParameters
+    native : plant.native.NativeLibrary, optional
+        The compiled hot path (:func:`plant.native.find`); without it the model runs in Python.
+        Either gives the same numbers.
     """
 
-    def __init__(self, params: PlantParameters):
+    def __init__(self, params: PlantParameters, native: NativeLibrary | None = None):
         self.params = params
         self.arm1, self.arm2 = arms(params)
+        self.native = None if native is None else native.dynamics(self.arm1, self.arm2, params.mu, params.g)
         self.bases = arm_bases(params.d2)
         self.noise = NoiseTorque(params.noise_std, params.noise_period, params.noise_seed)
 
@@ -117,7 +127,11 @@ class DualArmModel:
 
     def forces(self, x: Sequence[float], tau: Sequence[float], mass: float, guess=None) -> tuple[float, ...]:
         """Interaction forces F = (F1, Fs1y, F2, Fs2y) at state x."""
-        p = self.params
+        if self.native is not None:
+            forces = self.native.forces(x, tau, mass, guess)
+            if forces is not None:
+                return forces
+        p = self.params   # also where the compiled solve failed: the error with its message
         return accelerations(self.arm1, self.arm2, x[0:4], x[4:8], tau, mass, p.mu, p.g, guess)[1]
 
     def piece_inputs(self, a: float, b: float, u: Sequence[float], grip: bool):
@@ -128,6 +142,11 @@ class DualArmModel:
 
     def rk4_piece(self, x, tau, mass, a: float, b: float, guess=None):
         """The default :data:`PieceIntegrator`: classical RK4 in substeps of at most ``max_substep``."""
+        if self.native is not None:
+            piece = self.native.rk4_piece(x, tau, mass, a, b, self.params.max_substep, guess)
+            if piece is not None:
+                return piece
+        # Python, also where the compiled solve failed: the same steps, up to the error's message
         return rk4(self.derivative, x, a, b, self.params.max_substep, tau, mass, guess)
 
     def step(self, t: float, state: PlantState, u: Sequence[float], grip: bool, h: float,
@@ -163,6 +182,11 @@ class DualArmModel:
     def outputs(self, t: float, state: PlantState) -> PlantOutputs:
         """The plant's outputs at time t in ``state``: the load at the grasp midpoint while it is
         held, else where it waits or was left."""
+        return PlantOutputs.from_vector(self.output_vector(t, state))
+
+    def output_vector(self, t: float, state: PlantState) -> tuple[float, ...]:
+        """:meth:`outputs` as one flat tuple, in the order of :attr:`PlantOutputs.NAMES` (the
+        FMU's hot path: no object per step)."""
         x, c1, c2 = state.x, self.arm1, self.arm2
         tip1 = tip_position(self.bases[0], c1.la, c1.lb, x[0], x[1])
         tip2 = tip_position(self.bases[1], c2.la, c2.lb, x[2], x[3])
@@ -170,7 +194,5 @@ class DualArmModel:
             load = (0.5 * (tip1[0] + tip2[0]), 0.5 * (tip1[1] + tip2[1]))
             grasp_error = math.hypot(tip1[0] - tip2[0] - self.params.d1, tip1[1] - tip2[1])
         else:
-            load, grasp_error = tuple(state.load_position), 0.0
-        return PlantOutputs(theta=tuple(x[0:4]), omega=tuple(x[4:8]), F=tuple(state.F),
-                            load_mass=self.params.load_mass(t), Td=self.noise.at(t),
-                            tip1=tip1, tip2=tip2, load=load, grasp_error=grasp_error)
+            load, grasp_error = state.load_position, 0.0
+        return (*x, *state.F, self.params.load_mass(t), *self.noise.at(t), *tip1, *tip2, *load, grasp_error)

@@ -11,6 +11,7 @@
     resources/loader.json                     what the loader imports
     resources/requirements.txt                the runtime requirements, for ``pythonfmu deploy``
     resources/<package>/...                   exactly the modules the slave imports
+    resources/<package>/.../libm.so           the native twin of an embedded m.py (its m.c compiled)
 
 Only what runs goes in: the builder imports the slave, in isolation, from a staging copy of the
 candidate packages (those given, ``fmus`` and ``pythonfmu``) and embeds the modules that import
@@ -49,6 +50,7 @@ import pythonfmu
 
 from .archive import write_zip
 from .loader import CONFIG_NAME, MODULE_PREFIX, load_isolated
+from .native import native_libraries
 from .shim import REAL_LIBRARY_NAME, compile_shim
 
 __all__ = ["build_fmu", "load_slave_class"]
@@ -245,7 +247,7 @@ def _candidate_packages(packages: Iterable[str | Path]) -> dict[str, Path]:
 
 def build_fmu(slave, out_dir: str | Path, *, packages: Iterable[str | Path] = (),
               requirements: Iterable[str] = (),
-              status_shim: bool | Literal["auto"] = "auto") -> Path:
+              status_shim: bool | Literal["auto"] = "auto", native: bool = True) -> Path:
     """Build the FMU of ``slave`` into ``out_dir`` and return the path of the ``.fmu`` file.
 
     Parameters
@@ -266,6 +268,9 @@ def build_fmu(slave, out_dir: str | Path, *, packages: Iterable[str | Path] = ()
     status_shim
         ``"auto"``: ship the status shim if it can be compiled here, else pythonfmu's library
         with a warning. True: require it. False: never (see :mod:`fmus.runtime.slave`).
+    native
+        Compile the native twins of the embedded modules (:mod:`fmus.build.native`) where a C
+        compiler is found (default); False: the pure-Python FMU.
 
     Returns
     -------
@@ -285,6 +290,9 @@ def build_fmu(slave, out_dir: str | Path, *, packages: Iterable[str | Path] = ()
     _, _, used = _import_staged(candidates, module_name, class_name, owned)
     resources = {name: data for name, data in candidates.items() if name in used}
     cls, description, _ = _import_staged(resources, module_name, class_name, owned)
+    sources = {name: folders[name.split("/")[1]].joinpath(*name.split("/")[2:])
+               for name in resources if name.split("/")[1] in folders}
+    resources.update(native_libraries(sources, native))
 
     resources["resources/requirements.txt"] = "".join(
         f"{r}\n" for r in _requirements(resources, owned, requirements)).encode()

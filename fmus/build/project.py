@@ -31,8 +31,11 @@ def adapter_path(name: str) -> Path:
     return _ROOT / (FMUS[name].replace(".", "/") + ".py")
 
 
-def build_all(out_dir: str | Path, names=None) -> dict[str, Path]:
-    """Build the FMUs (all, or those in ``names``) into ``out_dir``; returns name -> path."""
+def build_all(out_dir: str | Path, names=None, native: bool = True) -> dict[str, Path]:
+    """Build the FMUs (all, or those in ``names``) into ``out_dir``; returns name -> path.
+
+    ``native=False`` builds them without their compiled twins (pure Python, see
+    :mod:`fmus.build.native`)."""
     out_dir = Path(out_dir)
     names = list(FMUS) if names is None else list(names)
     unknown = [n for n in names if n not in FMUS]
@@ -40,6 +43,7 @@ def build_all(out_dir: str | Path, names=None) -> dict[str, Path]:
         raise ValueError(f"unknown FMU(s) {unknown}; the project builds {list(FMUS)}")
     built = {}
     for name in names:
-        built[name] = build_fmu(adapter_path(name), out_dir, packages=[_ROOT / p for p in LIBRARIES])
+        built[name] = build_fmu(adapter_path(name), out_dir, packages=[_ROOT / p for p in LIBRARIES],
+                                 native=native)
         log.info("built %s", built[name])
     return built

@@ -2,9 +2,11 @@
  *
  * Forwards the FMI 2.0 co-simulation API to pythonfmu's export library (FMUS_REAL_LIBRARY, beside
  * this library in binaries/<platform>/), returns the worst status that the Python slave reported
- * during the call (fmus_report_status), and, in a process without Python, first starts the
- * interpreter the FMU was built with (FMUS_LIBPYTHON, FMUS_PYEXE). Compiled by fmus/build/shim.py
- * when an FMU is built; the -D definitions above come from there. See that module's docstring. */
+ * during the call (fmus_report_status), answers the getters and the free inputs' setters from the
+ * slave's values without entering Python (fmus_attach), and, in a process without Python, first
+ * starts the interpreter the FMU was built with (FMUS_LIBPYTHON, FMUS_PYEXE). Compiled by
+ * fmus/build/shim.py when an FMU is built; the -D definitions above come from there. See that
+ * module's docstring. */
 #ifdef FMUS_LIBPYTHON
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>   /* first, as Python asks; for PyConfig's layout only: nothing is linked */
@@ -13,6 +15,7 @@
 #define _GNU_SOURCE
 #endif
 #include <dlfcn.h>
+#include <math.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -230,9 +233,25 @@ typedef struct State {
     struct State *next;             /* the owner's next live state, or the next free wrapper */
 } State;
 
+/* The Python slave's values (fmus/runtime/store.py), attached while it is created: the shim
+ * answers a getter from them while control[FRESH] is 1 and every value reference is of the type,
+ * and stores a setter's values while control[SETTABLE] is 1 and every one is a free input of
+ * the type (and finite); any other call goes to Python, which checks it and says what is wrong. */
+enum { KIND_REAL = 1, KIND_INTEGER = 2, KIND_BOOLEAN = 4, KIND_FREE_INPUT = 8, KIND_FEEDTHROUGH = 16 };
+enum { FRESH = 0, SETTABLE = 1 };
+
+typedef struct {
+    double *reals;
+    int *ints;                      /* Integer and Boolean values */
+    const unsigned char *kinds;
+    int *control;
+    size_t n;
+} Values;
+
 typedef struct Instance {
     unsigned magic;
     fmi2Component real;
+    Values values;                  /* values.n == 0: none attached, everything goes to Python */
     State *states;                  /* live states taken from this instance */
     fmi2CallbackFunctions functions;
     char name[256];
@@ -243,6 +262,34 @@ typedef struct Instance {
 static pthread_mutex_t registry = PTHREAD_MUTEX_INITIALIZER;
 static Instance *free_instances;
 static State *free_states;
+
+/* The instance whose Python slave is being created (in fmi2Instantiate and fmi2Reset, one at a
+ * time): the one fmus_attach attaches to. */
+static pthread_mutex_t attaching_lock = PTHREAD_MUTEX_INITIALIZER;
+static Instance *attaching;
+
+EXPORT int fmus_attach(double *reals, int *ints, const unsigned char *kinds, int *control, size_t n)
+{
+    if (!attaching || !reals || !ints || !kinds || !control)
+        return 0;
+    attaching->values.reals = reals;
+    attaching->values.ints = ints;
+    attaching->values.kinds = kinds;
+    attaching->values.control = control;
+    attaching->values.n = n;
+    return 1;
+}
+
+/* Create the Python slave of `instance` by `call`, attaching its values. */
+#define ATTACHING(instance, call)                                              \
+    do {                                                                       \
+        pthread_mutex_lock(&attaching_lock);                                   \
+        (instance)->values.n = 0;                                              \
+        attaching = (instance);                                                \
+        call;                                                                  \
+        attaching = NULL;                                                      \
+        pthread_mutex_unlock(&attaching_lock);                                 \
+    } while (0)
 
 static void vlog_to(const fmi2CallbackFunctions *functions, const char *name, fmi2Status status,
                     const char *format, va_list args)
@@ -640,7 +687,8 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
     instance->can_get_and_set_state = description.can_get_and_set_state;
     instance->can_serialize_state = description.can_serialize_state;
     /* pythonfmu's logger keeps the pointer it is given: give it our copy */
-    component = f(instanceName, fmuType, fmuGUID, resources, &instance->functions, visible, loggingOn);
+    ATTACHING(instance, component = f(instanceName, fmuType, fmuGUID, resources, &instance->functions,
+                                      visible, loggingOn));
     if (!component) {
         pthread_mutex_lock(&registry);
         instance->next_free = free_instances;
@@ -670,6 +718,7 @@ EXPORT void fmi2FreeInstance(fmi2Component c)
         unlink_state(instance->states);
     }
     instance->magic = DEAD;
+    instance->values.n = 0;
     if (f)
         f(instance->real);
     pthread_mutex_lock(&registry);
@@ -687,27 +736,84 @@ FORWARD(fmi2SetupExperiment,
 FORWARD(fmi2EnterInitializationMode, (fmi2Component c), (c))
 FORWARD(fmi2ExitInitializationMode, (fmi2Component c), (c))
 FORWARD(fmi2Terminate, (fmi2Component c), (c))
-FORWARD(fmi2Reset, (fmi2Component c), (c))
-FORWARD(fmi2GetReal,
-        (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]),
-        (c, vr, n, v))
-FORWARD(fmi2GetInteger,
-        (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]),
-        (c, vr, n, v))
-FORWARD(fmi2GetBoolean,
-        (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]),
-        (c, vr, n, v))
+
+EXPORT fmi2Status fmi2Reset(fmi2Component c)
+{
+    Instance *instance = c;
+    fmi2Status status;
+    REAL(fmi2Reset, f, (fmi2Component));
+    if (!live(instance))
+        return not_an_instance("fmi2Reset", instance);
+    /* pythonfmu creates a new Python slave: attach its values */
+    ATTACHING(instance, WITH_REPORTED(status, status = f(instance->real)));
+    return status;
+}
+
+/* The getters and setters: answered here where the attached values allow (see Values), else
+ * forwarded to Python. `array` is the values array of the type, `kind` its bit. */
+#define FAST_GET(name, type, array, kind)                                      \
+    EXPORT fmi2Status name(fmi2Component c, const fmi2ValueReference vr[], size_t n, type v[]) \
+    {                                                                          \
+        Instance *instance = c;                                                \
+        fmi2Status status;                                                     \
+        REAL(name, f, (fmi2Component, const fmi2ValueReference[], size_t, type[])); \
+        if (!live(instance))                                                   \
+            return not_an_instance(#name, instance);                           \
+        if (instance->values.n && instance->values.control[FRESH] && (vr || !n) && (v || !n)) { \
+            const Values *x = &instance->values;                               \
+            size_t i;                                                          \
+            for (i = 0; i < n && vr[i] < x->n && (x->kinds[vr[i]] & (kind)); i++) \
+                ;                                                              \
+            if (i == n) {                                                      \
+                for (i = 0; i < n; i++)                                        \
+                    v[i] = x->array[vr[i]];                                    \
+                return fmi2OK;                                                 \
+            }                                                                  \
+        }                                                                      \
+        WITH_REPORTED(status, status = f(instance->real, vr, n, v));           \
+        return status;                                                         \
+    }
+
+/* `valid(x)`: a value this setter may store unchecked; `stored(x)`: what it stores. */
+#define FAST_SET(name, type, array, kind, valid, stored)                       \
+    EXPORT fmi2Status name(fmi2Component c, const fmi2ValueReference vr[], size_t n, const type v[]) \
+    {                                                                          \
+        Instance *instance = c;                                                \
+        fmi2Status status;                                                     \
+        REAL(name, f, (fmi2Component, const fmi2ValueReference[], size_t, const type[])); \
+        if (!live(instance))                                                   \
+            return not_an_instance(#name, instance);                           \
+        if (instance->values.n && instance->values.control[SETTABLE] && (vr || !n) && (v || !n)) { \
+            const Values *x = &instance->values;                               \
+            int feedthrough = 0;                                               \
+            size_t i;                                                          \
+            for (i = 0; i < n && vr[i] < x->n && (x->kinds[vr[i]] & ((kind) | KIND_FREE_INPUT)) == \
+                        ((kind) | KIND_FREE_INPUT) && valid(v[i]); i++)        \
+                feedthrough |= x->kinds[vr[i]] & KIND_FEEDTHROUGH;             \
+            if (i == n) {                                                      \
+                for (i = 0; i < n; i++)                                        \
+                    x->array[vr[i]] = stored(v[i]);                            \
+                if (feedthrough)                                               \
+                    x->control[FRESH] = 0;                                     \
+                return fmi2OK;                                                 \
+            }                                                                  \
+        }                                                                      \
+        WITH_REPORTED(status, status = f(instance->real, vr, n, v));           \
+        return status;                                                         \
+    }
+
+#define ANY(x) 1
+#define SAME(x) (x)
+#define TRUTH(x) ((x) != 0)
+
+FAST_GET(fmi2GetReal, fmi2Real, reals, KIND_REAL)
+FAST_GET(fmi2GetInteger, fmi2Integer, ints, KIND_INTEGER)
+FAST_GET(fmi2GetBoolean, fmi2Boolean, ints, KIND_BOOLEAN)
+FAST_SET(fmi2SetReal, fmi2Real, reals, KIND_REAL, isfinite, SAME)
+FAST_SET(fmi2SetInteger, fmi2Integer, ints, KIND_INTEGER, ANY, SAME)
+FAST_SET(fmi2SetBoolean, fmi2Boolean, ints, KIND_BOOLEAN, ANY, TRUTH)
 FORWARD(fmi2GetString,
         (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]),
-        (c, vr, n, v))
-FORWARD(fmi2SetReal,
-        (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]),
-        (c, vr, n, v))
-FORWARD(fmi2SetInteger,
-        (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]),
-        (c, vr, n, v))
-FORWARD(fmi2SetBoolean,
-        (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]),
         (c, vr, n, v))
 FORWARD(fmi2SetString,
         (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]),

@@ -52,17 +52,15 @@ from __future__ import annotations
 import functools
 import logging
 import os
-import shutil
-import subprocess
 import sys
 import sysconfig
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-__all__ = ["SHIM_SOURCE", "REAL_LIBRARY_NAME", "PythonBinding", "python_binding", "compile_shim",
-           "shim_supported"]
+from .native import compile_library, compiler, native_supported
+
+__all__ = ["SHIM_SOURCE", "REAL_LIBRARY_NAME", "PythonBinding", "python_binding", "compile_shim"]
 
 logger = logging.getLogger(__name__)
 
@@ -119,15 +117,6 @@ def python_binding() -> PythonBinding | None:
     return PythonBinding(str(Path(libdir, soname)), sys.executable, include)
 
 
-def shim_supported() -> bool:
-    """True on the platforms the shim is written for (Linux, 64 bit)."""
-    return sys.platform.startswith("linux") and sys.maxsize > 2 ** 32
-
-
-def _compiler() -> str | None:
-    return os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
-
-
 def _c_string(text: str) -> str:
     """``text`` as a C string literal (for a -D definition)."""
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
@@ -156,8 +145,7 @@ def compile_shim(binding: PythonBinding | None | Literal["auto"] = "auto") -> by
     RuntimeError
         If the compiler exists but fails (its messages are in the exception).
     """
-    compiler = _compiler()
-    if not shim_supported() or compiler is None:
+    if not native_supported() or compiler() is None:
         return None
     if binding == "auto":
         binding = python_binding()
@@ -166,16 +154,5 @@ def compile_shim(binding: PythonBinding | None | Literal["auto"] = "auto") -> by
         defines += [*(f"-I{folder}" for folder in binding.include),
                     f"-DFMUS_LIBPYTHON={_c_string(binding.libpython)}",
                     f"-DFMUS_PYEXE={_c_string(binding.executable)}"]
-    with tempfile.TemporaryDirectory(prefix="fmus_shim_") as folder:
-        source = Path(folder, "fmus_status_shim.c")
-        source.write_bytes(SHIM_SOURCE.read_bytes())
-        command = [*compiler.split(), "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-Wall",
-                   *defines, "-o", "fmus_status_shim.so", source.name, "-ldl", "-lpthread"]
-        try:
-            subprocess.run(command, cwd=folder, check=True, capture_output=True, text=True, timeout=120)
-        except FileNotFoundError:
-            return None  # $CC names no program
-        except subprocess.CalledProcessError as e:
-            raise RuntimeError(f"compiling the status shim failed ({' '.join(command)}):\n"
-                               f"{e.stderr}") from None
-        return Path(folder, "fmus_status_shim.so").read_bytes()
+    return compile_library(SHIM_SOURCE, defines=defines, libraries=("-ldl", "-lpthread"),
+                           what="the status shim")

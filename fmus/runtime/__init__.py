@@ -6,7 +6,8 @@
 ``model_description``             the modelDescription.xml from a class and its table
 ``slave``                         :class:`AdapterSlave`: FMI 2.0 semantics over the table and hooks
 ``clock``                         the FMU's exact time
-``status``                        the bridge that makes an FMI call return the status reported
+``store``                         the instance's values, in memory the shim serves getters from
+``status``                        the bridge to the shim: the status reported, the values attached
 ``parameters``                    parameter variables from a library's parameter dataclass
 ================================  ==================================================================
 """

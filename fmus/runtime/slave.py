@@ -45,7 +45,8 @@ from pythonfmu.fmi2slave import Fmi2Slave
 from .clock import Clock
 from .model_description import model_description
 from .snapshot import Snapshot
-from .status import status_reporter
+from .status import attach_store, status_reporter
+from .store import FRESH, SETTABLE, ValueStore
 from .table import VariableTable, all_finite
 from .variables import BOOLEAN, INTEGER, PARAMETER, REAL
 
@@ -121,6 +122,16 @@ class AdapterSlave(Fmi2Slave):
         except KeyError:
             raise KeyError(f"{cls.__name__} has no vector {base!r}") from None
 
+    @classmethod
+    def block(cls, names: Sequence[str]) -> slice:
+        """The value references of the variables ``names`` as one slice of :attr:`values`'
+        arrays (``values.reals[block] = ...``: the hot paths' one copy); they must follow each
+        other in the table in this order."""
+        refs = [cls.ref(name) for name in names]
+        if refs != list(range(refs[0], refs[0] + len(refs))):
+            raise TypeError(f"{cls.__name__}: {', '.join(names)} do not follow each other in the table")
+        return slice(refs[0], refs[0] + len(refs))
+
     # ------------------------------------------------------------------ instance
 
     def __init__(self, **kwargs):
@@ -129,8 +140,8 @@ class AdapterSlave(Fmi2Slave):
         if cls.table is None:
             raise TypeError(f"{cls.__name__} has no variable table: it is not a concrete FMU")
         self.modelName = cls.model_identifier
-        #: All variable values, indexed by value reference.
-        self.values: list = list(cls.table.start_values)
+        #: All variable values, indexed by value reference (served by the shim where it can).
+        self.values = ValueStore(cls.table)
         self.start_time = 0.0
         self.stop_time: float | None = None
         self._phase = _INSTANTIATED
@@ -141,8 +152,19 @@ class AdapterSlave(Fmi2Slave):
         self._model_ready = False   # setup_model has run
         self._error: str | None = None
         self._report = status_reporter(self.resources, cls.model_identifier)
+        attach_store(self.resources, cls.model_identifier, self.values)
         #: The value references the setters' fast path may store, by type (none once terminated).
         self._free_inputs = cls.table.free_inputs
+
+    @property
+    def _dirty(self) -> bool:
+        """The outputs must be recomputed before they are read (the shim serves getters only
+        while this is False)."""
+        return not self.values.control[FRESH]
+
+    @_dirty.setter
+    def _dirty(self, dirty: bool) -> None:
+        self.values.control[FRESH] = not dirty
 
     @property
     def time(self) -> float:
@@ -227,7 +249,8 @@ class AdapterSlave(Fmi2Slave):
         that the hot path formats nothing).
         """
         values = self.values
-        if all_finite([values[vr] for vr in self.table.real_outputs]):
+        reals = values.reals
+        if all(all_finite(reals[block]) for block in self.table.real_output_blocks):
             return True
         bad = self.table.bad_output(values)
         if bad is None:
@@ -289,6 +312,7 @@ class AdapterSlave(Fmi2Slave):
     def terminate(self) -> None:
         self._phase = _TERMINATED
         self._free_inputs = _NO_FREE_INPUTS  # every set now takes the checked path, which refuses
+        self.values.control[SETTABLE] = 0
 
     # ------------------------------------------------------------------ FMI: doStep
 
@@ -361,9 +385,12 @@ class AdapterSlave(Fmi2Slave):
             """The values of ``vrs``, brought up to date first."""
             if self._dirty:
                 self._refresh()
-            values = self.values
             if self.table.of_type[type_].issuperset(vrs):
-                return [values[vr] for vr in vrs]
+                if type_ == REAL:
+                    reals = self.values.reals
+                    return [reals[vr] for vr in vrs]
+                ints = self.values.ints
+                return [bool(ints[vr]) for vr in vrs] if type_ == BOOLEAN else [ints[vr] for vr in vrs]
             return self._bad_get(vrs, type_)
 
         get.__name__ = f"get_{type_.lower()}"
@@ -375,7 +402,7 @@ class AdapterSlave(Fmi2Slave):
             """Set inputs and parameters: the fast path for unbounded inputs with plain values,
             else every value checked, then all of them applied or none."""
             if self._free_inputs[type_].issuperset(vrs) and (type_ != REAL or all_finite(values)):
-                store = self.values
+                store = self.values.reals if type_ == REAL else self.values.ints
                 if type_ == BOOLEAN:
                     values = [bool(x) for x in values]
                 for vr, x in zip(vrs, values):
@@ -467,7 +494,7 @@ class AdapterSlave(Fmi2Slave):
             model = copy.deepcopy(self.get_model_state()) if self._model_ready else None
             return Snapshot(
                 model_identifier=self.model_identifier, clock=self._clock, start_time=self.start_time,
-                values=tuple(self.values),
+                values=self.values.snapshot(),
                 dirty=self._dirty, needs_setup=self._needs_setup, model_ready=self._model_ready,
                 error=self._error, model=model)
         except Exception as exc:
@@ -480,7 +507,7 @@ class AdapterSlave(Fmi2Slave):
                 self._fail(_ERROR, f"setFMUstate at t={self._time!r}: not a state of "
                                    f"{self.model_identifier} ({type(state).__name__})")
                 return
-            self.values = list(state.values)
+            self.values.restore(state.values)
             self._clock, self._time = state.clock, state.clock.time
             self.start_time = state.start_time
             self._dirty, self._needs_setup = state.dirty, state.needs_setup

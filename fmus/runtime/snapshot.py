@@ -18,7 +18,7 @@ class Snapshot:
     model_identifier: str
     clock: Clock
     start_time: float
-    values: tuple
+    values: tuple[bytes, bytes]   # ValueStore.snapshot()
     dirty: bool
     needs_setup: bool
     model_ready: bool

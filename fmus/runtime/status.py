@@ -1,11 +1,17 @@
-"""The bridge from a Python slave to the status its FMI call returns.
+"""The bridge from a Python slave to its FMU's native entry point (the shim, fmus/build/shim.c).
 
-pythonfmu 0.7.0 maps a Python exception in any FMI call to fmi2Fatal and has no other way for
-the Python side to return a status (setters always return fmi2OK). The FMU's native entry point
-built by :mod:`fmus.build.shim` exports ``fmus_report_status(status)``: called during an FMI
-call, it makes that call return the worse of the two statuses. This module finds that function
-for an instance, through the FMU's own binary (already loaded by the host, so ``dlopen``
-returns the same handle).
+Two things pass through it:
+
+- the status an FMI call returns. pythonfmu 0.7.0 maps a Python exception in any FMI call to
+  fmi2Fatal and has no other way for the Python side to return a status (setters always return
+  fmi2OK). The shim exports ``fmus_report_status(status)``: called during an FMI call, it makes
+  that call return the worse of the two statuses;
+- the instance's values (:class:`~fmus.runtime.store.ValueStore`): ``fmus_attach`` hands their
+  addresses to the shim, which then serves the getters and the free inputs' setters itself.
+
+The shim is found through the FMU's own binary (already loaded by the host, so ``dlopen``
+returns the same handle). Without it (no resources folder, pythonfmu's own binary) both are
+absent and the slave does everything in Python.
 """
 from __future__ import annotations
 
@@ -15,30 +21,53 @@ from typing import Callable
 
 from pythonfmu.osutil import get_lib_extension, get_platform
 
-__all__ = ["REPORT_SYMBOL", "status_reporter"]
+from .store import ValueStore
 
-#: The function the shim exports.
+__all__ = ["REPORT_SYMBOL", "ATTACH_SYMBOL", "status_reporter", "attach_store"]
+
+#: The functions the shim exports.
 REPORT_SYMBOL = "fmus_report_status"
+ATTACH_SYMBOL = "fmus_attach"
 
-_reporters: dict[str, Callable[[int], None] | None] = {}
+_shims: dict[str, ctypes.CDLL | None] = {}
 
 
-def status_reporter(resources: str | None, model_identifier: str) -> Callable[[int], None] | None:
-    """The shim's report function for the FMU whose resources folder is ``resources``, or None
-    (no resources folder, or pythonfmu's own binary without the shim: then only doStep can
-    fail visibly, see :mod:`fmus.runtime.slave`)."""
+def _shim(resources: str | None, model_identifier: str) -> ctypes.CDLL | None:
+    """The FMU's shim for the FMU whose resources folder is ``resources``, or None."""
     if not resources:
         return None
     library = os.path.join(os.path.dirname(os.path.normpath(resources)), "binaries",
                            get_platform(), f"{model_identifier}.{get_lib_extension()}")
-    if library not in _reporters:
-        function = None
+    if library not in _shims:
+        shim = None
         if os.path.isfile(library):
             try:
-                function = getattr(ctypes.CDLL(library), REPORT_SYMBOL)
-                function.argtypes = (ctypes.c_int,)
-                function.restype = None
+                shim = ctypes.CDLL(library)
+                getattr(shim, REPORT_SYMBOL)
             except (OSError, AttributeError):
-                function = None
-        _reporters[library] = function
-    return _reporters[library]
+                shim = None
+        _shims[library] = shim
+    return _shims[library]
+
+
+def status_reporter(resources: str | None, model_identifier: str) -> Callable[[int], None] | None:
+    """The shim's report function, or None (then only doStep can fail visibly, see
+    :mod:`fmus.runtime.slave`)."""
+    shim = _shim(resources, model_identifier)
+    if shim is None:
+        return None
+    function = getattr(shim, REPORT_SYMBOL)
+    function.argtypes = (ctypes.c_int,)
+    function.restype = None
+    return function
+
+
+def attach_store(resources: str | None, model_identifier: str, store: ValueStore) -> bool:
+    """Hand ``store`` to the shim of the instance being created; True if the shim took it (it
+    does during its fmi2Instantiate or fmi2Reset only, and a shim of an older build not at all)."""
+    shim = _shim(resources, model_identifier)
+    attach = getattr(shim, ATTACH_SYMBOL, None) if shim is not None else None
+    if attach is None:
+        return False
+    attach.restype = ctypes.c_int
+    return bool(attach(store.reals, store.ints, store.kinds, store.control, ctypes.c_size_t(len(store))))

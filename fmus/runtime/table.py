@@ -71,6 +71,17 @@ def check_table(variables: Sequence[Variable]) -> None:
             raise ValueError(f"vector {base!r}: indices {sorted(found)} are not 1..{len(found)}")
 
 
+def _blocks(refs: Sequence[int]) -> tuple[slice, ...]:
+    """The sorted value references ``refs`` as slices of consecutive ones."""
+    blocks: list[list[int]] = []
+    for vr in refs:
+        if blocks and vr == blocks[-1][1]:
+            blocks[-1][1] += 1
+        else:
+            blocks.append([vr, vr + 1])
+    return tuple(slice(a, b) for a, b in blocks)
+
+
 class VariableTable:
     """The variables of one FMU class, by value reference, with the sets the hot paths test.
 
@@ -94,6 +105,8 @@ class VariableTable:
         The inputs some output depends on directly (setting one makes the outputs stale).
     real_outputs : tuple
         The Real outputs (checked to be finite after every computation).
+    real_output_blocks : tuple of slice
+        The same as runs of consecutive value references (the check's slices).
     tunable : frozenset
         The tunable parameters.
     """
@@ -118,6 +131,7 @@ class VariableTable:
                                     and v.min is None and v.max is None) for t in _TYPES}
         self.feedthrough = frozenset(self._by_name[d] for v in table for d in (v.depends_on or ()))
         self.real_outputs = tuple(sorted(refs(lambda v: v.type == REAL and v.causality == OUTPUT)))
+        self.real_output_blocks = _blocks(self.real_outputs)
         self.tunable = refs(lambda v: v.causality == PARAMETER and v.variability == TUNABLE)
 
     def __len__(self) -> int:

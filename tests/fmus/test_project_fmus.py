@@ -339,16 +339,16 @@ def _embedded(fmu: Path, package: str) -> set[str]:
 
 def test_each_fmu_carries_exactly_what_it_runs(project_fmus):
     runtime = {"__init__", "runtime/__init__", "runtime/clock", "runtime/model_description",
-               "runtime/parameters", "runtime/slave", "runtime/snapshot", "runtime/status", "runtime/table",
+               "runtime/parameters", "runtime/slave", "runtime/snapshot", "runtime/status", "runtime/store", "runtime/table",
                "runtime/variables"}
     fuzzy = {"fuzzy/__init__", "fuzzy/defuzz", "fuzzy/membership", "fuzzy/rules", "fuzzy/unit"}
     expected = {  # name -> (fmus, plant, controller)
         TRAJECTORY: (runtime | {"trajectory_fmu"}, {"__init__", "kinematics"},
                      {"__init__", "trajectory", "inverse_kinematics"}),
         CONTROLLER: (runtime | {"controller_fmu"}, {"__init__", "arm", "kinematics", "parameters", "validate"},
-                     {"__init__", "sampled", "sliding_mode"} | fuzzy),
+                     {"__init__", "native", "sampled", "sliding_mode"} | fuzzy),
         PLANT: (runtime | {"plant_fmu"}, {"__init__", "arm", "dynamics", "integrators", "kinematics", "model",
-                                          "noise", "parameters", "segments", "validate"}, set()),
+                                          "native", "noise", "parameters", "segments", "validate"}, set()),
     }
     for name, (fmus, plant, controller) in expected.items():
         assert (_embedded(project_fmus[name], "fmus"), _embedded(project_fmus[name], "plant"),

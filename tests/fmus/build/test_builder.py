@@ -133,7 +133,7 @@ def test_only_the_modules_the_slave_imports_are_embedded():
     assert project == {"resources/demo_slave.py", "resources/demolib/__init__.py", "resources/demolib/lag.py",
                        *(f"resources/fmus/{m}.py" for m in ("__init__", "runtime/__init__", "runtime/clock",
                                                            "runtime/model_description", "runtime/parameters",
-                                                           "runtime/slave", "runtime/snapshot", "runtime/status",
+                                                           "runtime/slave", "runtime/snapshot", "runtime/status", "runtime/store",
                                                            "runtime/table", "runtime/variables"))}
     assert "resources/pythonfmu/fmi2slave.py" in embedded and "resources/pythonfmu/deploy.py" not in embedded
 

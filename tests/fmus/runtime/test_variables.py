@@ -140,4 +140,4 @@ def test_value_references_are_table_positions():
     with pytest.raises(KeyError, match="no variable 'z'"):
         cls.ref("z")
     slave = cls(instance_name="direct")  # usable without FMI too
-    assert slave.values == [0.0, 0.0, 0.0] and slave.get_vector("u") == [0.0, 0.0]
+    assert list(slave.values) == [0.0, 0.0, 0.0] and slave.get_vector("u") == [0.0, 0.0]

@@ -1,0 +1,100 @@
+"""The plant's hot path compiled: the native twin of :func:`plant.dynamics.accelerations` and of
+:func:`plant.integrators.rk4` (``native.c`` beside this module, the same operations in the same
+order: the results are the Python path's bit for bit, which the tests hold).
+
+The library is compiled when an FMU that embeds this module is built and sits beside it as
+``libnative.so`` (see the FMU builder); :func:`find` loads it from there, once per process, and
+returns None where it is not (no C compiler at build time, another platform): the model then
+runs its pure-Python path. :class:`NativeLibrary` loads one from any path (the tests).
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+from pathlib import Path
+from typing import Sequence
+
+from .arm import TwoLinkArm
+
+__all__ = ["LIBRARY", "NativeLibrary", "NativeDynamics", "find"]
+
+#: Where the compiled library is looked for: beside this module.
+LIBRARY = Path(__file__).with_name("libnative.so")
+
+_IO = 23   # x[8], tau[4], mass, a, b, max_substep, guess[2], has_guess, F[4]
+
+
+class NativeLibrary:
+    """The compiled library at ``path`` (``OSError`` if it cannot be loaded)."""
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+        library = ctypes.CDLL(str(self.path))
+        self.rk4_piece = library.dualarm_rk4_piece
+        self.forces = library.dualarm_forces
+        for f in (self.rk4_piece, self.forces):
+            f.argtypes = None   # ctypes arrays are passed as pointers, unchecked: the fast call
+            f.restype = ctypes.c_int
+        library.dualarm_n_consts.restype = ctypes.c_int
+        self.n_consts = library.dualarm_n_consts()
+
+    def dynamics(self, arm1: TwoLinkArm, arm2: TwoLinkArm, mu: float, g: float) -> "NativeDynamics":
+        return NativeDynamics(self, arm1, arm2, mu, g)
+
+
+class NativeDynamics:
+    """The compiled right-hand side and RK4 piece of one set of plant constants.
+
+    :meth:`rk4_piece` and :meth:`forces` return None where the force solve did not converge;
+    the caller then runs the Python path, which raises the error with its full message.
+    """
+
+    def __init__(self, library: NativeLibrary, arm1: TwoLinkArm, arm2: TwoLinkArm, mu: float, g: float):
+        self.library = library
+        values = [v for arm in (arm1, arm2) for v in (arm.K1, arm.K2, arm.K3, arm.la, arm.lb, arm.ba, arm.bb)]
+        values += [mu, g]
+        if len(values) != library.n_consts:
+            raise ValueError(f"{library.path}: the library expects {library.n_consts} constants, "
+                             f"this module gives {len(values)} (a library of another version)")
+        self._consts = (ctypes.c_double * len(values))(*values)
+        self._io = (ctypes.c_double * _IO)()
+
+    def _load(self, x, tau, mass: float, a: float, b: float, max_substep: float, guess) -> None:
+        self._io[0:19] = (*x, *tau, mass, a, b, max_substep,
+                          *((0.0, 0.0, 0.0) if guess is None else (*guess, 1.0)))
+
+    def _guess(self):
+        io = self._io
+        return (io[16], io[17]) if io[18] else None
+
+    def rk4_piece(self, x: Sequence[float], tau: Sequence[float], mass: float, a: float, b: float,
+                  max_substep: float, guess=None):
+        """(x_b, guess) as :func:`plant.integrators.rk4` with the model's derivative, or None."""
+        self._load(x, tau, mass, a, b, max_substep, guess)
+        if self.library.rk4_piece(self._consts, self._io):
+            return None
+        return tuple(self._io[0:8]), self._guess()
+
+    def forces(self, x: Sequence[float], tau: Sequence[float], mass: float, guess=None):
+        """F = (F1, Fs1y, F2, Fs2y) at ``x`` as :meth:`plant.model.DualArmModel.forces`, or None."""
+        self._load(x, tau, mass, 0.0, 0.0, 0.0, guess)
+        if self.library.forces(self._consts, self._io):
+            return None
+        return tuple(self._io[19:23])
+
+
+_found: list = []
+
+
+def find() -> NativeLibrary | None:
+    """The library beside this module, loaded once per process; None if it is not there or does
+    not load (then the plant runs in Python)."""
+    if not _found:
+        library = None
+        if LIBRARY.is_file():
+            try:
+                library = NativeLibrary(LIBRARY)
+            except (OSError, AttributeError):
+                library = None
+        _found.append(library)
+    return _found[0]
