@@ -5,6 +5,11 @@
 #include <math.h>
 
 #define EXPORT __attribute__((visibility("default")))
+
+/* Python's x ** 2 is libm's pow(x, 2.0), which differs from x * x in the last bit for about
+ * one x in a thousand; the compiler folds pow(x, 2.0) into x * x, so the exponent is hidden
+ * from it (a volatile read). */
+static volatile double TWO = 2.0;
 #define MAX_NEWTON_ITERATIONS 30   /* plant.dynamics.MAX_NEWTON_ITERATIONS */
 
 /* consts: per arm K1, K2, K3, la, lb, ba, bb (arm 1 at 0, arm 2 at 7), then mu, g. */
@@ -70,7 +75,7 @@ static int accelerations(const double *c, const double *x, const double *tau, do
 {
     FreeMotion f1, f2;
     double p1[4], g1[4], p2[4], g2[4];
-    double cx, cy, h, wg, mu = c[MU], g = c[G], mu2, ax, ay;
+    double cx, cy, h, wg, mu = c[MU], g = c[G], mu2, ax, ay, two = TWO;
     int it;
     arm_free_motion(c, x[0], x[1], x[4], x[5], tau[0], tau[1], &f1);
     arm_free_motion(c + ARM2, x[2], x[3], x[6], x[7], tau[2], tau[3], &f2);
@@ -90,7 +95,7 @@ static int accelerations(const double *c, const double *x, const double *tau, do
     ax = guess ? guess[0] : 0.0;
     ay = guess ? guess[1] : 0.0;
     for (it = 0; it < MAX_NEWTON_ITERATIONS; it++) {
-        double q = sqrt(pow(h * ay, 2.0) + wg * wg);
+        double q = sqrt(pow(h * ay, two) + wg * wg);
         double grip = q / mu, dgrip = h * h * ay / (mu2 * grip), fs = h * ay;
         double f1v, f2v, df1x, df2x, rx, ry, d11, d12, d21, d22, det, dx, dy;
         if (ax >= 0.0) {
@@ -113,7 +118,7 @@ static int accelerations(const double *c, const double *x, const double *tau, do
             break;
         if (fabs(dx) + fabs(dy) <= 1e-14 * (1.0 + fabs(ax) + fabs(ay))) {
             /* interaction_forces */
-            double gr = sqrt(pow(0.5 * mass * ay, 2.0) + pow(0.5 * mass * g, 2.0)) / mu;
+            double gr = sqrt(pow(0.5 * mass * ay, two) + pow(0.5 * mass * g, two)) / mu;
             double fa, fb, fsv = 0.5 * mass * ay;
             if (ax >= 0.0) {
                 fa = gr; fb = gr + mass * ax;

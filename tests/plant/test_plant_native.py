@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from controller.sampled import ControllerState, SampledController
@@ -73,3 +74,20 @@ def test_without_the_library_beside_it_the_plant_runs_in_python(monkeypatch, tmp
     monkeypatch.setattr(native, "_found", [])
     assert native.find() is None
     assert DualArmModel(PlantParameters(), native.find()).native is None
+
+
+def test_random_states_give_the_same_forces_and_pieces(library):
+    """Many states near the reference, loaded: Python's x ** 2 is libm's pow, not x * x (they
+    differ in the last bit for about one x in a thousand), and so must the compiled code be."""
+    rng = np.random.default_rng(7)
+    trajectory = Trajectory(TrajectoryParameters())
+    params = PlantParameters()
+    python, compiled = DualArmModel(params), DualArmModel(params, library)
+    for _ in range(1500):
+        ref = trajectory.evaluate(rng.uniform(2.0, 6.0))
+        x = (*(np.array(ref.theta) + rng.normal(0, 0.01, 4)), *(np.array(ref.omega) + rng.normal(0, 0.1, 4)))
+        x = tuple(float(v) for v in x)
+        tau = tuple(float(v) for v in rng.uniform(-50, 50, 4))
+        mass = float(rng.uniform(0.5, 3.0))
+        assert python.forces(x, tau, mass) == compiled.forces(x, tau, mass)
+        assert python.rk4_piece(x, tau, mass, 2.0, 2.001) == compiled.rk4_piece(x, tau, mass, 2.0, 2.001)
