@@ -12,6 +12,7 @@
     resources/requirements.txt                the runtime requirements, for ``pythonfmu deploy``
     resources/<package>/...                   exactly the modules the slave imports
     resources/<package>/.../libm.so           the native twin of an embedded m.py (its m.c compiled)
+    resources/.../__pycache__/*.pyc           every embedded module compiled by the build's Python
 
 Only what runs goes in: the builder imports the slave, in isolation, from a staging copy of the
 candidate packages (those given, ``fmus`` and ``pythonfmu``) and embeds the modules that import
@@ -28,6 +29,11 @@ packages of the build environment; in a Python host the host's interpreter is us
 Reproducible: the model description is produced by the embedded code itself, the GUID is a hash
 of the description, no generation date is written, and the zip is written by
 :func:`fmus.build.archive.write_zip`. The loader's name carries a digest of the embedded files.
+
+Quick to load: the embedded modules come with their bytecode, compiled by the build's Python as
+unchecked hash-based ``.pyc`` files (PEP 552), so an instantiation does not compile them again
+(a Python of another version ignores them and compiles the sources). They are compiled in a
+fresh interpreter with a fixed hash seed, so that two builds give the same bytes.
 """
 from __future__ import annotations
 
@@ -35,10 +41,12 @@ import ast
 import functools
 import hashlib
 import importlib.metadata
+import importlib.util
 import json
 import logging
 import os
 import site
+import subprocess
 import sys
 import sysconfig
 import tempfile
@@ -71,6 +79,30 @@ def _python_files(folder: Path, prefix: str) -> dict[str, bytes]:
         if not any(part == "__pycache__" or part.startswith(".") for part in relative.parts):
             files[f"{prefix}/{relative.as_posix()}"] = path.read_bytes()
     return files
+
+
+_COMPILE_ALL = """
+import pathlib, py_compile, sys
+for source in sorted(pathlib.Path(sys.argv[1]).rglob("*.py")):
+    py_compile.compile(str(source), dfile=source.relative_to(sys.argv[1]).as_posix(), doraise=True,
+                       invalidation_mode=py_compile.PycInvalidationMode.UNCHECKED_HASH)
+"""
+
+
+def _bytecode(files: dict[str, bytes]) -> dict[str, bytes]:
+    """The ``__pycache__`` entries of the ``.py`` files among ``files`` ({arcname: bytes})."""
+    sources = {name: data for name, data in files.items() if name.endswith(".py")}
+    with tempfile.TemporaryDirectory(prefix="fmus_pyc_") as folder:
+        for name, data in sources.items():
+            Path(folder, name).parent.mkdir(parents=True, exist_ok=True)
+            Path(folder, name).write_bytes(data)
+        subprocess.run([sys.executable, "-I", "-c", _COMPILE_ALL, folder], check=True, timeout=300,
+                       capture_output=True, env={**os.environ, "PYTHONHASHSEED": "0"})
+        out = {}
+        for name in sources:
+            cached = Path(importlib.util.cache_from_source(str(Path(folder, name))))
+            out[cached.relative_to(folder).as_posix()] = cached.read_bytes()
+        return out
 
 
 def _resolve_slave(slave, packages: dict[str, Path]) -> tuple[Path, str, str | None, bool]:
@@ -305,6 +337,7 @@ def build_fmu(slave, out_dir: str | Path, *, packages: Iterable[str | Path] = ()
     loader_name = f"{MODULE_PREFIX}{cls.model_identifier}_{digest.hexdigest()[:16]}"
     resources[f"resources/{loader_name}.py"] = loader
     resources["resources/slavemodule.txt"] = loader_name.encode()
+    resources.update(_bytecode(resources))
 
     files = {"modelDescription.xml": description, **resources, **_binaries(cls.model_identifier, status_shim)}
     out = Path(out_dir)

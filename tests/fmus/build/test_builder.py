@@ -2,6 +2,7 @@
 what is embedded, self-containment (an FMU runs in a fresh virtual environment without this project)."""
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
 import os
@@ -120,7 +121,10 @@ def test_the_fmu_is_self_contained_and_follows_pythonfmu_conventions():
                      "binaries/linux64/DemoLag.so", "binaries/linux64/libpythonfmu-export.so",
                      "binaries/win64/DemoLag.dll"]:
         assert expected in names
-    assert not any("__pycache__" in n or n.endswith(".pyc") for n in names)
+    sources = {n for n in names if n.startswith("resources/") and n.endswith(".py")}
+    cached = {n for n in names if "__pycache__" in n}
+    tag = sys.implementation.cache_tag   # the build's bytecode, one file per module, nothing else
+    assert cached == {f"{n.rpartition('/')[0]}/__pycache__/{n.rpartition('/')[2][:-3]}.{tag}.pyc" for n in sources}
     assert [i.filename for i in infos] == sorted(i.filename for i in infos)
     assert {i.date_time for i in infos} == {(1980, 1, 1, 0, 0, 0)}
 
@@ -233,3 +237,14 @@ def test_an_fmu_runs_in_a_fresh_environment_with_only_fmpy_and_its_requirements(
     assert values["problems"] == []
     assert values["steps"] == 200 and values["y1"] == 1.0
     assert values["x"] == pytest.approx(1.0 - 0.5 * math.exp(-0.4), rel=1e-12)
+
+
+def test_the_embedded_bytecode_is_what_the_fmu_imports():
+    """Unchecked hash-based .pyc files (PEP 552) of exactly the embedded sources: loading the FMU
+    compiles nothing, and the bytecode is that of the source beside it."""
+    with zipfile.ZipFile(demo_fmu()) as archive:
+        source = archive.read("resources/demolib/lag.py")
+        pyc = archive.read(f"resources/demolib/__pycache__/lag.{sys.implementation.cache_tag}.pyc")
+    flags = int.from_bytes(pyc[4:8], "little")
+    assert pyc[:4] == importlib.util.MAGIC_NUMBER and flags == 0b01   # hash-based, not checked
+    assert pyc[8:16] == importlib.util.source_hash(source)
