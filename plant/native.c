@@ -157,8 +157,11 @@ static int derivative(const double *c, const double *x, const double *tau, doubl
     return 0;
 }
 
+EXPORT int dualarm_forces(const double *c, double *io);
+
 /* plant.integrators.rk4 on [a, b]. io: x[8] (in: the state at a, out: at b), tau[4], mass, a, b,
- * max_substep, guess[2], has_guess (in and out). 0 on success, 1 if a force solve failed. */
+ * max_substep, guess[2], has_guess (in and out), then F[4] at b (out: DualArmModel.forces at the
+ * end, with the guess reached). 0 on success, 1 if a force solve failed. */
 EXPORT int dualarm_rk4_piece(const double *c, double *io)
 {
     double *x = io, *guess = io + 16;
@@ -188,7 +191,7 @@ EXPORT int dualarm_rk4_piece(const double *c, double *io)
             x[i] = x[i] + sixth * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
     }
     io[18] = has_guess;
-    return 0;
+    return dualarm_forces(c, io);
 }
 
 /* DualArmModel.forces: F[4] at x (io as dualarm_rk4_piece's; F written to io[19..22]). */

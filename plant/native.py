@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import struct
 from pathlib import Path
 from typing import Sequence
 
@@ -22,6 +23,7 @@ __all__ = ["LIBRARY", "NativeLibrary", "NativeDynamics", "find"]
 LIBRARY = Path(__file__).with_name("libnative.so")
 
 _IO = 23   # x[8], tau[4], mass, a, b, max_substep, guess[2], has_guess, F[4]
+_IN, _X, _GUESS, _F = struct.Struct("19d"), struct.Struct("8d"), struct.Struct("2d"), struct.Struct("4d")
 
 
 class NativeLibrary:
@@ -58,29 +60,35 @@ class NativeDynamics:
                              f"this module gives {len(values)} (a library of another version)")
         self._consts = (ctypes.c_double * len(values))(*values)
         self._io = (ctypes.c_double * _IO)()
-
-    def _load(self, x, tau, mass: float, a: float, b: float, max_substep: float, guess) -> None:
-        self._io[0:19] = (*x, *tau, mass, a, b, max_substep,
-                          *((0.0, 0.0, 0.0) if guess is None else (*guess, 1.0)))
-
-    def _guess(self):
-        io = self._io
-        return (io[16], io[17]) if io[18] else None
+        self._end = None   # (x_b, tau, mass, guess, F) of the last piece: F is computed with it
 
     def rk4_piece(self, x: Sequence[float], tau: Sequence[float], mass: float, a: float, b: float,
                   max_substep: float, guess=None):
         """(x_b, guess) as :func:`plant.integrators.rk4` with the model's derivative, or None."""
-        self._load(x, tau, mass, a, b, max_substep, guess)
-        if self.library.rk4_piece(self._consts, self._io):
+        io = self._io
+        _IN.pack_into(io, 0, *x, *tau, mass, a, b, max_substep,
+                      *((0.0, 0.0, 0.0) if guess is None else (*guess, 1.0)))
+        if self.library.rk4_piece(self._consts, io):
+            self._end = None
             return None
-        return tuple(self._io[0:8]), self._guess()
+        x_b, guess_b = _X.unpack_from(io, 0), (_GUESS.unpack_from(io, 16 * 8) if io[18] else None)
+        self._end = (x_b, tau, mass, guess_b, _F.unpack_from(io, 19 * 8))
+        return x_b, guess_b
 
     def forces(self, x: Sequence[float], tau: Sequence[float], mass: float, guess=None):
-        """F = (F1, Fs1y, F2, Fs2y) at ``x`` as :meth:`plant.model.DualArmModel.forces`, or None."""
-        self._load(x, tau, mass, 0.0, 0.0, 0.0, guess)
-        if self.library.forces(self._consts, self._io):
+        """F = (F1, Fs1y, F2, Fs2y) at ``x`` as :meth:`plant.model.DualArmModel.forces`, or None.
+
+        At the end of the last :meth:`rk4_piece` (the same objects passed back, as a step does)
+        they were computed in the same call."""
+        end = self._end
+        if end is not None and end[0] is x and end[1] is tau and end[2] == mass and end[3] is guess:
+            return end[4]
+        io = self._io
+        _IN.pack_into(io, 0, *x, *tau, mass, 0.0, 0.0, 0.0,
+                      *((0.0, 0.0, 0.0) if guess is None else (*guess, 1.0)))
+        if self.library.forces(self._consts, io):
             return None
-        return tuple(self._io[19:23])
+        return _F.unpack_from(io, 19 * 8)
 
 
 _found: list = []

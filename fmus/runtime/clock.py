@@ -21,7 +21,10 @@ class Clock(NamedTuple):
 
     def after(self, h: float) -> "Clock":
         """The clock one step of ``h`` later (a new step size starts a new base)."""
-        if h == self.h:
-            k = self.k + 1
-            return Clock(self.t_base + k * h, self.t_base, h, k)
-        return Clock(self.time + h, self.time, h, 1)
+        time, t_base, step, k = self
+        if h == step:
+            return _new(Clock, (t_base + (k + 1) * h, t_base, h, k + 1))   # tuple.__new__: the hot path
+        return _new(Clock, (time + h, time, h, 1))
+
+
+_new = tuple.__new__
