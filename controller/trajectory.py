@@ -15,7 +15,8 @@ reference rates from the analytic tip velocity through the inverse tip Jacobian
 (:mod:`controller.inverse_kinematics`).
 
 This module is plain Python on floats (no numpy, no FMI): :meth:`Trajectory.evaluate` is called at
-every communication point of the co-simulation and must stay cheap.
+every communication point of the co-simulation and must stay cheap. Its compiled twin
+(:mod:`controller.trajectory_native`, the same numbers bit for bit) serves it where it is given.
 """
 from __future__ import annotations
 
@@ -25,15 +26,21 @@ from typing import Sequence
 
 from plant.kinematics import arm_bases, tip_position
 
-from .inverse_kinematics import inverse_kinematics, inverse_velocity
+from .inverse_kinematics import _TWO_PI, SINGULARITY_TOLERANCE, inverse_kinematics, inverse_velocity
+from .trajectory_native import NativeLibrary
 
 __all__ = [
     "GRIP_TIME_TOLERANCE",
     "TrajectoryParameters",
     "ReferencePoint",
     "Trajectory",
+    "FLAT_ORDER",
     "forward",
 ]
+
+#: The order of :meth:`Trajectory.evaluate_flat`'s values: theta[4], omega[4], load[2], tip1[2],
+#: tip2[2] (floats), then grip (a bool).
+FLAT_ORDER = ("theta", "omega", "load", "tip1", "tip2", "grip")
 
 #: Slack [s] on the phase switch: the transport phase (and ``grip``) starts at
 #: ``t >= t_grasp - GRIP_TIME_TOLERANCE``, so that a communication point ``k * h`` meant to
@@ -216,6 +223,10 @@ class Trajectory:
     ----------
     params : TrajectoryParameters
         The trajectory's parameters (validated on construction of the parameter object).
+    native : controller.trajectory_native.NativeLibrary, optional
+        The compiled reference (:func:`controller.trajectory_native.find`); without it the
+        reference is computed in Python. Either gives the same numbers (bit for bit) and raises the
+        same errors.
 
     Notes
     -----
@@ -228,7 +239,7 @@ class Trajectory:
     psi_start)``.
     """
 
-    def __init__(self, params: TrajectoryParameters) -> None:
+    def __init__(self, params: TrajectoryParameters, native: NativeLibrary | None = None) -> None:
         if not isinstance(params, TrajectoryParameters):
             raise ValueError(f"params must be a TrajectoryParameters, got {type(params).__name__}")
         self._params = params
@@ -240,6 +251,19 @@ class Trajectory:
         # Waiting position of the load = start of the transport arc.
         self._load_wait = (p.circle_x + p.circle_r * math.cos(p.psi_start),
                            p.circle_y + p.circle_r * math.sin(p.psi_start))
+        self.native = None if native is None else native.trajectory(self._native_constants())
+        self._native_evaluate = None if self.native is None else self.native.evaluate
+
+    def _native_constants(self) -> list[float]:
+        """The constants of the compiled reference, in the order of ``trajectory_native.c``."""
+        p = self._params
+        return [_RATE, p.t_grasp, self._t_switch,
+                p.tip1_start_x, p.tip1_start_y, p.tip2_start_x, p.tip2_start_y,
+                p.tip1_final_x, p.tip1_final_y, p.tip2_final_x, p.tip2_final_y,
+                p.circle_x, p.circle_y, p.circle_r, p.psi_start, p.psi_final,
+                self._half_d1, *self._load_wait, self._base1, self._base2,
+                self._l1, self._l2, self._l3, self._l4, *_ELBOW_SIGN, *_SHOULDER_CENTRE,
+                SINGULARITY_TOLERANCE, _TWO_PI]
 
     @property
     def params(self) -> TrajectoryParameters:
@@ -285,7 +309,8 @@ class Trajectory:
         return (cx + h, cy, vx, vy, cx - h, cy, vx, vy, cx, cy)
 
     def evaluate(self, t: float) -> ReferencePoint:
-        """The reference at time ``t``.
+        """The reference at time ``t``: compiled where the trajectory has its native twin, else
+        (and wherever the compiled code declines: every error) :meth:`_evaluate_python`.
 
         Parameters
         ----------
@@ -304,6 +329,27 @@ class Trajectory:
             If ``t`` is negative or not finite, or if a tip target is outside its arm's workspace
             or at a singular pose (the message names the arm, the time and the target).
         """
+        native = self._native_evaluate
+        if native is not None and isinstance(t, float):
+            f = native(t)
+            if f is not None:
+                return ReferencePoint(f[0:4], f[4:8], f[10:12], f[12:14], f[8:10], f[14])
+        return self._evaluate_python(t)
+
+    def evaluate_flat(self, t: float) -> tuple:
+        """:meth:`evaluate`'s values as one tuple in the order of :data:`FLAT_ORDER`: theta[4],
+        omega[4], load[2], tip1[2], tip2[2] (14 floats), then grip (a bool); the hot path, no
+        objects. Raises as :meth:`evaluate`."""
+        native = self._native_evaluate
+        if native is not None and isinstance(t, float):   # (an int t: Python, exact int compares)
+            f = native(t)
+            if f is not None:
+                return f
+        r = self._evaluate_python(t)
+        return (*r.theta, *r.omega, *r.load, *r.tip1, *r.tip2, r.grip)
+
+    def _evaluate_python(self, t: float) -> ReferencePoint:
+        """The readable reference (the oracle of the compiled one), which raises the errors."""
         if not 0.0 <= t < math.inf:
             raise ValueError(f"t must be finite and >= 0, got {t!r}")
         grip = t >= self._t_switch

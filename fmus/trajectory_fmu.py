@@ -3,6 +3,7 @@
 A thin adapter over :mod:`controller.trajectory` (docs/model.md). Its outputs are
 functions of time: after a doStep they are the values at the new time.
 """
+from controller import trajectory_native
 from controller.trajectory import Trajectory, TrajectoryParameters
 
 from fmus.runtime import BOOLEAN, OUTPUT, REAL, AdapterSlave, Variable, parameter_variables, read_parameters, vector
@@ -45,15 +46,15 @@ class LoadTrajectory(AdapterSlave):
     )
 
     def setup_model(self):
-        self.trajectory = Trajectory(read_parameters(self, TrajectoryParameters))
+        self.trajectory = Trajectory(read_parameters(self, TrajectoryParameters), native=trajectory_native.find())
         self._reals = self.block([*(f"{v}_ref[{i}]" for v in ("theta", "omega") for i in range(1, 5)),
                                   *(name for name, _ in _M_OUTPUTS)])
         self._grip = self.ref("grip")
 
     def compute_outputs(self):
-        r = self.trajectory.evaluate(self.time)
-        self.values.reals[self._reals] = (*r.theta, *r.omega, *r.load, *r.tip1, *r.tip2)
-        self.values.ints[self._grip] = r.grip
+        flat = self.trajectory.evaluate_flat(self.time)   # theta, omega, load, tip1, tip2, grip
+        self.values.reals[self._reals] = flat[0:14]
+        self.values.ints[self._grip] = flat[14]
 
     def advance(self, t, h):
         pass   # a function of time: compute_outputs evaluates it at the new time

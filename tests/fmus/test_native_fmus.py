@@ -19,7 +19,7 @@ from orchestration.master import simulate
 
 NATIVE = {"DualArmPlant": {"resources/plant/libnative.so"},
           "MimoFsmcController": {"resources/controller/libnative.so"},
-          "LoadTrajectory": set()}
+          "LoadTrajectory": {"resources/controller/libtrajectory_native.so"}}
 
 
 @pytest.fixture(scope="module")
