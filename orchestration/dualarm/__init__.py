@@ -7,6 +7,7 @@
 ``summary``           the table printed after a run
 ``figures``           the paper's Figs. 5-12 (``data``: the numbers, ``draw``: the drawing)
 ``export``            the closed loop as an SSP package for other FMI tools
+``study``             ``dualarm study``: many co-simulations on Dask, tabulated (docs/studies.md)
 ``cli``               the ``dualarm`` command line
 ====================  ========================================================================
 """

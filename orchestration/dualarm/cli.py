@@ -1,5 +1,6 @@
 """The ``dualarm`` command line: build the FMUs, co-simulate them, run the monolithic reference,
-export the closed loop as SSP, co-simulate any SSP system (``cosim``: the master's command line,
+run studies of many co-simulations on Dask (``study``: :mod:`.study.command`), export the closed
+loop as SSP, co-simulate any SSP system (``cosim``: the master's command line,
 :mod:`orchestration.master.cli`, whose helpers the other commands share)."""
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ from .closed_loop import closed_loop, plant_parameters
 from .export import PARAMETER_SET, export_ssp
 from .figures import FigureParameters, write_figures
 from .settings import CONTROLLERS, parse_settings, run_parameters
+from .study import command as study_command
 from .summary import format_summary, summarize
 
 log = logging.getLogger("dualarm")
@@ -134,7 +136,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="dualarm",
         description="FMI co-simulation of a MIMO fuzzy sliding-mode controlled dual-arm robot carrying a "
                     "load: build the FMUs, co-simulate them with the fmpy-based master, run the monolithic "
-                    "reference, export the closed loop as SSP, co-simulate any SSP system (cosim).",
+                    "reference, run studies of many co-simulations on Dask, export the closed loop as SSP, "
+                    "co-simulate any SSP system (cosim).",
         epilog="Examples: dualarm simulate --controller both --out results; "
                "dualarm reference --mode continuous --set plant.noise_std=0")
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
@@ -166,6 +169,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="sampled-data controller (as in the co-simulation) or continuous")
     _add_run_options(p, "both")
     p.set_defaults(func=cmd_reference)
+
+    p = sub.add_parser("study", help="run many co-simulations (grids, Monte Carlo) on Dask and tabulate them",
+                       description="Run a study of the closed loop: a grid of parameters from --grid or a study "
+                                   "file, Monte Carlo draws, both controllers, on a local Dask cluster or an "
+                                   "existing one (--scheduler); one row per run in DIR/runs.parquet and runs.csv, "
+                                   "heat maps and distributions (docs/studies.md).")
+    study_command.add_arguments(p)
+    p.set_defaults(func=study_command.run)
 
     p = sub.add_parser("cosim", help="co-simulate any SSP system, .ssp or .ssd (python -m orchestration.master)",
                        description="Co-simulate an SSP system of FMI 2.0 co-simulation FMUs and write the result "

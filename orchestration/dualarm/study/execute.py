@@ -1,0 +1,73 @@
+"""One run of a study as a worker runs it: the closed loop, one Execution, its row.
+
+Nothing here knows of Dask: :func:`execute` is what ``dualarm simulate`` does for one
+controller (the same :func:`~orchestration.dualarm.closed_loop.closed_loop`, the same
+Gauss-Seidel Execution, the same :func:`~orchestration.dualarm.summary.summarize`), recording only
+the columns the metrics need. A failure of the run (an FMU's error or discard, a start value the
+FMU refuses, a variable the closed loop does not have) is the row's status and message, never an
+exception.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from orchestration.master import Execution, TimeSeriesRecorder
+from plant.parameters import PlantParameters
+
+from ..closed_loop import closed_loop, plant_parameters
+from ..summary import summarize
+from .design import Run
+from .rows import JOINTS, row
+
+__all__ = ["RECORDED", "execute", "metrics"]
+
+#: The variables a study records: what :func:`metrics` reads.
+RECORDED = ([f"controller.e[{i}]" for i in JOINTS] + [f"controller.u[{i}]" for i in JOINTS]
+            + ["plant.F[1]", "plant.F[3]", "plant.load_mass", "trajectory.grip"])
+
+
+def metrics(result: np.ndarray, plant: PlantParameters | None, errors_from: float = 0.0) -> dict:
+    """The row's metrics of a run's result: |e| and |u| over t >= ``errors_from`` up to where the
+    run ended, the force balance at its end (none without a row)."""
+    if plant is None or not result.size:
+        return {}
+    out = {"end_time": float(result["time"][-1])}
+    result = result[result["time"] >= errors_from]
+    if not result.size:   # ended before errors_from
+        return out
+    s = summarize(result, plant)
+    for i in JOINTS:
+        out[f"max_e{i}_deg"] = s["max_error_deg"][i - 1]
+        out[f"rms_e{i}_deg"] = s["rms_error_deg"][i - 1]
+        out[f"max_u{i}_Nm"] = float(np.max(np.abs(result[f"controller.u[{i}]"])))
+    out["F1_plus_F2_N"] = s["final_grip_force"]
+    out["m_g_over_mu_N"] = s["final_weight_over_mu"]
+    return out
+
+
+def execute(run: Run, fmu_dir: str | Path, worker: str = "") -> dict:
+    """Co-simulate ``run`` with the FMUs in ``fmu_dir``; its row (:func:`.row`).
+
+    The wall time covers describing the system, loading, initializing and stepping the FMUs.
+    """
+    started = time.perf_counter()
+    recorder = TimeSeriesRecorder(RECORDED)
+    plant = None
+    status, message = "ok", ""
+    try:
+        system = closed_loop(fmu_dir, run.controller, run.all_settings())
+        plant = plant_parameters(system)
+        with Execution(system, 0.0, run.step, "gauss-seidel", [recorder], stop=run.stop) as execution:
+            execution.run(run.stop)
+        if execution.ended_by is not None:
+            status = "ended-early"
+            message = (f"the simulation was ended by instance {execution.ended_by!r} at t = {execution.time:g} s "
+                       f"of {run.stop:g} s")
+    except Exception as exc:  # the run's failure is its row
+        status, message = "failed", f"{type(exc).__name__}: {exc}"
+    wall = time.perf_counter() - started
+    result = recorder.result() if len(recorder) else np.empty(0)
+    return row(run, status, message, metrics(result, plant, run.errors_from), wall, worker)
