@@ -9,5 +9,7 @@ checks). Import from its modules; the package imports none of them:
 ``fuzzy``               the MIMO fuzzy unit (membership, Table 1 as data, defuzzification)
 ``sliding_mode``        the sliding-mode law and the u_eq filter (SMC and MIMO-FSMC)
 ``sampled``             the sampled-data controller: output at t_k, filter over the step
+``native``              the law compiled from ``native.c`` (bit for bit the Python's)
+``trajectory_native``   the reference compiled from ``trajectory_native.c``
 ======================  =======================================================================
 """

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Sequence
 
 from plant.arm import TwoLinkArm
+from plant.compiled import load_once
 
 from .fuzzy.unit import FuzzyUnit
 
@@ -123,12 +124,4 @@ _found: list = []
 def find() -> NativeLibrary | None:
     """The library beside this module, loaded once per process; None if it is not there or does
     not load (then the law runs in Python)."""
-    if not _found:
-        library = None
-        if LIBRARY.is_file():
-            try:
-                library = NativeLibrary(LIBRARY)
-            except (OSError, AttributeError):
-                library = None
-        _found.append(library)
-    return _found[0]
+    return load_once(LIBRARY, NativeLibrary, _found)

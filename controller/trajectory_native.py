@@ -17,6 +17,8 @@ import struct
 from pathlib import Path
 from typing import Sequence
 
+from plant.compiled import load_once
+
 __all__ = ["LIBRARY", "N_FLAT", "NativeLibrary", "NativeTrajectory", "find"]
 
 #: Where the compiled library is looked for: beside this module.
@@ -95,12 +97,4 @@ _found: list = []
 def find() -> NativeLibrary | None:
     """The library beside this module, loaded once per process; None if it is not there or does
     not load (then the trajectory runs in Python)."""
-    if not _found:
-        library = None
-        if LIBRARY.is_file():
-            try:
-                library = NativeLibrary(LIBRARY)
-            except (OSError, AttributeError):
-                library = None
-        _found.append(library)
-    return _found[0]
+    return load_once(LIBRARY, NativeLibrary, _found)

@@ -14,6 +14,7 @@ one module (the trajectory uses only ``plant.kinematics``) loads nothing else:
 ``segments``       where a step is split (noise intervals, the load-mass change)
 ``integrators``    classical RK4 with a warm start threaded through
 ``native``         the hot path (``accelerations``, an RK4 piece) compiled from ``native.c``
+``compiled``       loading a module's compiled twin (shared with ``controller``'s)
 ``model``          :class:`~plant.model.DualArmModel`: a step takes the time and the
                    :class:`~plant.model.PlantState` and returns the new state
 =================  ===========================================================================

@@ -42,7 +42,7 @@ from .system import System
 from .values import parse_text
 
 __all__ = ["PROG", "MAX_STEPS", "DEFAULT_STOP", "add_arguments", "build_parser", "run", "main", "run_command",
-           "configure_logging", "positive", "check_run", "stopped_early", "exit_status", "progress_observers",
+           "configure_logging", "positive", "positive_int", "check_run", "stopped_early", "exit_status", "progress_observers",
            "default_experiment"]
 
 PROG = "python -m orchestration.master"
@@ -64,7 +64,7 @@ def positive(text: str) -> float:
     return value
 
 
-def _positive_int(text: str) -> int:
+def positive_int(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
@@ -283,7 +283,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     loops.add_argument("--loop-tolerance", type=positive, default=None, metavar="TOL",
                        help=f"absolute and relative convergence tolerance (default {LoopSettings.abs_tol:g} "
                             f"absolute, {LoopSettings.rel_tol:g} relative)")
-    loops.add_argument("--loop-max-iterations", type=_positive_int, default=None, metavar="N",
+    loops.add_argument("--loop-max-iterations", type=positive_int, default=None, metavar="N",
                        help=f"iterations before a loop counts as not converged (default {LoopSettings.max_iterations})")
     loops.add_argument("--loop-relaxation", type=positive, default=None, metavar="W",
                        help=f"relaxation factor of the fixed-point iteration, in (0, 2) "

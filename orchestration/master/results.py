@@ -20,10 +20,11 @@ import csv
 import os
 import secrets
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
-__all__ = ["write_csv", "write_result", "partial_path", "read_csv", "resample"]
+__all__ = ["write_csv", "write_atomically", "write_result", "partial_path", "read_csv", "resample"]
 
 
 def _cells(column: np.ndarray) -> list[str]:
@@ -46,8 +47,8 @@ def write_csv(path: str | os.PathLike, data: np.ndarray) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     columns = [_cells(data[name]) for name in names]
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    try:
+
+    def write(temporary: Path) -> None:
         with open(temporary, "x", newline="") as file:
             if any(data.dtype[name] == object for name in names):
                 writer = csv.writer(file)
@@ -56,6 +57,17 @@ def write_csv(path: str | os.PathLike, data: np.ndarray) -> Path:
             else:  # nothing to quote: join the cells directly (much faster)
                 file.write(",".join(names) + "\n")
                 file.writelines(",".join(row) + "\n" for row in zip(*columns))
+
+    return write_atomically(path, write)
+
+
+def write_atomically(path: str | os.PathLike, write: Callable[[Path], object]) -> Path:
+    """``write(temporary)`` a file beside ``path``, then move it to ``path`` in one step (a reader
+    sees the old file or the new one, never half of one; the temporary is removed on failure)."""
+    path = Path(path)
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    try:
+        write(temporary)
         os.replace(temporary, path)
     except BaseException:
         with contextlib.suppress(OSError):

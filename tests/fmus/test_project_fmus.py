@@ -343,11 +343,12 @@ def test_each_fmu_carries_exactly_what_it_runs(project_fmus):
                "runtime/variables"}
     fuzzy = {"fuzzy/__init__", "fuzzy/defuzz", "fuzzy/membership", "fuzzy/rules", "fuzzy/unit"}
     expected = {  # name -> (fmus, plant, controller)
-        TRAJECTORY: (runtime | {"trajectory_fmu"}, {"__init__", "kinematics"},
+        TRAJECTORY: (runtime | {"trajectory_fmu"}, {"__init__", "compiled", "kinematics"},
                      {"__init__", "trajectory", "inverse_kinematics", "trajectory_native"}),
-        CONTROLLER: (runtime | {"controller_fmu"}, {"__init__", "arm", "kinematics", "parameters", "validate"},
+        CONTROLLER: (runtime | {"controller_fmu"}, {"__init__", "arm", "compiled", "kinematics", "parameters",
+                                                    "validate"},
                      {"__init__", "native", "sampled", "sliding_mode"} | fuzzy),
-        PLANT: (runtime | {"plant_fmu"}, {"__init__", "arm", "dynamics", "integrators", "kinematics", "model",
+        PLANT: (runtime | {"plant_fmu"}, {"__init__", "arm", "compiled", "dynamics", "integrators", "kinematics", "model",
                                           "native", "noise", "parameters", "segments", "validate"}, set()),
     }
     for name, (fmus, plant, controller) in expected.items():

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from fmus.build import build_all
-from orchestration.master.cli import MAX_STEPS, check_run, exit_status, positive
+from orchestration.master.cli import MAX_STEPS, check_run, exit_status, positive, positive_int
 
 from ..closed_loop import closed_loop, fmu_paths
 from ..settings import parse_settings
@@ -23,16 +23,6 @@ from .progress import StudyProgress
 from .studyfile import read_study
 
 __all__ = ["add_arguments", "run", "study_of", "factor_types"]
-
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
 
 
 def _not_negative(text: str) -> float:
@@ -66,7 +56,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resume", action="store_true", help="run only the runs that DIR has no row of")
     p.add_argument("--fmus", type=Path, default=None, metavar="DIR",
                    help="folder with the three .fmu files (default: build them into the --out DIR/fmus)")
-    p.add_argument("--workers", type=_count, default=None, metavar="N",
+    p.add_argument("--workers", type=positive_int, default=None, metavar="N",
                    help="worker processes of the local cluster (default: one per core)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run on the existing Dask cluster of this scheduler, e.g. tcp://10.0.0.5:8786")

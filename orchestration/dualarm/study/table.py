@@ -7,16 +7,15 @@ table, never a truncated one.
 """
 from __future__ import annotations
 
-import contextlib
 import json
-import os
-import secrets
 from pathlib import Path
 from typing import Mapping, Sequence
 
 import pyarrow as pa
 import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
+
+from orchestration.master.results import write_atomically
 
 from .rows import HEAD, TAIL
 
@@ -35,18 +34,6 @@ def _schema(factor_types: Mapping[str, str], meta: Mapping) -> pa.Schema:
     return pa.schema(fields, metadata={_META_KEY: json.dumps({**meta, "factor_types": dict(factor_types)})})
 
 
-def _atomic(path: Path, write) -> Path:
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    try:
-        write(temporary)
-        os.replace(temporary, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.remove(temporary)
-        raise
-    return path
-
-
 def write_table(out_dir: str | Path, rows: Sequence[Mapping], factor_types: Mapping[str, str],
                 meta: Mapping) -> tuple[Path, Path]:
     """Write ``rows`` as ``runs.parquet`` (with ``meta`` and the factor types in its metadata)
@@ -55,8 +42,8 @@ def write_table(out_dir: str | Path, rows: Sequence[Mapping], factor_types: Mapp
     out_dir.mkdir(parents=True, exist_ok=True)
     schema = _schema(factor_types, meta)
     table = pa.Table.from_pylist([dict(r) for r in rows], schema=schema)
-    parquet = _atomic(out_dir / PARQUET, lambda p: pq.write_table(table, p))
-    csv = _atomic(out_dir / CSV, lambda p: pa_csv.write_csv(table, p))
+    parquet = write_atomically(out_dir / PARQUET, lambda p: pq.write_table(table, p))
+    csv = write_atomically(out_dir / CSV, lambda p: pa_csv.write_csv(table, p))
     return parquet, csv
 
 
