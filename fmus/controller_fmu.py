@@ -76,10 +76,10 @@ class MimoFsmcController(AdapterSlave):
     def setup_model(self):
         self.ctl = SampledController(read_parameters(self, ControllerParameters), native=native.find())
         self.state = ControllerState()
-        self._inputs = self.block([f"{v}[{i}]" for v in ("theta_ref", "omega_ref", "theta", "omega")
-                                   for i in range(1, 5)])
-        self._outputs = self.block([f"{v}[{i}]" for v in ("u", "u_eq", "sigma", "lambda", "Gamma", "e")
-                                    for i in range(1, 5)] + ["V[1]", "V[2]", "Vdot[1]", "Vdot[2]"])
+        self._inputs = self.table.block([f"{v}[{i}]" for v in ("theta_ref", "omega_ref", "theta", "omega")
+                                         for i in range(1, 5)])
+        self._outputs = self.table.block([f"{v}[{i}]" for v in ("u", "u_eq", "sigma", "lambda", "Gamma", "e")
+                                          for i in range(1, 5)] + ["V[1]", "V[2]", "Vdot[1]", "Vdot[2]"])
         self._last = None   # (time, inputs, the law's values, Vdot) of the last evaluation
 
     def _law(self):

@@ -69,9 +69,9 @@ class DualArmPlant(AdapterSlave):
     def setup_model(self):
         self.model = DualArmModel(read_parameters(self, PlantParameters), native=native.find())
         self.state = self.model.initial_state()
-        self._u = self.block(("u[1]", "u[2]", "u[3]", "u[4]"))
+        self._u = self.table.block(("u[1]", "u[2]", "u[3]", "u[4]"))
         self._grip = self.ref("grip")
-        self._outputs = self.block(PlantOutputs.NAMES)
+        self._outputs = self.table.block(PlantOutputs.NAMES)
 
     def compute_outputs(self):
         self.values.reals[self._outputs] = self.model.output_vector(self.time, self.state)

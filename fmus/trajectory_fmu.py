@@ -47,8 +47,8 @@ class LoadTrajectory(AdapterSlave):
 
     def setup_model(self):
         self.trajectory = Trajectory(read_parameters(self, TrajectoryParameters), native=trajectory_native.find())
-        self._reals = self.block([*(f"{v}_ref[{i}]" for v in ("theta", "omega") for i in range(1, 5)),
-                                  *(name for name, _ in _M_OUTPUTS)])
+        self._reals = self.table.block([*(f"{v}_ref[{i}]" for v in ("theta", "omega") for i in range(1, 5)),
+                                        *(name for name, _ in _M_OUTPUTS)])
         self._grip = self.ref("grip")
 
     def compute_outputs(self):

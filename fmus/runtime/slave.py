@@ -32,7 +32,6 @@ instantiated the FMU with ``loggingOn=fmi2True``.
 """
 from __future__ import annotations
 
-import copy
 import math
 import traceback
 from typing import Any, ClassVar, Sequence
@@ -59,7 +58,6 @@ _HOOKS = ("setup_model", "compute_outputs", "advance", "get_model_state", "set_m
 _GET_CALL = {REAL: "getReal", INTEGER: "getInteger", BOOLEAN: "getBoolean"}
 _SET_CALL = {REAL: "setReal", INTEGER: "setInteger", BOOLEAN: "setBoolean"}
 _DEFAULT = {REAL: 0.0, INTEGER: 0, BOOLEAN: False}
-_NO_FREE_INPUTS = {REAL: frozenset(), INTEGER: frozenset(), BOOLEAN: frozenset()}
 
 
 class StepDiscarded(Exception):
@@ -122,16 +120,6 @@ class AdapterSlave(Fmi2Slave):
         except KeyError:
             raise KeyError(f"{cls.__name__} has no vector {base!r}") from None
 
-    @classmethod
-    def block(cls, names: Sequence[str]) -> slice:
-        """The value references of the variables ``names`` as one slice of :attr:`values`'
-        arrays (``values.reals[block] = ...``: the hot paths' one copy); they must follow each
-        other in the table in this order."""
-        refs = [cls.ref(name) for name in names]
-        if refs != list(range(refs[0], refs[0] + len(refs))):
-            raise TypeError(f"{cls.__name__}: {', '.join(names)} do not follow each other in the table")
-        return slice(refs[0], refs[0] + len(refs))
-
     # ------------------------------------------------------------------ instance
 
     def __init__(self, **kwargs):
@@ -153,8 +141,6 @@ class AdapterSlave(Fmi2Slave):
         self._error: str | None = None
         self._report = status_reporter(self.resources, cls.model_identifier)
         attach_store(self.resources, cls.model_identifier, self.values)
-        #: The value references the setters' fast path may store, by type (none once terminated).
-        self._free_inputs = cls.table.free_inputs
 
     @property
     def _dirty(self) -> bool:
@@ -311,8 +297,7 @@ class AdapterSlave(Fmi2Slave):
 
     def terminate(self) -> None:
         self._phase = _TERMINATED
-        self._free_inputs = _NO_FREE_INPUTS  # every set now takes the checked path, which refuses
-        self.values.control[SETTABLE] = 0
+        self.values.control[SETTABLE] = 0   # every set now takes the checked path, which refuses
 
     # ------------------------------------------------------------------ FMI: doStep
 
@@ -386,11 +371,8 @@ class AdapterSlave(Fmi2Slave):
             if self._dirty:
                 self._refresh()
             if self.table.of_type[type_].issuperset(vrs):
-                if type_ == REAL:
-                    reals = self.values.reals
-                    return [reals[vr] for vr in vrs]
-                ints = self.values.ints
-                return [bool(ints[vr]) for vr in vrs] if type_ == BOOLEAN else [ints[vr] for vr in vrs]
+                store = self.values.reals if type_ == REAL else self.values.ints
+                return [bool(store[vr]) for vr in vrs] if type_ == BOOLEAN else [store[vr] for vr in vrs]
             return self._bad_get(vrs, type_)
 
         get.__name__ = f"get_{type_.lower()}"
@@ -401,7 +383,8 @@ class AdapterSlave(Fmi2Slave):
         def set_(self, vrs: list[int], values: list) -> None:
             """Set inputs and parameters: the fast path for unbounded inputs with plain values,
             else every value checked, then all of them applied or none."""
-            if self._free_inputs[type_].issuperset(vrs) and (type_ != REAL or all_finite(values)):
+            if (self.values.control[SETTABLE] and self.table.free_inputs[type_].issuperset(vrs)
+                    and (type_ != REAL or all_finite(values))):
                 store = self.values.reals if type_ == REAL else self.values.ints
                 if type_ == BOOLEAN:
                     values = [bool(x) for x in values]
@@ -491,12 +474,7 @@ class AdapterSlave(Fmi2Slave):
 
     def _get_fmu_state(self) -> Snapshot | None:
         try:
-            model = copy.deepcopy(self.get_model_state()) if self._model_ready else None
-            return Snapshot(
-                model_identifier=self.model_identifier, clock=self._clock, start_time=self.start_time,
-                values=self.values.snapshot(),
-                dirty=self._dirty, needs_setup=self._needs_setup, model_ready=self._model_ready,
-                error=self._error, model=model)
+            return Snapshot.of(self)
         except Exception as exc:
             self._fail_hook(_ERROR, "getFMUstate", exc)
             return None
@@ -507,17 +485,8 @@ class AdapterSlave(Fmi2Slave):
                 self._fail(_ERROR, f"setFMUstate at t={self._time!r}: not a state of "
                                    f"{self.model_identifier} ({type(state).__name__})")
                 return
-            self.values.restore(state.values)
-            self._clock, self._time = state.clock, state.clock.time
-            self.start_time = state.start_time
-            self._dirty, self._needs_setup = state.dirty, state.needs_setup
-            self._model_ready, self._error = state.model_ready, state.error
-            if state.model_ready:
-                # Rebuild the library objects from the restored parameter values (a parameter
-                # may have changed since the state was saved), then restore their state.
-                self.setup_model()
-                self.set_model_state(copy.deepcopy(state.model))
-            elif self._phase in (_INITIALIZATION, _STEP):
+            state.restore(self)
+            if not state.model_ready and self._phase in (_INITIALIZATION, _STEP):
                 self._needs_setup = self._dirty = True
                 self._refresh()
         except Exception as exc:

@@ -148,6 +148,16 @@ class VariableTable:
         """The value references of the vector ``base[1]`` .. ``base[n]``, in index order."""
         return self._vectors[base]
 
+    def block(self, names: Sequence[str]) -> slice:
+        """The value references of the variables ``names`` as one slice of the value arrays
+        (``values.reals[table.block(names)] = ...``: the hot paths' one copy); the variables must
+        follow each other in the table in this order (TypeError if not, KeyError for a name
+        that is none)."""
+        refs = [self._by_name[name] for name in names]
+        if not refs or refs != list(range(refs[0], refs[0] + len(refs))):
+            raise TypeError(f"{', '.join(names)} do not follow each other in the table")
+        return slice(refs[0], refs[0] + len(refs))
+
     def describe_wrong_ref(self, vr, type_: str) -> str:
         """Why ``vr`` is not a value reference of a ``type_`` variable."""
         if isinstance(vr, int) and 0 <= vr < len(self.variables):
