@@ -184,5 +184,59 @@ EXPORT int controller_evaluate(const double *c, double *io)
     return OK;
 }
 
+/* The sampled controller of controller/sampled.py for a caller that evaluates and steps it in C
+ * (an FMU's native entry point, fmus/build/shim_core.h): evaluate(model, t, in, out) is
+ * SampledController.output_flat (in: theta_ref[4], omega_ref[4], theta[4], omega[4]; out: the
+ * law's N_FLAT values, then Vdot[2]), advance(model, t, h, in, out) is advance_flat from those
+ * values (h positive and finite), on the state in ControllerState.pack's order. */
+enum { U_EQ_HAT = 0, PREVIOUS_V = 4, PREVIOUS_TIME = 6, HAS_PREVIOUS = 7, N_STATE = 8 };
+enum { N_FLAT = N_IO - OUT, VDOT = N_FLAT, N_SAMPLED_OUT = N_FLAT + 2 };
+typedef struct {
+    const double *consts;
+    double *state;
+    double T_filter;
+    double io[N_IO];
+} Sampled;
+
+EXPORT int sampled_evaluate(void *model, double t, const double *in, double *out)
+{
+    Sampled *s = model;
+    const double *state = s->state;
+    int code, i;
+    for (i = 0; i < 16; i++)
+        s->io[i] = in[i];
+    for (i = 0; i < 4; i++)
+        s->io[16 + i] = state[U_EQ_HAT + i];
+    if ((code = controller_evaluate(s->consts, s->io)) != OK)
+        return code;
+    for (i = 0; i < N_FLAT; i++)
+        out[i] = s->io[OUT + i];
+    if (!state[HAS_PREVIOUS] || t <= state[PREVIOUS_TIME]) {
+        out[VDOT] = out[VDOT + 1] = 0.0;
+    } else {
+        double dt = t - state[PREVIOUS_TIME];
+        out[VDOT] = (out[28] - state[PREVIOUS_V]) / dt;
+        out[VDOT + 1] = (out[29] - state[PREVIOUS_V + 1]) / dt;
+    }
+    return OK;
+}
+
+EXPORT int sampled_advance(void *model, double t, double h, const double *in, const double *out)
+{
+    Sampled *s = model;
+    double *state = s->state;
+    double decay = exp(-h / s->T_filter);          /* sliding_mode.filter_step */
+    int i;
+    (void)in;
+    for (i = 0; i < 4; i++)
+        state[U_EQ_HAT + i] = out[i] + (state[U_EQ_HAT + i] - out[i]) * decay;
+    state[PREVIOUS_V] = out[28];
+    state[PREVIOUS_V + 1] = out[29];
+    state[PREVIOUS_TIME] = t;
+    state[HAS_PREVIOUS] = 1.0;
+    return OK;
+}
+
+EXPORT int controller_n_state(void) { return N_STATE; }
 EXPORT int controller_n_consts(void) { return N_CONSTS; }
 EXPORT int controller_n_io(void) { return N_IO; }

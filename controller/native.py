@@ -20,7 +20,7 @@ from plant.compiled import load_once
 
 from .fuzzy.unit import FuzzyUnit
 
-__all__ = ["LIBRARY", "N_FLAT", "NativeLaw", "NativeLibrary", "find"]
+__all__ = ["LIBRARY", "N_FLAT", "NativeLaw", "NativeLibrary", "NativeSampled", "find"]
 
 #: Where the compiled library is looked for: beside this module.
 LIBRARY = Path(__file__).with_name("libnative.so")
@@ -44,6 +44,11 @@ class NativeLibrary:
             getattr(library, name).restype = ctypes.c_int
         self.n_consts = library.controller_n_consts()
         self.n_io = library.controller_n_io()
+        library.controller_n_state.restype = ctypes.c_int
+        self.n_state = library.controller_n_state()
+        #: The addresses of the sampled controller's evaluate and advance (see :class:`NativeSampled`).
+        self.sampled_evaluate = ctypes.cast(library.sampled_evaluate, ctypes.c_void_p).value
+        self.sampled_advance = ctypes.cast(library.sampled_advance, ctypes.c_void_p).value
 
     def law(self, arms: Sequence[TwoLinkArm], fuzzy: FuzzyUnit | None, lambda_smc: float,
             Gamma_smc: float) -> "NativeLaw":
@@ -116,6 +121,35 @@ class NativeLaw:
             return unpack(io, offset)
 
         return evaluate
+
+
+class NativeSampled:
+    """A :class:`controller.sampled.SampledController` in C, for a caller that evaluates and
+    advances it there (an FMU's native entry point): ``library.sampled_evaluate`` and
+    ``library.sampled_advance`` called with :attr:`address` are ``output_flat`` and
+    ``advance_flat`` on the state in ``state`` (a ctypes array of the 8 floats of
+    ``ControllerState.pack``, which they read and write), the same numbers bit for bit.
+
+    Parameters
+    ----------
+    law : NativeLaw
+        The compiled law (kept alive with this object).
+    T_filter : float
+        The time constant of the u_eq filter.
+    state : ctypes array of 8 double
+    """
+
+    class _Sampled(ctypes.Structure):
+        _fields_ = [("consts", ctypes.c_void_p), ("state", ctypes.c_void_p), ("T_filter", ctypes.c_double),
+                    ("io", ctypes.c_double * _IO)]
+
+    def __init__(self, law: NativeLaw, T_filter: float, state):
+        if len(state) != law.library.n_state:
+            raise ValueError(f"{law.library.path}: the library keeps {law.library.n_state} state values, "
+                             f"this state has {len(state)} (a library of another version)")
+        self.library, self.law, self.state = law.library, law, state
+        self._model = self._Sampled(ctypes.addressof(law._consts), ctypes.addressof(state), float(T_filter))
+        self.address = ctypes.addressof(self._model)
 
 
 _found: list = []

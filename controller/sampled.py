@@ -38,6 +38,22 @@ class ControllerState(NamedTuple):
     previous_V: tuple[float, float] | None = None
     previous_time: float | None = None
 
+    def pack(self) -> tuple[float, ...]:
+        """The state as 8 floats: u_eq_hat, previous_V, previous_time, whether there is a
+        previous point (1.0 or 0.0; the two before it are 0.0 if not). The order of the compiled
+        controller's state (``native.c``)."""
+        if self.previous_V is None:
+            return (*self.u_eq_hat, 0.0, 0.0, 0.0, 0.0)
+        return (*self.u_eq_hat, *self.previous_V, self.previous_time, 1.0)
+
+    @classmethod
+    def unpack(cls, values) -> "ControllerState":
+        """The state of :meth:`pack`'s 8 floats."""
+        u_eq_hat, previous_V, previous_time, has_previous = values[0:4], values[4:6], values[6], values[7]
+        if not has_previous:
+            return cls(tuple(u_eq_hat))
+        return cls(tuple(u_eq_hat), tuple(previous_V), previous_time)
+
 
 class SampledController:
     """The law of :class:`~controller.sliding_mode.SlidingModeLaw` with its filter, sampled.

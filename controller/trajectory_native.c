@@ -167,5 +167,27 @@ EXPORT int trajectory_evaluate(const double *c, double *io)
     return OK;
 }
 
+/* The trajectory as a sampled model for a caller that evaluates it in C (an FMU's native entry
+ * point, fmus/build/shim_core.h): evaluate(model, t, in, out) with no inputs and out the 14 reals
+ * and the grip flag (0.0 or 1.0) of trajectory_evaluate; no state. */
+typedef struct {
+    const double *consts;
+    double io[N_IO];
+} Model;
+
+EXPORT int trajectory_model_evaluate(void *model, double t, const double *in, double *out)
+{
+    Model *m = model;
+    int code, i;
+    (void)in;
+    m->io[0] = t;
+    if ((code = trajectory_evaluate(m->consts, m->io)) != OK)
+        return code;
+    for (i = 0; i < GRIP - OUT; i++)
+        out[i] = m->io[OUT + i];
+    out[GRIP - OUT] = *(const unsigned char *)(m->io + GRIP);
+    return OK;
+}
+
 EXPORT int trajectory_n_consts(void) { return N_CONSTS; }
 EXPORT int trajectory_n_io(void) { return N_IO; }

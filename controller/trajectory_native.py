@@ -42,6 +42,8 @@ class NativeLibrary:
             getattr(library, name).restype = ctypes.c_int
         self.n_consts = library.trajectory_n_consts()
         self.n_io = library.trajectory_n_io()
+        #: The address of the trajectory's evaluate for a caller in C (see :class:`NativeTrajectory`).
+        self.model_evaluate = ctypes.cast(library.trajectory_model_evaluate, ctypes.c_void_p).value
 
     def trajectory(self, constants: Sequence[float]) -> "NativeTrajectory":
         return NativeTrajectory(self, constants)
@@ -59,7 +61,12 @@ class NativeTrajectory:
 
     :meth:`evaluate` returns None where the Python path raises (or where the C code leaves the
     decision to it); the caller then runs the Python path, which raises with its full message.
+    A caller in C (an FMU's native entry point) calls ``library.model_evaluate`` with
+    :attr:`address`: the 14 reals and the grip flag as 0.0 or 1.0 at a time, the same numbers.
     """
+
+    class _Model(ctypes.Structure):
+        _fields_ = [("consts", ctypes.c_void_p), ("io", ctypes.c_double * _IO)]
 
     def __init__(self, library: NativeLibrary, constants: Sequence[float]):
         self.library = library
@@ -71,6 +78,8 @@ class NativeTrajectory:
         self._consts = (ctypes.c_double * len(values))(*values)
         self._io = (ctypes.c_double * _IO)()
         self.evaluate = self._evaluator()
+        self._model = self._Model(ctypes.addressof(self._consts))
+        self.address = ctypes.addressof(self._model)
 
     def _evaluator(self):
         """The hot path as a closure over its few objects (no attribute look-ups per call):

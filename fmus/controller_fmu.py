@@ -2,8 +2,12 @@
 
 A thin adapter over :class:`controller.sampled.SampledController` (docs/model.md).
 ``u`` has direct feedthrough: at a communication point it is computed from the inputs set at
-that point; doStep then advances the u_eq filter over the step with that u held.
+that point; doStep then advances the u_eq filter over the step with that u held. The state
+lives in C memory; with the compiled law, the FMU's entry point computes the outputs and takes
+the steps itself (``offer_native``).
 """
+import ctypes
+
 from controller import native
 from controller.sampled import ControllerState, SampledController
 from controller.sliding_mode import ControllerParameters
@@ -74,13 +78,33 @@ class MimoFsmcController(AdapterSlave):
     )
 
     def setup_model(self):
-        self.ctl = SampledController(read_parameters(self, ControllerParameters), native=native.find())
+        self._state = (ctypes.c_double * len(ControllerState().pack()))()
         self.state = ControllerState()
-        self._inputs = self.table.block([f"{v}[{i}]" for v in ("theta_ref", "omega_ref", "theta", "omega")
-                                         for i in range(1, 5)])
+        self._input_names = [f"{v}[{i}]" for v in ("theta_ref", "omega_ref", "theta", "omega") for i in range(1, 5)]
+        self._inputs = self.table.block(self._input_names)
         self._outputs = self.table.block([f"{v}[{i}]" for v in ("u", "u_eq", "sigma", "lambda", "Gamma", "e")
                                           for i in range(1, 5)] + ["V[1]", "V[2]", "Vdot[1]", "Vdot[2]"])
+        self._build_law()
+
+    def _build_law(self):
+        """The law from the parameter values, offered to the entry point if it is compiled."""
         self._last = None   # (time, inputs, the law's values, Vdot) of the last evaluation
+        self.ctl = SampledController(read_parameters(self, ControllerParameters), native=native.find())
+        law = self.ctl.law.native
+        if law is not None:
+            sampled = native.NativeSampled(law, self.ctl.params.T_filter, self._state)
+            values = [f"{v}[{i}]" for v in ("u", "u_eq", "sigma", "lambda", "Gamma", "e") for i in range(1, 5)]
+            values += [None] * 4 + ["V[1]", "V[2]", "Vdot[1]", "Vdot[2]"]   # de is no output
+            self.offer_native(law.library.sampled_evaluate, law.library.sampled_advance, sampled, sampled.address,
+                              self._input_names, values)
+
+    @property
+    def state(self) -> ControllerState:
+        return ControllerState.unpack(self._state)
+
+    @state.setter
+    def state(self, state: ControllerState):
+        self._state[:] = state.pack()
 
     def _law(self):
         """The law's values (:meth:`SampledController.output_flat`) for the inputs at the current
@@ -111,5 +135,4 @@ class MimoFsmcController(AdapterSlave):
         self._last = None
 
     def parameters_changed(self, names):
-        self._last = None   # the law is rebuilt; the filter state and the time are kept
-        self.ctl = SampledController(read_parameters(self, ControllerParameters), native=native.find())
+        self._build_law()   # the filter state and the time are kept

@@ -1,7 +1,8 @@
 """LoadTrajectory: the reference trajectory with inverse kinematics as an FMI 2.0 and 3.0 FMU.
 
 A thin adapter over :mod:`controller.trajectory` (docs/model.md). Its outputs are
-functions of time: after a doStep they are the values at the new time.
+functions of time: after a doStep they are the values at the new time. With the compiled
+trajectory, the FMU's entry point takes the steps itself (``offer_native``).
 """
 from controller import trajectory_native
 from controller.trajectory import Trajectory, TrajectoryParameters
@@ -50,6 +51,10 @@ class LoadTrajectory(AdapterSlave):
         self._reals = self.table.block([*(f"{v}_ref[{i}]" for v in ("theta", "omega") for i in range(1, 5)),
                                         *(name for name, _ in _M_OUTPUTS)])
         self._grip = self.ref("grip")
+        native = self.trajectory.native
+        if native is not None:   # its entry point evaluates it without Python
+            names = [self.table[vr].name for vr in range(self._reals.start, self._reals.stop)]
+            self.offer_native(native.library.model_evaluate, None, native, native.address, (), [*names, "grip"])
 
     def compute_outputs(self):
         flat = self.trajectory.evaluate_flat(self.time)   # theta, omega, load, tip1, tip2, grip

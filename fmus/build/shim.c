@@ -263,9 +263,21 @@ FORWARD(fmi2SetRealInputDerivatives,
 FORWARD(fmi2GetRealOutputDerivatives,
         (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[], fmi2Real v[]),
         (c, vr, n, order, v))
-FORWARD(fmi2DoStep,
-        (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior),
-        (c, t, h, noSetPrior))
+
+/* A step the attached model can take in C is taken there (see native_step), any other goes to
+ * Python. */
+EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
+{
+    Instance *instance = c;
+    fmi2Status status;
+    REAL(fmi2DoStep, f, (fmi2Component, fmi2Real, fmi2Real, fmi2Boolean));
+    if (!live(instance))
+        return not_an_instance("fmi2DoStep", instance);
+    if (native_step(&instance->values, t, h))
+        return fmi2OK;
+    WITH_REPORTED(status, status = f(instance->real, t, h, noSetPrior));
+    return status;
+}
 FORWARD(fmi2CancelStep, (fmi2Component c), (c))
 FORWARD(fmi2GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), (c, k, v))
 FORWARD(fmi2GetRealStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Real *v), (c, k, v))

@@ -379,6 +379,10 @@ EXPORT fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 currentCommunicationPoi
     /* pythonfmu3 sets none of the first and the third, the second only if the slave's result
      * has the attribute terminateSimulation */
     *eventHandlingNeeded = *terminateSimulation = *earlyReturn = fmi3False;
+    if (native_step(&instance->values, t, h)) {   /* a step the attached model takes in C */
+        *lastSuccessfulTime = t + h;
+        return fmi3OK;
+    }
     *lastSuccessfulTime = t;
     WITH_REPORTED(status, status = f(instance->real, t, h, noSetFMUStatePriorToCurrentPoint,
                                      eventHandlingNeeded, terminateSimulation, earlyReturn,

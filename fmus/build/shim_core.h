@@ -238,7 +238,29 @@ typedef struct State {
  * and stores a setter's values while control[SETTABLE] is 1 and every one is a free input of
  * the type (and finite); any other call goes to Python, which checks it and says what is wrong. */
 enum { KIND_REAL = 1, KIND_INTEGER = 2, KIND_BOOLEAN = 4, KIND_FREE_INPUT = 8, KIND_FEEDTHROUGH = 16 };
-enum { FRESH = 0, SETTABLE = 1 };
+enum { FRESH = 0, SETTABLE = 1, STEPPABLE = 2 };
+
+/* A model the shim evaluates and steps without Python (fmus/runtime/store.py, NativeModel), while
+ * control[STEPPABLE] is 1 (Step mode, no error, the model set up). `evaluate` writes the n_out
+ * values at time t from the n_in inputs, `advance` (NULL: the model has no state) moves the
+ * model's state from t to t + h from the inputs and the values at t; either returns non-zero to
+ * leave the call to Python, and then has changed nothing. out[i] is the value of the output
+ * out_vr[i] (Real, or Boolean as 0 or 1); NO_OUTPUT: a value that is no output. A model with
+ * state has its outputs evaluated at the next read after a step (outputs_after_step 0). */
+#define NO_OUTPUT 0xffffffffu
+typedef struct {
+    int (*evaluate)(void *model, double t, const double *in, double *out);
+    int (*advance)(void *model, double t, double h, const double *in, const double *out);
+    void *model;
+    const unsigned *in_vr, *out_vr;
+    size_t n_in, n_out;
+    double *in, *out;               /* n_in and n_out values */
+    int outputs_after_step;         /* 1: evaluated at the end of a step; 0: at the next read */
+    double time_tolerance;          /* a step's start may differ from the FMU's time by this much,
+                                       relative (AdapterSlave.time_tolerance) */
+} NativeModel;
+/* The FMU's time, kept as fmus/runtime/clock.py keeps it: time = base + count * step. */
+enum { TIME = 0, BASE = 1, STEP = 2, COUNT = 3 };
 
 typedef struct {
     double *reals;
@@ -246,6 +268,8 @@ typedef struct {
     const unsigned char *kinds;
     int *control;
     size_t n;
+    double *clock;                  /* NULL: no native model (fmus_attach_native not called) */
+    const NativeModel *native;
 } Values;
 
 typedef struct Instance {
@@ -277,6 +301,18 @@ EXPORT int fmus_attach(double *reals, int *ints, const unsigned char *kinds, int
     attaching->values.kinds = kinds;
     attaching->values.control = control;
     attaching->values.n = n;
+    attaching->values.clock = NULL;
+    attaching->values.native = NULL;
+    return 1;
+}
+
+/* After fmus_attach: the slave's clock and the model the shim may evaluate and step itself. */
+EXPORT int fmus_attach_native(double *clock, const NativeModel *native)
+{
+    if (!attaching || !attaching->values.n || !clock || !native)
+        return 0;
+    attaching->values.clock = clock;
+    attaching->values.native = native;
     return 1;
 }
 
@@ -721,6 +757,96 @@ static Status reset(void *c, const char *function, Status (*f)(void *))
     return status;
 }
 
+/* ---------------------------------------------------------------- the native model */
+
+/* The model's inputs gathered, `evaluate` at `t`: 1 if its values are in m->out and finite. */
+static int native_evaluate(const Values *x, const NativeModel *m, double t)
+{
+    size_t i;
+    for (i = 0; i < m->n_in; i++)
+        m->in[i] = x->reals[m->in_vr[i]];
+    if (m->evaluate(m->model, t, m->in, m->out))
+        return 0;
+    for (i = 0; i < m->n_out; i++)      /* the Python path refuses a non-finite output */
+        if (m->out_vr[i] != NO_OUTPUT && (x->kinds[m->out_vr[i]] & KIND_REAL) && !isfinite(m->out[i]))
+            return 0;
+    return 1;
+}
+
+/* m->out into the outputs; they are up to date. */
+static void native_publish(const Values *x, const NativeModel *m)
+{
+    size_t i;
+    for (i = 0; i < m->n_out; i++) {
+        unsigned vr = m->out_vr[i];
+        if (vr == NO_OUTPUT)
+            continue;
+        if (x->kinds[vr] & KIND_REAL)
+            x->reals[vr] = m->out[i];
+        else
+            x->ints[vr] = m->out[i] != 0.0;
+    }
+    x->control[FRESH] = 1;
+}
+
+static const NativeModel *native_model(const Values *x)
+{
+    return x->n && x->clock && x->native && x->control[STEPPABLE] ? x->native : NULL;
+}
+
+/* Bring stale outputs up to date without Python where the model allows: 1 if done. */
+static int native_refresh(const Values *x)
+{
+    const NativeModel *m = native_model(x);
+    if (!m || !native_evaluate(x, m, x->clock[TIME]))
+        return 0;
+    native_publish(x, m);
+    return 1;
+}
+
+/* doStep from `point` by h without Python where the model allows: 1 if done, 0 to leave the call
+ * to Python (nothing changed; it checks the call and says what is wrong). As in the slave's
+ * do_step, the step starts at the FMU's own time (`point` must be within the tolerance of it) and
+ * the time advances as Clock.after does. */
+static int native_step(const Values *x, double point, double h)
+{
+    const NativeModel *m = native_model(x);
+    double *clock = x->clock;
+    double t, end, base, count;
+    /* a model with state whose outputs follow the step is stepped in Python */
+    if (!m || (m->advance && m->outputs_after_step) || !(h > 0.0 && h < INFINITY))
+        return 0;
+    t = clock[TIME];
+    if (point != t && !(fabs(point - t) <= m->time_tolerance * (fabs(t) > 1.0 ? fabs(t) : 1.0)))
+        return 0;                   /* (no libm call: a host without Python may not load libm) */
+    if (h == clock[STEP]) {
+        base = clock[BASE];
+        count = clock[COUNT] + 1.0;
+        end = base + count * h;
+    } else {
+        base = t;
+        count = 1.0;
+        end = t + h;
+    }
+    if (!(end > t))
+        return 0;
+    if (m->advance) {   /* from the values at t, with the inputs set there */
+        if (!native_evaluate(x, m, t) || m->advance(m->model, t, h, m->in, m->out))
+            return 0;
+    } else if (m->outputs_after_step && !native_evaluate(x, m, end)) {
+        return 0;
+    }
+    clock[TIME] = end;
+    clock[BASE] = base;
+    clock[STEP] = h;
+    clock[COUNT] = count;
+    if (m->outputs_after_step)
+        native_publish(x, m);
+    else
+        x->control[FRESH] = 0;
+    return 1;
+}
+
 /* The fast paths (see Values): `helper(instance, vr, n, v)` answers the getter or stores the
  * setter's values and returns 1 where the attached values allow, else 0 (then Python answers).
  * `array` is the values array of the type, `kind` its bit; for a setter `valid(x)`: a value it may
@@ -728,6 +854,8 @@ static Status reset(void *c, const char *function, Status (*f)(void *))
 #define FAST_GETTER(helper, type, array, kind)                                 \
     static int helper(Instance *instance, const unsigned vr[], size_t n, type v[]) \
     {                                                                          \
+        if (instance->values.n && !instance->values.control[FRESH])           \
+            native_refresh(&instance->values);                                 \
         if (instance->values.n && instance->values.control[FRESH] && (vr || !n) && (v || !n)) { \
             const Values *x = &instance->values;                               \
             size_t i;                                                          \

@@ -47,9 +47,9 @@ from .clock import Clock
 from .model_description import model_description
 from .snapshot import Snapshot
 from .status import attach_store, status_reporter
-from .store import FRESH, SETTABLE, ValueStore
+from .store import FRESH, NO_OUTPUT, SETTABLE, STEPPABLE, TIME, ValueStore
 from .table import VariableTable, all_finite
-from .variables import BOOLEAN, INTEGER, PARAMETER, REAL
+from .variables import BOOLEAN, INTEGER, OUTPUT, PARAMETER, REAL
 from .versions import FmiVersions
 
 __all__ = ["AdapterSlave", "StepDiscarded"]
@@ -133,8 +133,7 @@ class AdapterSlave(FmiVersions, Fmi2Slave):
         self.start_time = 0.0
         self.stop_time: float | None = None
         self._phase = _INSTANTIATED
-        self._clock = Clock.start(0.0)
-        self._time = 0.0            # self._clock.time, the hot paths' copy
+        self._clock = Clock.start(0.0)   # in the store: the shim advances it when it steps
         self._dirty = True          # outputs must be recomputed before they are read
         self._needs_setup = True    # setup_model must run (again) before the model is used
         self._model_ready = False   # setup_model has run
@@ -154,9 +153,28 @@ class AdapterSlave(FmiVersions, Fmi2Slave):
         self.values.control[FRESH] = not dirty
 
     @property
+    def _time(self) -> float:
+        """The FMU's time (``_clock.time``, but set alone while a step is computed)."""
+        return self.values.clock[TIME]
+
+    @_time.setter
+    def _time(self, t: float) -> None:
+        self.values.clock[TIME] = t
+
+    @property
+    def _clock(self) -> Clock:
+        """The FMU's time, kept exactly (see :class:`~fmus.runtime.clock.Clock`)."""
+        time, t_base, h, k = self.values.clock
+        return Clock(time, t_base, h, int(k))
+
+    @_clock.setter
+    def _clock(self, clock: Clock) -> None:
+        self.values.clock[:] = (clock.time, clock.t_base, clock.h, float(clock.k))
+
+    @property
     def time(self) -> float:
         """The FMU's current time (exact bookkeeping, see :meth:`do_step`)."""
-        return self._time
+        return self.values.clock[TIME]
 
     def to_xml(self, model_options: dict | None = None) -> Element:
         """The modelDescription.xml (``model_options`` is ignored: the capability flags follow
@@ -177,6 +195,31 @@ class AdapterSlave(FmiVersions, Fmi2Slave):
     def set(self, name: str, value) -> None:
         """Write the output ``name`` (hooks only; the base checks outputs after the hook)."""
         self.values[self.table.ref(name)] = value
+
+    def offer_native(self, evaluate: int, advance: int | None, model: Any, address: int,
+                     inputs: Sequence[str], outputs: Sequence[str | None]) -> None:
+        """Let the FMU's entry point evaluate and step the model in C (``setup_model`` only):
+        the addresses of its ``evaluate`` and ``advance`` functions (None: the model has no
+        state), ``model`` the object that owns its memory at ``address``, the names of the Real
+        inputs it reads in order and of the outputs its values are (None: a value that is no
+        output), every output of the table among them. The C functions must compute what the
+        hooks compute, bit for bit, and decline (return non-zero, changing nothing) wherever a
+        hook would raise; see fmus/build/shim_core.h (NativeModel)."""
+        table, who = self.table, f"{type(self).__name__}.offer_native"
+        computed = {table.ref(name) for name in outputs if name is not None}
+        missing = sorted(vr for vr, v in enumerate(table) if v.causality == OUTPUT and vr not in computed)
+        if missing:
+            raise TypeError(f"{who}: the native model does not compute "
+                            f"{', '.join(table[vr].name for vr in missing)}")
+        wrong = [name for name in inputs if table[table.ref(name)].type != REAL]
+        wrong += [table[vr].name for vr in sorted(computed)
+                  if table[vr].causality != OUTPUT or table[vr].type not in (REAL, BOOLEAN)]
+        if wrong:
+            raise TypeError(f"{who}: {', '.join(wrong)}: the inputs must be Real and the values "
+                            f"Real or Boolean outputs")
+        self.values.offer(evaluate, advance, model, address, [table.ref(name) for name in inputs],
+                          [NO_OUTPUT if name is None else table.ref(name) for name in outputs],
+                          self.outputs_after_step, self.time_tolerance)
 
     def set_vector(self, base: str, values: Sequence) -> None:
         """Write the outputs ``base[1]`` .. ``base[n]`` from a sequence of n values."""
@@ -220,6 +263,7 @@ class AdapterSlave(FmiVersions, Fmi2Slave):
             self._report(status)
         if self._error is None:
             self._error = message
+        self._allow_native()
 
     def _fail_hook(self, status: int, what: str, exc: BaseException) -> None:
         # A ValueError (a bad value, named by its message) or a discard is the model's own
@@ -268,6 +312,13 @@ class AdapterSlave(FmiVersions, Fmi2Slave):
         self.setup_model()
         self._needs_setup = False
         self._model_ready = True
+        self._allow_native()
+
+    def _allow_native(self) -> None:
+        """Let the shim evaluate and step an offered model while Python has nothing to check:
+        in Step mode, without an error, the model set up (called wherever one of them changes)."""
+        self.values.control[STEPPABLE] = (self._phase == _STEP and self._error is None and self._model_ready
+                                          and not self._needs_setup and self.values.offered)
 
     # ------------------------------------------------------------------ FMI: life cycle
 
@@ -288,6 +339,7 @@ class AdapterSlave(FmiVersions, Fmi2Slave):
             self.experiment_from_host()
         self._phase = _INITIALIZATION
         self._dirty = True
+        self._allow_native()
 
     def exit_initialization_mode(self) -> None:
         self._phase = _STEP
@@ -297,10 +349,12 @@ class AdapterSlave(FmiVersions, Fmi2Slave):
             return
         self._dirty = True
         self._refresh()
+        self._allow_native()
 
     def terminate(self) -> None:
         self._phase = _TERMINATED
         self.values.control[SETTABLE] = 0   # every set now takes the checked path, which refuses
+        self._allow_native()
 
     # ------------------------------------------------------------------ FMI: doStep
 
@@ -489,5 +543,6 @@ class AdapterSlave(FmiVersions, Fmi2Slave):
             if not state.model_ready and self._phase in (_INITIALIZATION, _STEP):
                 self._needs_setup = self._dirty = True
                 self._refresh()
+            self._allow_native()
         except Exception as exc:
             self._fail_hook(_ERROR, "setFMUstate", exc)

@@ -7,7 +7,8 @@ Two things pass through it:
   fmi2OK). The shim exports ``fmus_report_status(status)``: called during an FMI call, it makes
   that call return the worse of the two statuses;
 - the instance's values (:class:`~fmus.runtime.store.ValueStore`): ``fmus_attach`` hands their
-  addresses to the shim, which then serves the getters and the free inputs' setters itself;
+  addresses to the shim, which then serves the getters and the free inputs' setters itself, and
+  ``fmus_attach_native`` the clock and the native model the shim may evaluate and step itself;
 - FMI 3.0 only: the start and stop time of fmi3EnterInitializationMode, which pythonfmu3 does
   not pass to Python; the FMI 3.0 shim (fmus/build/shim3.c) answers ``fmus_experiment`` with
   them during that call.
@@ -28,12 +29,13 @@ from pythonfmu.osutil import get_lib_extension, get_platform
 
 from .store import ValueStore
 
-__all__ = ["REPORT_SYMBOL", "ATTACH_SYMBOL", "EXPERIMENT_SYMBOL", "status_reporter", "attach_store",
-           "experiment_reader"]
+__all__ = ["REPORT_SYMBOL", "ATTACH_SYMBOL", "ATTACH_NATIVE_SYMBOL", "EXPERIMENT_SYMBOL", "status_reporter",
+           "attach_store", "experiment_reader"]
 
 #: The functions the shim exports.
 REPORT_SYMBOL = "fmus_report_status"
 ATTACH_SYMBOL = "fmus_attach"
+ATTACH_NATIVE_SYMBOL = "fmus_attach_native"
 EXPERIMENT_SYMBOL = "fmus_experiment"
 #: The binaries/ folders an FMU's shim may be in: FMI 2.0's platform name, then FMI 3.0's.
 _PLATFORMS = (get_platform(), f"{platform.machine().lower().replace('amd64', 'x86_64')}-linux")
@@ -81,7 +83,13 @@ def attach_store(resources: str | None, model_identifier: str, store: ValueStore
     if attach is None:
         return False
     attach.restype = ctypes.c_int
-    return bool(attach(store.reals, store.ints, store.kinds, store.control, ctypes.c_size_t(len(store))))
+    if not attach(store.reals, store.ints, store.kinds, store.control, ctypes.c_size_t(len(store))):
+        return False
+    attach_native = getattr(shim, ATTACH_NATIVE_SYMBOL, None)
+    if attach_native is not None:
+        attach_native.restype = ctypes.c_int
+        attach_native(store.clock, ctypes.byref(store.native))
+    return True
 
 
 def experiment_reader(resources: str | None, model_identifier: str) -> Callable[[], tuple | None] | None:

@@ -1,12 +1,16 @@
 """The variable values of one FMU instance, in memory its native entry point reads and writes.
 
 Real values live in a C ``double`` array, Integer and Boolean values in a C ``int`` array (FMI's
-fmi2Integer and fmi2Boolean), both indexed by value reference. The shim (fmus/build/shim.c)
+fmi2Integer and fmi2Boolean), both indexed by value reference. The shim (fmus/build/shim_core.h)
 answers fmi2GetReal/Integer/Boolean from these arrays while the outputs are up to date, and
 stores values of free inputs (no bounds) itself, without entering Python; everything else (a
 stale output, a wrong value reference, a bad value, a parameter) goes to the Python slave as
 before. What the shim may do is in :attr:`ValueStore.kinds` (per value reference) and
 :attr:`ValueStore.control`; :mod:`fmus.runtime.status` hands both to the shim.
+
+An adapter whose model has a C twin may also offer it (:meth:`ValueStore.offer`): while
+``control[STEPPABLE]`` is 1 the shim then evaluates the outputs and takes doStep itself, keeping
+the FMU's time in :attr:`ValueStore.clock`, and leaves to Python whatever that model declines.
 """
 from __future__ import annotations
 
@@ -16,13 +20,27 @@ from typing import Any
 from .table import VariableTable
 from .variables import BOOLEAN, INTEGER, REAL
 
-__all__ = ["ValueStore", "KIND_REAL", "KIND_INTEGER", "KIND_BOOLEAN", "KIND_FREE_INPUT", "KIND_FEEDTHROUGH"]
+__all__ = ["ValueStore", "NativeModel", "KIND_REAL", "KIND_INTEGER", "KIND_BOOLEAN", "KIND_FREE_INPUT",
+           "KIND_FEEDTHROUGH", "NO_OUTPUT"]
 
-#: Bits of :attr:`ValueStore.kinds` (the same in shim.c).
+#: Bits of :attr:`ValueStore.kinds` (the same in shim_core.h).
 KIND_REAL, KIND_INTEGER, KIND_BOOLEAN, KIND_FREE_INPUT, KIND_FEEDTHROUGH = 1, 2, 4, 8, 16
 _KIND = {REAL: KIND_REAL, INTEGER: KIND_INTEGER, BOOLEAN: KIND_BOOLEAN}
 #: Slots of :attr:`ValueStore.control`.
-FRESH, SETTABLE = 0, 1
+FRESH, SETTABLE, STEPPABLE = 0, 1, 2
+#: Slots of :attr:`ValueStore.clock` (a :class:`~fmus.runtime.clock.Clock`: time, t_base, h, k).
+TIME = 0
+#: A value of a native model that is no output (shim_core.h's NO_OUTPUT).
+NO_OUTPUT = 0xFFFFFFFF
+
+class NativeModel(ctypes.Structure):
+    """shim_core.h's NativeModel: a model in C that the shim evaluates and steps (see there)."""
+
+    _fields_ = [("evaluate", ctypes.c_void_p), ("advance", ctypes.c_void_p), ("model", ctypes.c_void_p),
+                ("in_vr", ctypes.POINTER(ctypes.c_uint)), ("out_vr", ctypes.POINTER(ctypes.c_uint)),
+                ("n_in", ctypes.c_size_t), ("n_out", ctypes.c_size_t),
+                ("inputs", ctypes.POINTER(ctypes.c_double)), ("outputs", ctypes.POINTER(ctypes.c_double)),
+                ("outputs_after_step", ctypes.c_int), ("time_tolerance", ctypes.c_double)]
 
 
 class ValueStore:
@@ -35,19 +53,28 @@ class ValueStore:
         paths of the adapters read and write slices of them directly.
     kinds : ctypes array of unsigned char
         Per value reference: its type bit, and whether it is a free input and a feedthrough one.
-    control : ctypes array of 2 int
+    control : ctypes array of 3 int
         ``[FRESH]``: 1 while the outputs are up to date (the shim may answer getters);
-        ``[SETTABLE]``: 1 while free inputs may be set (the shim may store them).
+        ``[SETTABLE]``: 1 while free inputs may be set (the shim may store them);
+        ``[STEPPABLE]``: 1 while the shim may evaluate and step the offered model.
+    clock : ctypes array of 4 double
+        The FMU's :class:`~fmus.runtime.clock.Clock` (``[TIME]`` its time), which the shim
+        advances when it takes a step.
+    native : NativeModel
+        The offered model (``evaluate`` NULL: none).
     """
 
-    __slots__ = ("reals", "ints", "kinds", "control", "_types")
+    __slots__ = ("reals", "ints", "kinds", "control", "clock", "native", "_types", "_offered")
 
     def __init__(self, table: VariableTable):
         n = max(1, len(table))
         self.reals = (ctypes.c_double * n)()
         self.ints = (ctypes.c_int * n)()
         self.kinds = (ctypes.c_ubyte * n)()
-        self.control = (ctypes.c_int * 2)(0, 1)
+        self.control = (ctypes.c_int * 3)(0, 1, 0)
+        self.clock = (ctypes.c_double * 4)()
+        self.native = NativeModel()
+        self._offered = None
         self._types = tuple(v.type for v in table)
         for vr, v in enumerate(table):
             self.kinds[vr] = (_KIND[v.type] | (KIND_FREE_INPUT if vr in table.free_inputs[v.type] else 0)
@@ -79,3 +106,31 @@ class ValueStore:
         reals, ints = snapshot
         ctypes.memmove(self.reals, reals, len(reals))
         ctypes.memmove(self.ints, ints, len(ints))
+
+    @property
+    def offered(self) -> bool:
+        """A native model is offered (the shim evaluates and steps it while STEPPABLE)."""
+        return self._offered is not None
+
+    def offer(self, evaluate: int, advance: int | None, model: Any, address: int, inputs: list[int],
+              outputs: list[int], outputs_after_step: bool, time_tolerance: float) -> None:
+        """Offer the shim a model in C: the addresses of its ``evaluate`` and ``advance``
+        functions (None: no state), ``model`` the object that owns the memory at ``address``
+        (kept alive while offered), the value references of its inputs (Real) and of its values
+        (``NO_OUTPUT`` where a value is no output), when the outputs are evaluated, how far a
+        step's start may be from the FMU's time (relative); see shim_core.h. A model with state
+        must have its outputs evaluated at the next read (ValueError otherwise)."""
+        if advance is not None and outputs_after_step:
+            raise ValueError("a native model with state has its outputs evaluated at the next read "
+                             "(outputs_after_step = False)")
+        in_vr = (ctypes.c_uint * max(1, len(inputs)))(*inputs)
+        out_vr = (ctypes.c_uint * max(1, len(outputs)))(*outputs)
+        buffers = (ctypes.c_double * max(1, len(inputs)))(), (ctypes.c_double * max(1, len(outputs)))()
+        native = self.native   # in place: the shim holds its address
+        native.evaluate, native.advance, native.model = evaluate, advance, address
+        native.in_vr, native.out_vr = in_vr, out_vr
+        native.n_in, native.n_out = len(inputs), len(outputs)
+        native.inputs, native.outputs = (ctypes.cast(b, ctypes.POINTER(ctypes.c_double)) for b in buffers)
+        native.outputs_after_step = int(outputs_after_step)
+        native.time_tolerance = time_tolerance
+        self._offered = (model, in_vr, out_vr, buffers)   # after the fields: the old memory may go now

@@ -2,15 +2,25 @@
 
 Where the build finds no C compiler the FMUs carry no ``lib*.so`` and run in Python; both builds
 must give the same co-simulation bit for bit, and both must be real (the native build carries its
-libraries, the pure build none).
+libraries, the pure build none). The compiled trajectory and controller are stepped by their
+FMUs' entry points without entering Python (``AdapterSlave.offer_native``): the Python calls of
+the FMUs' code are counted with ``sys.setprofile``, which sees the calls pythonfmu makes into
+Python on this thread.
 """
 from __future__ import annotations
 
+import contextlib
+import math
+import sys
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi3 import FMU3Slave
 
+from fmi_harness import Instance
 from fmus.build import build_all
 from fmus.build.native import compiler, native_supported
 from orchestration.dualarm.closed_loop import closed_loop
@@ -50,3 +60,121 @@ def test_native_and_pure_python_fmus_give_the_same_run_bit_for_bit(fmu_dir, pure
     assert runs[0].dtype.names == runs[1].dtype.names and runs[0].size == 1201
     for name in runs[0].dtype.names:
         assert np.array_equal(runs[0][name], runs[1][name]), name
+
+
+# ----------------------------------------------------------------------------- steps without Python
+
+_TESTS = str(Path(__file__).resolve().parents[1])
+_FMU_CODE = ("/fmus/", "/controller/", "/plant/", "/resources/")
+
+
+@contextlib.contextmanager
+def python_calls():
+    """The names of the functions of the FMUs' code (the project's packages or an FMU's
+    resources) called in the block."""
+    calls: list[str] = []
+
+    def profile(frame, event, arg):
+        name = frame.f_code.co_filename
+        if event == "call" and any(part in name for part in _FMU_CODE) and not name.startswith(_TESTS):
+            calls.append(frame.f_code.co_qualname)
+
+    sys.setprofile(profile)
+    try:
+        yield calls
+    finally:
+        sys.setprofile(None)
+
+
+def _inputs(n: int) -> list[float]:
+    """theta_ref, omega_ref, theta, omega of the controller at step n: small smooth errors."""
+    t = 1e-3 * n
+    ref = [0.4 * math.sin(t + i) for i in range(4)] + [0.4 * math.cos(t + i) for i in range(4)]
+    return ref + [ref[i] - 0.003 * math.sin(7 * t + i) for i in range(4)] + \
+        [ref[4 + i] - 0.05 * math.cos(5 * t + i) for i in range(4)]
+
+
+def _drive(fmu: Instance, steps, inputs: bool) -> list[list]:
+    """Set the controller's inputs (if ``inputs``), read every output, step; the rows read."""
+    names = [f"{v}[{i}]" for v in ("theta_ref", "omega_ref", "theta", "omega") for i in range(1, 5)]
+    rows = []
+    for n, h in enumerate(steps):
+        if inputs:
+            fmu.fmu.setReal([fmu.vr(name) for name in names], _inputs(n))
+        rows.append(fmu.outputs())
+        fmu.step(h)
+    return rows
+
+
+@pytest.fixture
+def native_build():
+    if not native_supported() or compiler() is None:
+        pytest.skip("no C compiler here: every build is pure Python")
+
+
+@pytest.mark.parametrize("name, inputs", [("LoadTrajectory", False), ("MimoFsmcController", True)])
+def test_compiled_models_are_stepped_and_read_without_python(fmu_dir, native_build, name, inputs):
+    fmu = Instance(fmu_dir / f"{name}.fmu").start()
+    _drive(fmu, [1e-3] * 3, inputs)
+    with python_calls() as calls:
+        _drive(fmu, [1e-3] * 50 + [5e-4] * 10, inputs)
+    assert calls == []
+    fmu.close()
+
+
+def test_the_count_sees_python_where_it_runs(fmu_dir, pure_fmu_dir):
+    """The plant's model has no C step, a pure build none at all: their doSteps enter Python."""
+    for fmu_file in (fmu_dir / "DualArmPlant.fmu", pure_fmu_dir / "LoadTrajectory.fmu"):
+        fmu = Instance(fmu_file).start()
+        with python_calls() as calls:
+            fmu.step(1e-3)
+        assert "AdapterSlave.do_step" in calls, fmu_file
+        fmu.close()
+
+
+@pytest.mark.parametrize("name, inputs", [("LoadTrajectory", False), ("MimoFsmcController", True)])
+def test_steps_in_c_and_in_python_give_the_same_outputs_bit_for_bit(fmu_dir, pure_fmu_dir, name, inputs):
+    """Step sizes that change, points a host accumulates (within the FMU's tolerance of its
+    time, not equal to it), a state restored, a tunable parameter changed: the FMU that steps in
+    C reads as the one that steps in Python."""
+    steps = [1e-3, 1e-3, 5e-4, 2.5e-3, 2.5e-3, 1e-3, 5e-4, 5e-4, 1e-3, 3e-3] * 8
+    runs = []
+    for folder in (fmu_dir, pure_fmu_dir):
+        fmu = Instance(folder / f"{name}.fmu").start()
+        rows = _drive(fmu, steps[:30], inputs)
+        saved, time = fmu.fmu.getFMUstate(), fmu.time
+        rows += _drive(fmu, steps[30:50], inputs)
+        fmu.fmu.setFMUstate(saved)
+        fmu.time = time
+        rows += _drive(fmu, steps[30:50], inputs)
+        if name == "MimoFsmcController":
+            fmu.set("T_filter", 0.02)
+        rows += _drive(fmu, steps[50:], inputs)
+        fmu.fmu.freeFMUstate(saved)
+        assert fmu.log_text(at_least=1) == ""
+        fmu.close()
+        runs.append(rows)
+    assert runs[0] == runs[1]
+    assert runs[0][30:50] == runs[0][50:70] and len({tuple(row) for row in runs[0]}) > 70   # it moved
+
+
+def test_an_fmi3_controller_is_stepped_and_read_without_python(fmi3_fmus, native_build):
+    fmu_file = fmi3_fmus["MimoFsmcController"]
+    description = read_model_description(str(fmu_file))
+    refs = {v.name: v.valueReference for v in description.modelVariables}
+    fmu = FMU3Slave(guid=description.guid, unzipDirectory=extract(str(fmu_file)),
+                    modelIdentifier=description.coSimulation.modelIdentifier, instanceName="c")
+    fmu.instantiate()
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    inputs = [refs[f"{v}[{i}]"] for v in ("theta_ref", "omega_ref", "theta", "omega") for i in range(1, 5)]
+    u = [refs[f"u[{i}]"] for i in range(1, 5)]
+    with python_calls() as calls:
+        for n in range(50):
+            fmu.setFloat64(inputs, _inputs(n))
+            fmu.getFloat64(u)
+            fmu.doStep(currentCommunicationPoint=n * 1e-3, communicationStepSize=1e-3)
+    assert calls == []
+    assert fmu.getFloat64([refs["u_eq[1]"]])[0] != 0.0   # the filter moved
+    fmu.terminate()
+    fmu.freeInstance()
