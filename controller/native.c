@@ -221,7 +221,7 @@ EXPORT int sampled_evaluate(void *model, double t, const double *in, double *out
     return OK;
 }
 
-EXPORT int sampled_advance(void *model, double t, double h, const double *in, const double *out)
+EXPORT int sampled_advance(void *model, double t, double h, const double *in, double *out)
 {
     Sampled *s = model;
     double *state = s->state;

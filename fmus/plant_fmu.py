@@ -1,8 +1,12 @@
 """DualArmPlant: the robot arms and the load as an FMI 2.0 and 3.0 co-simulation FMU.
 
 A thin adapter over :class:`plant.model.DualArmModel` (docs/model.md). The plant's
-outputs are its state and functions of time: none depends directly on an input.
+outputs are its state and functions of time: none depends directly on an input. The state
+lives in C memory; with the compiled plant, the FMU's entry point takes the steps itself
+(``offer_native``).
 """
+import ctypes
+
 from plant.dynamics import ForceSolveError
 from plant import native
 from plant.model import DualArmModel, NonFiniteStateError, PlantOutputs, PlantState
@@ -68,13 +72,31 @@ class DualArmPlant(AdapterSlave):
 
     def setup_model(self):
         self.model = DualArmModel(read_parameters(self, PlantParameters), native=native.find())
-        self.state = self.model.initial_state()
+        initial = self.model.initial_state()
+        self._state = (ctypes.c_double * len(initial.pack()))()
+        self.state = initial
         self._u = self.table.block(("u[1]", "u[2]", "u[3]", "u[4]"))
         self._grip = self.ref("grip")
         self._outputs = self.table.block(PlantOutputs.NAMES)
+        self._native = None
+        if self.model.native is not None:
+            self._native = native.NativePlant(self.model, self._state)
+            self.offer_native(self._native.library.plant_evaluate, self._native.library.plant_advance,
+                              self._native, self._native.address, ("u[1]", "u[2]", "u[3]", "u[4]", "grip"),
+                              PlantOutputs.NAMES)
+
+    @property
+    def state(self) -> PlantState:
+        return PlantState.unpack(self._state)
+
+    @state.setter
+    def state(self, state: PlantState):
+        self._state[:] = state.pack()
 
     def compute_outputs(self):
         self.values.reals[self._outputs] = self.model.output_vector(self.time, self.state)
+        if self._native is not None:
+            self._native.sync_noise()   # the rows a step in Python drew
 
     def advance(self, t, h):
         u = self.values.reals[self._u]

@@ -56,6 +56,16 @@ class PlantState(NamedTuple):
     held: bool = False
     load_position: tuple[float, float] = (0.0, 0.0)
 
+    def pack(self) -> tuple[float, ...]:
+        """The state as 15 floats: x, F, held (1.0 or 0.0), load_position. The order of the
+        compiled plant's state (``native.c``)."""
+        return (*self.x, *self.F, 1.0 if self.held else 0.0, *self.load_position)
+
+    @classmethod
+    def unpack(cls, values) -> "PlantState":
+        """The state of :meth:`pack`'s 15 floats."""
+        return cls(tuple(values[0:8]), tuple(values[8:12]), bool(values[12]), tuple(values[13:15]))
+
 
 @dataclass(frozen=True)
 class PlantOutputs:
@@ -192,7 +202,8 @@ class DualArmModel:
         tip2 = tip_position(self.bases[1], c2.la, c2.lb, x[2], x[3])
         if state.held:
             load = (0.5 * (tip1[0] + tip2[0]), 0.5 * (tip1[1] + tip2[1]))
-            grasp_error = math.hypot(tip1[0] - tip2[0] - self.params.d1, tip1[1] - tip2[1])
+            dx, dy = tip1[0] - tip2[0] - self.params.d1, tip1[1] - tip2[1]
+            grasp_error = math.sqrt(dx * dx + dy * dy)   # not hypot: CPython's own algorithm, not C's
         else:
             load, grasp_error = state.load_position, 0.0
         return (*x, *state.F, self.params.load_mass(t), *self.noise.at(t), *tip1, *tip2, *load, grasp_error)

@@ -202,4 +202,185 @@ EXPORT int dualarm_forces(const double *c, double *io)
     return accelerations(c, io, io + 8, io[12], io[18] != 0.0 ? io + 16 : 0, alpha, io + 19, a, &solved);
 }
 
+/* ---------------------------------------------------------------- the stepping model
+ * DualArmModel.step and output_vector of plant/model.py (with plant/segments.py's split of a step
+ * and plant/noise.py's torque) for a caller that steps the plant in C (an FMU's native entry
+ * point, fmus/build/shim_core.h): plant_evaluate(model, t, in, out) is output_vector at t,
+ * plant_advance(model, t, h, in, out) the step from t (in: u[4], grip as 0.0 or 1.0) that leaves
+ * output_vector at t + h in out and keeps the new state only where every value is finite. Either
+ * returns non-zero, changing nothing, where Python raises or might (a force solve that does not
+ * converge, a non-finite state or value, a noise row not drawn yet, a load change on a noise
+ * boundary): the caller then runs the Python path, which says what is wrong. */
+
+/* PlantState in PlantState.pack's order: x[8], F[4], held (0.0 or 1.0), load_position[2] */
+enum { X = 0, F = 8, HELD = 12, LOAD_POSITION = 13, N_STATE = 15 };
+/* The parameters the step needs besides the dynamics' constants (plant/native.py, NativePlant) */
+enum { D1 = 0, BASE1_X = 1, BASE2_X = 2, MASS_INITIAL = 3, MASS_FINAL = 4, CHANGE_TIME = 5,
+       NOISE_ON = 6, NOISE_PERIOD = 7, MAX_SUBSTEP = 8, N_PARAMETERS = 9 };
+/* output_vector: theta[4], omega[4], F[4], load_mass, Td[4], tip1[2], tip2[2], load[2], grasp_error */
+enum { OUT_F = 8, OUT_MASS = 12, OUT_TD = 13, OUT_TIP1 = 17, OUT_TIP2 = 19, OUT_LOAD = 21,
+       OUT_GRASP = 23, N_OUT = 24 };
+#define INDEX_TOLERANCE 1e-7          /* plant.noise.INDEX_TOLERANCE */
+#define CHANGE_TIME_TOLERANCE 1e-9    /* plant.segments.CHANGE_TIME_TOLERANCE */
+
+typedef struct {
+    const double *consts;             /* the dynamics' (N_CONSTS) */
+    double *state;                    /* N_STATE */
+    const double *noise;              /* the noise rows drawn so far, 4 values each */
+    long noise_rows;
+    double p[N_PARAMETERS];
+    double io[23];                    /* dualarm_rk4_piece's */
+} Plant;
+
+/* CPython's math.sin and math.cos call libm's one at a time; gcc would merge a sin and a cos of
+ * the same argument into one sincos call, so they are called through pointers it cannot see
+ * through (a volatile read). */
+static double (*volatile SIN)(double) = sin;
+static double (*volatile COS)(double) = cos;
+
+static double load_mass(const Plant *m, double t)
+{
+    return t >= m->p[CHANGE_TIME] ? m->p[MASS_FINAL] : m->p[MASS_INITIAL];
+}
+
+/* NoiseTorque.row(j) into td: 0 if that row is not drawn (or j < 0, where Python raises). */
+static int noise_row(const Plant *m, double j, double *td)
+{
+    int i;
+    if (!m->p[NOISE_ON]) {
+        td[0] = td[1] = td[2] = td[3] = 0.0;
+        return 1;
+    }
+    if (!(j >= 0.0 && j < (double)m->noise_rows))
+        return 0;
+    for (i = 0; i < 4; i++)
+        td[i] = m->noise[4 * (long)j + i];
+    return 1;
+}
+
+static void tip_position(double base_x, double la, double lb, double qa, double qb, double *tip)
+{
+    double qab = qa + qb;
+    tip[0] = base_x + la * COS(qa) + lb * COS(qab);
+    tip[1] = la * SIN(qa) + lb * SIN(qab);
+}
+
+/* output_vector at t of the state s into out: 0 if a noise row is missing. */
+static int outputs(const Plant *m, double t, const double *s, double *out)
+{
+    const double *c = m->consts;
+    int i;
+    for (i = 0; i < 12; i++)
+        out[i] = s[i];                                   /* x, F */
+    out[OUT_MASS] = load_mass(m, t);
+    if (!noise_row(m, floor(t / m->p[NOISE_PERIOD] + INDEX_TOLERANCE), out + OUT_TD))
+        return 0;
+    tip_position(m->p[BASE1_X], c[3], c[4], s[X], s[X + 1], out + OUT_TIP1);
+    tip_position(m->p[BASE2_X], c[ARM2 + 3], c[ARM2 + 4], s[X + 2], s[X + 3], out + OUT_TIP2);
+    if (s[HELD] != 0.0) {
+        double dx = out[OUT_TIP1] - out[OUT_TIP2] - m->p[D1], dy = out[OUT_TIP1 + 1] - out[OUT_TIP2 + 1];
+        out[OUT_LOAD] = 0.5 * (out[OUT_TIP1] + out[OUT_TIP2]);
+        out[OUT_LOAD + 1] = 0.5 * (out[OUT_TIP1 + 1] + out[OUT_TIP2 + 1]);
+        out[OUT_GRASP] = sqrt(dx * dx + dy * dy);
+    } else {
+        out[OUT_LOAD] = s[LOAD_POSITION];
+        out[OUT_LOAD + 1] = s[LOAD_POSITION + 1];
+        out[OUT_GRASP] = 0.0;
+    }
+    return 1;
+}
+
+EXPORT int plant_evaluate(void *model, double t, const double *in, double *out)
+{
+    (void)in;
+    return outputs(model, t, ((Plant *)model)->state, out) ? 0 : 1;
+}
+
+/* One piece [a, b] of a step (DualArmModel.piece_inputs, rk4_piece) on the state in io. */
+static int piece(Plant *m, double a, double b, const double *u, int grip)
+{
+    double *io = m->io, td[4], mid = 0.5 * (a + b);
+    int i;
+    if (!noise_row(m, floor(mid / m->p[NOISE_PERIOD]), td))
+        return 1;
+    for (i = 0; i < 4; i++)
+        io[8 + i] = u[i] + td[i];
+    io[12] = grip ? load_mass(m, mid) : 0.0;
+    io[13] = a;
+    io[14] = b;
+    io[15] = m->p[MAX_SUBSTEP];
+    if (dualarm_rk4_piece(m->consts, io))
+        return 1;
+    for (i = 0; i < 8; i++)
+        if (!isfinite(io[i]))
+            return 1;
+    return 0;
+}
+
+EXPORT int plant_advance(void *model, double t, double h, const double *in, double *out)
+{
+    Plant *m = model;
+    double *io = m->io, *s = m->state, next[N_STATE], end = t + h, a = t, tol, b, j, change;
+    int grip = in[4] != 0.0, change_pending, i;
+    for (i = 0; i < 8; i++)
+        io[i] = s[X + i];
+    io[18] = 0.0;                                        /* no guess at the start of a step */
+    /* step_segments: the noise boundaries strictly inside, and the load change, in order */
+    tol = CHANGE_TIME_TOLERANCE * (fabs(t) > 1.0 ? fabs(t) : 1.0);
+    change = m->p[CHANGE_TIME];
+    change_pending = t + tol < change && change < end - tol;
+    if (m->p[NOISE_ON]) {
+        double period = m->p[NOISE_PERIOD], noise_tol = INDEX_TOLERANCE * period;
+        for (j = floor(t / period + INDEX_TOLERANCE) + 1.0, b = j * period; b < end - noise_tol;
+             j += 1.0, b = j * period) {
+            if (!(b > t + noise_tol))
+                continue;
+            if (change_pending && change <= b) {
+                if (change == b)
+                    return 1;                            /* a piece of no length: left to Python */
+                if (piece(m, a, change, in, grip))
+                    return 1;
+                a = change;
+                change_pending = 0;
+            }
+            if (piece(m, a, b, in, grip))
+                return 1;
+            a = b;
+        }
+    }
+    if (change_pending) {
+        if (piece(m, a, change, in, grip))
+            return 1;
+        a = change;
+    }
+    if (piece(m, a, end, in, grip))
+        return 1;
+    for (i = 0; i < 8; i++)
+        next[X + i] = io[i];
+    for (i = 0; i < 4; i++)
+        next[F + i] = io[19 + i];                        /* the forces at the end of the last piece */
+    next[HELD] = grip;
+    if (s[HELD] != 0.0 && !grip) {                       /* released: where the grasp left it */
+        double tip1[2], tip2[2];
+        const double *c = m->consts;
+        tip_position(m->p[BASE1_X], c[3], c[4], s[X], s[X + 1], tip1);
+        tip_position(m->p[BASE2_X], c[ARM2 + 3], c[ARM2 + 4], s[X + 2], s[X + 3], tip2);
+        next[LOAD_POSITION] = 0.5 * (tip1[0] + tip2[0]);
+        next[LOAD_POSITION + 1] = 0.5 * (tip1[1] + tip2[1]);
+    } else {
+        next[LOAD_POSITION] = s[LOAD_POSITION];
+        next[LOAD_POSITION + 1] = s[LOAD_POSITION + 1];
+    }
+    if (!outputs(m, end, next, out))
+        return 1;
+    for (i = 0; i < N_OUT; i++)
+        if (!isfinite(out[i]))
+            return 1;
+    for (i = 0; i < N_STATE; i++)
+        s[i] = next[i];
+    return 0;
+}
+
+EXPORT int dualarm_n_state(void) { return N_STATE; }
+EXPORT int dualarm_n_parameters(void) { return N_PARAMETERS; }
 EXPORT int dualarm_n_consts(void) { return N_CONSTS; }

@@ -18,7 +18,7 @@ from typing import Sequence
 from .arm import TwoLinkArm
 from .compiled import load_once
 
-__all__ = ["LIBRARY", "NativeLibrary", "NativeDynamics", "find"]
+__all__ = ["LIBRARY", "NativeLibrary", "NativeDynamics", "NativePlant", "find"]
 
 #: Where the compiled library is looked for: beside this module.
 LIBRARY = Path(__file__).with_name("libnative.so")
@@ -38,8 +38,14 @@ class NativeLibrary:
         for f in (self.rk4_piece, self.forces):
             f.argtypes = None   # ctypes arrays are passed as pointers, unchecked: the fast call
             f.restype = ctypes.c_int
-        library.dualarm_n_consts.restype = ctypes.c_int
+        for name in ("dualarm_n_consts", "dualarm_n_state", "dualarm_n_parameters"):
+            getattr(library, name).restype = ctypes.c_int
         self.n_consts = library.dualarm_n_consts()
+        self.n_state = library.dualarm_n_state()
+        self.n_parameters = library.dualarm_n_parameters()
+        #: The addresses of the stepping model's evaluate and advance (see :class:`NativePlant`).
+        self.plant_evaluate = ctypes.cast(library.plant_evaluate, ctypes.c_void_p).value
+        self.plant_advance = ctypes.cast(library.plant_advance, ctypes.c_void_p).value
 
     def dynamics(self, arm1: TwoLinkArm, arm2: TwoLinkArm, mu: float, g: float) -> "NativeDynamics":
         return NativeDynamics(self, arm1, arm2, mu, g)
@@ -90,6 +96,54 @@ class NativeDynamics:
         if self.library.forces(self._consts, io):
             return None
         return _F.unpack_from(io, 19 * 8)
+
+
+class NativePlant:
+    """A :class:`plant.model.DualArmModel` whose step runs in C, for a caller that steps it there
+    (an FMU's native entry point): ``library.plant_evaluate`` and ``library.plant_advance``
+    called with :attr:`address` are ``output_vector`` and ``step`` followed by ``output_vector``
+    on the state in ``state`` (a ctypes array of the 15 floats of ``PlantState.pack``, which they
+    read and write), the same numbers bit for bit. The C reads the noise rows drawn so far and
+    leaves a step that needs another to the Python path, which draws it: :meth:`sync_noise`
+    then shows the C the new rows.
+
+    Parameters
+    ----------
+    model : DualArmModel
+        With its compiled dynamics (``model.native``).
+    state : ctypes array of 15 double
+    """
+
+    class _Plant(ctypes.Structure):
+        _fields_ = [("consts", ctypes.c_void_p), ("state", ctypes.c_void_p), ("noise", ctypes.c_void_p),
+                    ("noise_rows", ctypes.c_long), ("p", ctypes.c_double * 9), ("io", ctypes.c_double * _IO)]
+    # p: native.c's parameters (D1 .. MAX_SUBSTEP), io: dualarm_rk4_piece's
+
+    def __init__(self, model, state):
+        dynamics = model.native
+        library = dynamics.library
+        p, noise = model.params, model.noise
+        parameters = (p.d1, model.bases[0], model.bases[1], p.load_mass_initial, p.load_mass_final,
+                      p.load_mass_change_time, 1.0 if noise.enabled else 0.0, noise.period, p.max_substep)
+        if len(state) != library.n_state or len(parameters) != library.n_parameters:
+            raise ValueError(f"{library.path}: the library keeps {library.n_state} state values and "
+                             f"{library.n_parameters} parameters, this module {len(state)} and "
+                             f"{len(parameters)} (a library of another version)")
+        self.library, self.dynamics, self.noise, self.state = library, dynamics, noise, state
+        self._model = self._Plant(ctypes.addressof(dynamics._consts), ctypes.addressof(state), None, 0,
+                                  (ctypes.c_double * len(parameters))(*parameters))
+        self.address = ctypes.addressof(self._model)
+        self._rows = None
+        self.sync_noise()
+
+    def sync_noise(self) -> None:
+        """Show the C the noise rows drawn so far (cheap when none were drawn since)."""
+        if not self.noise.enabled:
+            return
+        rows = self.noise.drawn()
+        if rows is not self._rows:
+            self._rows = rows   # kept alive: the C reads it
+            self._model.noise, self._model.noise_rows = rows.ctypes.data, len(rows)
 
 
 _found: list = []

@@ -35,6 +35,8 @@ class NoiseTorque:
         self.seed = int(seed)
         self._rng = np.random.default_rng(self.seed)
         self._rows: list[tuple[float, float, float, float]] = []
+        self._chunks: list[np.ndarray] = []
+        self._drawn = np.zeros((0, 4))
 
     @property
     def enabled(self) -> bool:
@@ -56,8 +58,16 @@ class NoiseTorque:
             raise ValueError(f"noise interval index must be non-negative, got {j} (time before 0?)")
         while j >= len(self._rows):
             chunk = self._rng.standard_normal((_CHUNK_ROWS, 4)) * self.std
-            self._rows.extend(tuple(float(v) for v in r) for r in chunk)
+            self._chunks.append(chunk)
+            self._rows.extend(map(tuple, chunk.tolist()))
         return self._rows[j]
+
+    def drawn(self) -> np.ndarray:
+        """The rows drawn so far as one C-contiguous (n, 4) float64 array (the same numbers; the
+        same object until more are drawn)."""
+        if len(self._drawn) != len(self._rows):
+            self._drawn = np.ascontiguousarray(np.concatenate(self._chunks), dtype=np.float64)
+        return self._drawn
 
     def at(self, t: float) -> tuple[float, float, float, float]:
         """T_d(t) [N m], right-continuous at interval boundaries."""

@@ -242,15 +242,16 @@ enum { FRESH = 0, SETTABLE = 1, STEPPABLE = 2 };
 
 /* A model the shim evaluates and steps without Python (fmus/runtime/store.py, NativeModel), while
  * control[STEPPABLE] is 1 (Step mode, no error, the model set up). `evaluate` writes the n_out
- * values at time t from the n_in inputs, `advance` (NULL: the model has no state) moves the
- * model's state from t to t + h from the inputs and the values at t; either returns non-zero to
- * leave the call to Python, and then has changed nothing. out[i] is the value of the output
- * out_vr[i] (Real, or Boolean as 0 or 1); NO_OUTPUT: a value that is no output. A model with
- * state has its outputs evaluated at the next read after a step (outputs_after_step 0). */
+ * values at time t from the n_in inputs (in_vr: Real, or Boolean as 0.0 or 1.0); `advance`
+ * (NULL: the model has no state) moves the model's state from t to t + h with the inputs held:
+ * with outputs_after_step 0 from the values at t (the shim evaluates them first), with 1 it leaves
+ * the values at t + h in `out` and keeps its new state only where they are all finite. Either
+ * returns non-zero to leave the call to Python, and then has changed nothing. out[i] is the value
+ * of the output out_vr[i] (Real, or Boolean as 0 or 1); NO_OUTPUT: a value that is no output. */
 #define NO_OUTPUT 0xffffffffu
 typedef struct {
     int (*evaluate)(void *model, double t, const double *in, double *out);
-    int (*advance)(void *model, double t, double h, const double *in, const double *out);
+    int (*advance)(void *model, double t, double h, const double *in, double *out);
     void *model;
     const unsigned *in_vr, *out_vr;
     size_t n_in, n_out;
@@ -759,12 +760,21 @@ static Status reset(void *c, const char *function, Status (*f)(void *))
 
 /* ---------------------------------------------------------------- the native model */
 
-/* The model's inputs gathered, `evaluate` at `t`: 1 if its values are in m->out and finite. */
+/* The model's inputs into m->in (a Boolean as 0.0 or 1.0). */
+static void native_gather(const Values *x, const NativeModel *m)
+{
+    size_t i;
+    for (i = 0; i < m->n_in; i++) {
+        unsigned vr = m->in_vr[i];
+        m->in[i] = x->kinds[vr] & KIND_REAL ? x->reals[vr] : (double)(x->ints[vr] != 0);
+    }
+}
+
+/* The inputs gathered, `evaluate` at `t`: 1 if its values are in m->out and finite. */
 static int native_evaluate(const Values *x, const NativeModel *m, double t)
 {
     size_t i;
-    for (i = 0; i < m->n_in; i++)
-        m->in[i] = x->reals[m->in_vr[i]];
+    native_gather(x, m);
     if (m->evaluate(m->model, t, m->in, m->out))
         return 0;
     for (i = 0; i < m->n_out; i++)      /* the Python path refuses a non-finite output */
@@ -813,8 +823,7 @@ static int native_step(const Values *x, double point, double h)
     const NativeModel *m = native_model(x);
     double *clock = x->clock;
     double t, end, base, count;
-    /* a model with state whose outputs follow the step is stepped in Python */
-    if (!m || (m->advance && m->outputs_after_step) || !(h > 0.0 && h < INFINITY))
+    if (!m || !(h > 0.0 && h < INFINITY))
         return 0;
     t = clock[TIME];
     if (point != t && !(fabs(point - t) <= m->time_tolerance * (fabs(t) > 1.0 ? fabs(t) : 1.0)))
@@ -830,7 +839,11 @@ static int native_step(const Values *x, double point, double h)
     }
     if (!(end > t))
         return 0;
-    if (m->advance) {   /* from the values at t, with the inputs set there */
+    if (m->advance && m->outputs_after_step) {   /* it leaves the values at the end in m->out */
+        native_gather(x, m);
+        if (m->advance(m->model, t, h, m->in, m->out))
+            return 0;
+    } else if (m->advance) {                     /* from the values at t, with the inputs set there */
         if (!native_evaluate(x, m, t) || m->advance(m->model, t, h, m->in, m->out))
             return 0;
     } else if (m->outputs_after_step && !native_evaluate(x, m, end)) {

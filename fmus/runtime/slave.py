@@ -198,25 +198,26 @@ class AdapterSlave(FmiVersions, Fmi2Slave):
 
     def offer_native(self, evaluate: int, advance: int | None, model: Any, address: int,
                      inputs: Sequence[str], outputs: Sequence[str | None]) -> None:
-        """Let the FMU's entry point evaluate and step the model in C (``setup_model`` only):
-        the addresses of its ``evaluate`` and ``advance`` functions (None: the model has no
-        state), ``model`` the object that owns its memory at ``address``, the names of the Real
-        inputs it reads in order and of the outputs its values are (None: a value that is no
-        output), every output of the table among them. The C functions must compute what the
-        hooks compute, bit for bit, and decline (return non-zero, changing nothing) wherever a
-        hook would raise; see fmus/build/shim_core.h (NativeModel)."""
+        """Let the FMU's entry point evaluate and step the model in C (from ``setup_model`` or
+        ``parameters_changed``): the addresses of its ``evaluate`` and ``advance`` functions
+        (None: the model has no state), ``model`` the object that owns its memory at
+        ``address``, the names of the Real or Boolean inputs it reads in order and of the Real or
+        Boolean outputs its values are (None: a value that is no output), every output of the
+        table among them. The C functions must compute what the hooks compute, bit for bit, and
+        decline (return non-zero, changing nothing) wherever a hook would raise; see
+        fmus/build/shim_core.h (NativeModel)."""
         table, who = self.table, f"{type(self).__name__}.offer_native"
         computed = {table.ref(name) for name in outputs if name is not None}
         missing = sorted(vr for vr, v in enumerate(table) if v.causality == OUTPUT and vr not in computed)
         if missing:
             raise TypeError(f"{who}: the native model does not compute "
                             f"{', '.join(table[vr].name for vr in missing)}")
-        wrong = [name for name in inputs if table[table.ref(name)].type != REAL]
+        wrong = [name for name in inputs if table[table.ref(name)].type not in (REAL, BOOLEAN)]
         wrong += [table[vr].name for vr in sorted(computed)
                   if table[vr].causality != OUTPUT or table[vr].type not in (REAL, BOOLEAN)]
         if wrong:
-            raise TypeError(f"{who}: {', '.join(wrong)}: the inputs must be Real and the values "
-                            f"Real or Boolean outputs")
+            raise TypeError(f"{who}: {', '.join(wrong)}: the inputs must be Real or Boolean and the "
+                            f"values Real or Boolean outputs")
         self.values.offer(evaluate, advance, model, address, [table.ref(name) for name in inputs],
                           [NO_OUTPUT if name is None else table.ref(name) for name in outputs],
                           self.outputs_after_step, self.time_tolerance)

@@ -116,13 +116,9 @@ class ValueStore:
               outputs: list[int], outputs_after_step: bool, time_tolerance: float) -> None:
         """Offer the shim a model in C: the addresses of its ``evaluate`` and ``advance``
         functions (None: no state), ``model`` the object that owns the memory at ``address``
-        (kept alive while offered), the value references of its inputs (Real) and of its values
-        (``NO_OUTPUT`` where a value is no output), when the outputs are evaluated, how far a
-        step's start may be from the FMU's time (relative); see shim_core.h. A model with state
-        must have its outputs evaluated at the next read (ValueError otherwise)."""
-        if advance is not None and outputs_after_step:
-            raise ValueError("a native model with state has its outputs evaluated at the next read "
-                             "(outputs_after_step = False)")
+        (kept alive while offered), the value references of its inputs (Real or Boolean) and of
+        its values (``NO_OUTPUT`` where a value is no output), when the outputs are evaluated, how
+        far a step's start may be from the FMU's time (relative); see shim_core.h."""
         in_vr = (ctypes.c_uint * max(1, len(inputs)))(*inputs)
         out_vr = (ctypes.c_uint * max(1, len(outputs)))(*outputs)
         buffers = (ctypes.c_double * max(1, len(inputs)))(), (ctypes.c_double * max(1, len(outputs)))()

@@ -2,8 +2,8 @@
 
 Where the build finds no C compiler the FMUs carry no ``lib*.so`` and run in Python; both builds
 must give the same co-simulation bit for bit, and both must be real (the native build carries its
-libraries, the pure build none). The compiled trajectory and controller are stepped by their
-FMUs' entry points without entering Python (``AdapterSlave.offer_native``): the Python calls of
+libraries, the pure build none). The compiled models are stepped by their FMUs' entry points
+without entering Python (``AdapterSlave.offer_native``): the Python calls of
 the FMUs' code are counted with ``sys.setprofile``, which sees the calls pythonfmu makes into
 Python on this thread.
 """
@@ -86,7 +86,7 @@ def python_calls():
         sys.setprofile(None)
 
 
-def _inputs(n: int) -> list[float]:
+def _controller_inputs(n: int) -> list[float]:
     """theta_ref, omega_ref, theta, omega of the controller at step n: small smooth errors."""
     t = 1e-3 * n
     ref = [0.4 * math.sin(t + i) for i in range(4)] + [0.4 * math.cos(t + i) for i in range(4)]
@@ -94,13 +94,30 @@ def _inputs(n: int) -> list[float]:
         [ref[4 + i] - 0.05 * math.cos(5 * t + i) for i in range(4)]
 
 
-def _drive(fmu: Instance, steps, inputs: bool) -> list[list]:
-    """Set the controller's inputs (if ``inputs``), read every output, step; the rows read."""
-    names = [f"{v}[{i}]" for v in ("theta_ref", "omega_ref", "theta", "omega") for i in range(1, 5)]
+#: What each FMU is driven with at step n (Real inputs, Boolean inputs), and parameters that put
+#: a phase change inside the runs below: the plant grips the load at step 20 and lets it go at 65.
+DRIVES = {
+    "LoadTrajectory": (lambda n: ({}, {}), {"t_grasp": 0.03}),
+    "MimoFsmcController": (lambda n: (dict(zip(
+        [f"{v}[{i}]" for v in ("theta_ref", "omega_ref", "theta", "omega") for i in range(1, 5)],
+        _controller_inputs(n))), {}), {}),
+    "DualArmPlant": (lambda n: ({f"u[{i}]": 2.0 * math.sin(0.1 * n + i) for i in range(1, 5)},
+                                {"grip": 20 <= n < 65}),
+                     {"load_mass_change_time": 0.05, "load_mass_initial": 0.5, "load_mass_final": 1.0,
+                      "noise_period": 7e-4}),
+}
+
+
+def _drive(fmu: Instance, name: str, steps, first: int = 0) -> list[list]:
+    """Set the inputs of step n, read every output, step; the rows read."""
+    inputs = DRIVES[name][0]
     rows = []
-    for n, h in enumerate(steps):
-        if inputs:
-            fmu.fmu.setReal([fmu.vr(name) for name in names], _inputs(n))
+    for n, h in enumerate(steps, first):
+        reals, booleans = inputs(n)
+        if reals:
+            fmu.fmu.setReal([fmu.vr(k) for k in reals], list(reals.values()))
+        if booleans:
+            fmu.fmu.setBoolean([fmu.vr(k) for k in booleans], list(booleans.values()))
         rows.append(fmu.outputs())
         fmu.step(h)
     return rows
@@ -112,50 +129,66 @@ def native_build():
         pytest.skip("no C compiler here: every build is pure Python")
 
 
-@pytest.mark.parametrize("name, inputs", [("LoadTrajectory", False), ("MimoFsmcController", True)])
-def test_compiled_models_are_stepped_and_read_without_python(fmu_dir, native_build, name, inputs):
-    fmu = Instance(fmu_dir / f"{name}.fmu").start()
-    _drive(fmu, [1e-3] * 3, inputs)
+@pytest.mark.parametrize("name", list(DRIVES))
+def test_compiled_models_are_stepped_and_read_without_python(fmu_dir, native_build, name):
+    fmu = Instance(fmu_dir / f"{name}.fmu").start(DRIVES[name][1])
+    _drive(fmu, name, [1e-3] * 3)
     with python_calls() as calls:
-        _drive(fmu, [1e-3] * 50 + [5e-4] * 10, inputs)
+        _drive(fmu, name, [1e-3] * 60 + [5e-4] * 10, first=3)
     assert calls == []
+    assert fmu.log_text(at_least=1) == ""
     fmu.close()
 
 
-def test_the_count_sees_python_where_it_runs(fmu_dir, pure_fmu_dir):
-    """The plant's model has no C step, a pure build none at all: their doSteps enter Python."""
-    for fmu_file in (fmu_dir / "DualArmPlant.fmu", pure_fmu_dir / "LoadTrajectory.fmu"):
-        fmu = Instance(fmu_file).start()
-        with python_calls() as calls:
-            fmu.step(1e-3)
-        assert "AdapterSlave.do_step" in calls, fmu_file
-        fmu.close()
+@pytest.mark.parametrize("name", list(DRIVES))
+def test_the_count_sees_python_where_it_runs(pure_fmu_dir, name):
+    """A pure build has no C: its doSteps enter Python."""
+    fmu = Instance(pure_fmu_dir / f"{name}.fmu").start()
+    with python_calls() as calls:
+        fmu.step(1e-3)
+    assert "AdapterSlave.do_step" in calls
+    fmu.close()
 
 
-@pytest.mark.parametrize("name, inputs", [("LoadTrajectory", False), ("MimoFsmcController", True)])
-def test_steps_in_c_and_in_python_give_the_same_outputs_bit_for_bit(fmu_dir, pure_fmu_dir, name, inputs):
+@pytest.mark.parametrize("name", list(DRIVES))
+def test_steps_in_c_and_in_python_give_the_same_outputs_bit_for_bit(fmu_dir, pure_fmu_dir, name):
     """Step sizes that change, points a host accumulates (within the FMU's tolerance of its
-    time, not equal to it), a state restored, a tunable parameter changed: the FMU that steps in
-    C reads as the one that steps in Python."""
-    steps = [1e-3, 1e-3, 5e-4, 2.5e-3, 2.5e-3, 1e-3, 5e-4, 5e-4, 1e-3, 3e-3] * 8
+    time, not equal to it), phase changes, a state restored, a tunable parameter changed: the FMU
+    that steps in C reads as the one that steps in Python."""
+    steps = [1e-3, 1e-3, 5e-4, 2.5e-3, 2.5e-3, 1e-3, 5e-4, 5e-4, 1e-3, 3e-3] * 9
     runs = []
     for folder in (fmu_dir, pure_fmu_dir):
-        fmu = Instance(folder / f"{name}.fmu").start()
-        rows = _drive(fmu, steps[:30], inputs)
+        fmu = Instance(folder / f"{name}.fmu").start(DRIVES[name][1])
+        rows = _drive(fmu, name, steps[:30])
         saved, time = fmu.fmu.getFMUstate(), fmu.time
-        rows += _drive(fmu, steps[30:50], inputs)
+        rows += _drive(fmu, name, steps[30:50], first=30)
         fmu.fmu.setFMUstate(saved)
         fmu.time = time
-        rows += _drive(fmu, steps[30:50], inputs)
+        rows += _drive(fmu, name, steps[30:50], first=30)
         if name == "MimoFsmcController":
             fmu.set("T_filter", 0.02)
-        rows += _drive(fmu, steps[50:], inputs)
+        rows += _drive(fmu, name, steps[50:], first=50)
         fmu.fmu.freeFMUstate(saved)
         assert fmu.log_text(at_least=1) == ""
         fmu.close()
         runs.append(rows)
     assert runs[0] == runs[1]
-    assert runs[0][30:50] == runs[0][50:70] and len({tuple(row) for row in runs[0]}) > 70   # it moved
+    assert runs[0][30:50] == runs[0][50:70] and len({tuple(row) for row in runs[0]}) > 80   # it moved
+
+
+def test_a_plant_step_that_needs_noise_rows_not_drawn_yet_is_taken_by_python(fmu_dir, pure_fmu_dir, native_build):
+    """The C reads the rows drawn so far (4096 at a time): here 1000 rows a step, so every fourth
+    or fifth step needs a new chunk, which the Python path draws; the C then goes on with it."""
+    runs, python_steps = [], []
+    for folder in (fmu_dir, pure_fmu_dir):
+        fmu = Instance(folder / "DualArmPlant.fmu").start({"noise_period": 1e-6})
+        with python_calls() as calls:
+            runs.append(_drive(fmu, "DualArmPlant", [1e-3] * 10))
+        python_steps.append(calls.count("AdapterSlave.do_step"))
+        assert fmu.log_text(at_least=1) == ""
+        fmu.close()
+    assert runs[0] == runs[1]
+    assert python_steps == [2, 10]   # at 4 ms and 8 ms (rows 4096 and 8192 are needed)
 
 
 def test_an_fmi3_controller_is_stepped_and_read_without_python(fmi3_fmus, native_build):
@@ -171,7 +204,7 @@ def test_an_fmi3_controller_is_stepped_and_read_without_python(fmi3_fmus, native
     u = [refs[f"u[{i}]"] for i in range(1, 5)]
     with python_calls() as calls:
         for n in range(50):
-            fmu.setFloat64(inputs, _inputs(n))
+            fmu.setFloat64(inputs, _controller_inputs(n))
             fmu.getFloat64(u)
             fmu.doStep(currentCommunicationPoint=n * 1e-3, communicationStepSize=1e-3)
     assert calls == []

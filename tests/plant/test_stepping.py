@@ -30,6 +30,18 @@ def test_noise_rows_do_not_depend_on_chunking():
     np.testing.assert_array_equal(chunks, np.random.default_rng(1).standard_normal((6020, 4)))
 
 
+def test_the_drawn_rows_as_one_array_are_the_rows():
+    noise = NoiseTorque(std=1.5, period=1e-3, seed=3)
+    assert noise.drawn().shape == (0, 4)
+    noise.row(5000)                       # two chunks
+    drawn = noise.drawn()
+    assert drawn.shape == (8192, 4) and drawn.flags.c_contiguous and drawn.dtype == np.float64
+    assert [tuple(r) for r in drawn.tolist()] == [noise.row(j) for j in range(8192)]
+    assert noise.drawn() is drawn         # the same object until more are drawn
+    noise.row(9000)
+    assert noise.drawn() is not drawn and len(noise.drawn()) == 3 * 4096
+
+
 def test_noise_interval_index_tolerates_rounded_communication_points():
     noise = NoiseTorque(std=1.0, period=1e-3, seed=1)
     bad = [k for k in range(1, 7000) if math.floor(k * 1e-3 / 1e-3) != k]   # what a bare floor gets wrong
