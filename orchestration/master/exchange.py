@@ -13,15 +13,23 @@ converted into. Observers read values through a :class:`Reader`, never the layou
 
 The steps are compiled here too (:func:`compile_do_steps`): ``fmi2DoStep``, or ``fmi3DoStep``
 with its outputs checked after every call.
+
+Each compiled call goes straight to the FMU's function, through a ctypes function pointer of its
+own (from fmpy's loaded library) called with arguments of the C types of its prototype, and
+raises fmpy's ``FMICallException`` for a status worse than warning as fmpy's wrapper does;
+fmpy's wrapper, which converts every argument on every call and looks the function up by name,
+cost about two thirds of a fast call (1.3 us against 0.4 us into a getter that does no work).
+Where fmpy logs the FMI calls (its ``fmiCallLogger``), its wrapper is called instead.
 """
 
 from __future__ import annotations
 
-from ctypes import POINTER, c_char_p, c_size_t, c_uint, c_uint8, cast, string_at
+from ctypes import POINTER, c_char_p, c_double, c_int, c_size_t, c_uint, c_uint8, c_void_p, cast, string_at
 from functools import partial
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
+from fmpy.fmi1 import FMICallException
 
 from .errors import CosimulationError
 from .fmi import FLOAT64, STORAGES, StepResults
@@ -114,16 +122,21 @@ class Reader:
         self.refs = tuple(refs)
         self.types = tuple(signals.type_of(r) for r in self.refs)
         groups: dict[str, list[int]] = {}
-        self._where: list[tuple[int, int]] = []   # column j -> (group, position in the group)
+        self._where: list[tuple[int, int]] = []   # variable j -> (group, its column in the group's buffer)
         for ref in self.refs:
             storage, index = signals.slot(ref)
             members = groups.setdefault(storage, [])
             self._where.append((list(groups).index(storage), len(members)))
             members.append(index)
         self._storages = tuple(groups)
-        # (live array, the slots read; None where they are the whole array in order: one copy)
-        self._sources = tuple((signals.arrays[s], None if groups[s] == list(range(signals.arrays[s].size))
-                               else np.asarray(groups[s], dtype=np.intp)) for s in groups)
+        # (live array, the slots read; None where at least half of the array is read: it is copied
+        # whole, which costs less than a gather (0.4 us against 1.1 for 66 values), and the
+        # columns are picked out of the copies at the end)
+        whole = [2 * len(groups[s]) >= signals.arrays[s].size for s in groups]
+        self._sources = tuple((signals.arrays[s], None if w else np.asarray(groups[s], dtype=np.intp))
+                              for s, w in zip(groups, whole))
+        self._where = [(group, groups[self._storages[group]][position] if whole[group] else position)
+                       for group, position in self._where]
 
     def allocate(self, rows: int) -> list[np.ndarray]:
         """Empty buffers for ``rows`` rows."""
@@ -161,8 +174,26 @@ def _tag(action: Callable, instance: str, function: str) -> Callable:
     return action
 
 
+_WARNING = 1
+
+
 def _fmi(instance, function: str, timed: bool) -> Callable:
-    call = getattr(instance.fmu, function)
+    """The FMI function ``function`` of the instance, to be called with the C types of its
+    prototype (ctypes instances, arrays and pointers): raises ``FMICallException`` for a status
+    worse than warning (see the module docstring)."""
+    fmu = instance.fmu
+    if fmu.fmiCallLogger is not None:
+        call = getattr(fmu, function)   # fmpy's wrapper, which logs the call
+    else:
+        raw = fmu.dll._FuncPtr((function, fmu.dll))   # no argument types: the arguments are C-typed
+        raw.restype = c_int
+
+        def call(*args):
+            status = raw(*args)
+            if status > _WARNING:
+                raise FMICallException(function=function, status=status)
+            return status
+
     return timed_call(call, instance.timer) if timed else call
 
 
@@ -174,13 +205,13 @@ def _compile_call(instance, kind: str, storage: str, vrs: Sequence[int], slots: 
     range of the same C type. A set from ``values`` of another storage (a mixed connection)
     converts them as numpy casts (a Float64 to a Float32 rounds to nearest)."""
     fmi = instance.fmi
-    n = len(vrs)
-    c_vrs = (c_uint * n)(*vrs)
+    n = c_size_t(len(vrs))
+    c_vrs = (c_uint * len(vrs))(*vrs)
     call = _fmi(instance, (fmi.get if kind == "get" else fmi.set)(storage), timed)
-    component = instance.fmu.component
+    component = c_void_p(instance.fmu.component)
     count = (n,) if fmi.counts_values else ()  # FMI 3.0: nValues, = nValueReferences for scalars
     if storage == "str":
-        texts = (c_char_p * n)()
+        texts = (c_char_p * len(vrs))()
         invoke = partial(call, component, c_vrs, n, texts, *count)
 
         def get_strings():
@@ -198,17 +229,17 @@ def _compile_call(instance, kind: str, storage: str, vrs: Sequence[int], slots: 
     ctype, dtype = STORAGES[storage].ctype, STORAGES[storage].dtype
     if values.dtype == dtype and _contiguous(slots):
         return partial(call, component, c_vrs, n, _pointer(values, slots[0], ctype), *count)
-    buffer = np.zeros(n, dtype=dtype)
+    buffer = np.zeros(len(vrs), dtype=dtype)
     invoke = partial(call, component, c_vrs, n, _pointer(buffer, 0, ctype), *count)
     index = np.asarray(slots, dtype=np.intp)
-    take = np.take
+    take = values.take   # the method: np.take's dispatch costs more than the gather (1.8 us against 0.7)
 
     def get_scattered():
         invoke()
         values[index] = buffer
 
     def set_gathered():
-        take(values, index, out=buffer)
+        take(index, out=buffer)
         invoke()
 
     def set_converted():
@@ -220,11 +251,11 @@ def _compile_call(instance, kind: str, storage: str, vrs: Sequence[int], slots: 
     return set_gathered if values.dtype == dtype else set_converted
 
 
-def _compile_binary(kind: str, call: Callable, n: int, slots: Sequence[int], values: np.ndarray) -> Callable:
-    """fmi3GetBinary / fmi3SetBinary (``call`` bound up to the value references): sizes and
-    pointers for the values in ``slots``, as bytes."""
-    sizes = (c_size_t * n)()
-    pointers = (POINTER(c_uint8) * n)()
+def _compile_binary(kind: str, call: Callable, n: c_size_t, slots: Sequence[int], values: np.ndarray) -> Callable:
+    """fmi3GetBinary / fmi3SetBinary (``call`` bound up to the number of value references ``n``):
+    sizes and pointers for the values in ``slots``, as bytes."""
+    sizes = (c_size_t * n.value)()
+    pointers = (POINTER(c_uint8) * n.value)()
 
     def get_binaries():
         call(sizes, pointers, n)
@@ -282,14 +313,22 @@ def compile_do_steps(instances: Iterable[Any], timed: bool, ended: list | None =
     actions = []
     for instance in instances:
         fmi = instance.fmi
-        action = partial(_fmi(instance, fmi.do_step, timed), instance.fmu.component)
+        call = _fmi(instance, fmi.do_step, timed)
+        component = c_void_p(instance.fmu.component)
+        flags = tuple(STORAGES[fmi.storages["Boolean"]].ctype(x) for x in (False, True))   # fmi2Boolean, fmi3Boolean
+        times = c_double(), c_double()   # the point and the step size, set before each call
         if fmi.step_results:
-            action = _checked_step(instance, action, [] if ended is None else ended)
+            action = _checked_step(instance, call, component, times, flags, [] if ended is None else ended)
+        else:
+            def action(t, h, no_set_prior, call=call, component=component, times=times, flags=flags):
+                times[0].value, times[1].value = t, h
+                call(component, *times, flags[no_set_prior])
         actions.append(_tag(action, instance.name, fmi.do_step))
     return actions
 
 
-def _checked_step(instance, call: Callable, ended: list) -> Callable:
+def _checked_step(instance, call: Callable, component: c_void_p, times: tuple, flags: tuple, ended: list
+                  ) -> Callable:
     """fmi3DoStep into the instance's :class:`~.fmi.StepResults`, then: ``terminateSimulation``
     after a completed step appends the instance's name to ``ended`` (the run ends at the
     communication point the step reached); ``eventHandlingNeeded`` or ``earlyReturn`` raise
@@ -301,8 +340,11 @@ def _checked_step(instance, call: Callable, ended: list) -> Callable:
     event, terminate, early = results.event_handling_needed, results.terminate_simulation, results.early_return
     name = instance.name
 
+    point, size = times
+
     def do_step(t, h, no_set_prior):
-        call(t, h, no_set_prior, *outputs)
+        point.value, size.value = t, h
+        call(component, point, size, flags[no_set_prior], *outputs)
         if event.value or early.value:
             raise _refused(instance, t, results)
         if terminate.value:

@@ -43,7 +43,7 @@ from .observers import Observer, RunInfo
 from .refs import RefLike, VariableRef
 from .stepping import StepController
 from .system import System
-from .timing import TimingReport
+from .timing import TimingReport, cost_per_call
 
 __all__ = ["Execution"]
 
@@ -475,12 +475,14 @@ class Execution:
         """
         if not self.timing_enabled:
             raise OrchestrationError("timing is off: create the Execution with timing=True")
+        calls = {name: i.timer.calls for name, i in self._instances.items()}
         return TimingReport(
             steps=self._steps_run,
             wall=self._wall,
             fmu={name: i.timer.seconds for name, i in self._instances.items()},
-            calls={name: i.timer.calls for name, i in self._instances.items()},
+            calls=calls,
             loops=self.loop_statistics(),
+            instrumentation=sum(calls.values()) * cost_per_call(),
         )
 
     def __repr__(self) -> str:

@@ -1,7 +1,6 @@
 """Faults: a failing FMU stops the run with a clear error, keeps the rows, frees every instance."""
 
 import csv
-import functools
 import gc
 import os
 import signal
@@ -9,7 +8,7 @@ import signal
 import fmpy.fmi2
 import pytest
 
-from orchestration.master import CosimulationError, Execution, Observer, System, TimeSeriesRecorder, partial_path
+from orchestration.master import CosimulationError, Execution, Observer, System, TimeSeriesRecorder, exchange, partial_path
 from tiny_fmus import build_tiny_fmus
 
 H = 0.1
@@ -161,19 +160,25 @@ def test_after_fmi2error_the_instance_is_freed_but_not_terminated(fmus, lifecycl
     from fmpy.fmi1 import FMICallException
 
     terminated = []
-    do_step, terminate = fmpy.fmi2.FMU2Slave.fmi2DoStep, fmpy.fmi2.FMU2Slave.terminate
+    terminate, compiled_call = fmpy.fmi2.FMU2Slave.terminate, exchange._fmi
 
-    @functools.wraps(do_step)  # fmpy reads the ctypes argument types from the signature
-    def failing_do_step(self, c, t, h, no_set_state):
-        if self.instanceName == "gain" and t >= 0.3 - 1e-12:
-            raise FMICallException("fmi2DoStep", 3)  # as an FMU returning fmi2Error would
-        return do_step(self, c, t, h, no_set_state)
+    def failing_call(instance, function, timed):   # the master's compiled FMI calls
+        call = compiled_call(instance, function, timed)
+        if instance.name != "gain" or function != "fmi2DoStep":
+            return call
+
+        def do_step(component, t, h, no_set_prior):
+            if t.value >= 0.3 - 1e-12:
+                raise FMICallException("fmi2DoStep", 3)  # as an FMU returning fmi2Error would
+            return call(component, t, h, no_set_prior)
+
+        return do_step
 
     def spy_terminate(self):
         terminated.append(self.instanceName)
         return terminate(self)
 
-    monkeypatch.setattr(fmpy.fmi2.FMU2Slave, "fmi2DoStep", failing_do_step)
+    monkeypatch.setattr(exchange, "_fmi", failing_call)
     monkeypatch.setattr(fmpy.fmi2.FMU2Slave, "terminate", spy_terminate)
     with pytest.raises(CosimulationError) as info:
         with Execution(failing_system(fmus, fail_time=-1.0), step=H) as execution:
