@@ -19,7 +19,7 @@ own (from fmpy's loaded library) called with arguments of the C types of its pro
 raises fmpy's ``FMICallException`` for a status worse than warning as fmpy's wrapper does;
 fmpy's wrapper, which converts every argument on every call and looks the function up by name,
 cost about two thirds of a fast call (1.3 us against 0.4 us into a getter that does no work).
-Where fmpy logs the FMI calls (its ``fmiCallLogger``), its wrapper is called instead.
+(fmpy's log of FMI calls, its ``fmiCallLogger``, which the master never sets, sees none of them.)
 """
 
 from __future__ import annotations
@@ -181,18 +181,15 @@ def _fmi(instance, function: str, timed: bool) -> Callable:
     """The FMI function ``function`` of the instance, to be called with the C types of its
     prototype (ctypes instances, arrays and pointers): raises ``FMICallException`` for a status
     worse than warning (see the module docstring)."""
-    fmu = instance.fmu
-    if fmu.fmiCallLogger is not None:
-        call = getattr(fmu, function)   # fmpy's wrapper, which logs the call
-    else:
-        raw = fmu.dll._FuncPtr((function, fmu.dll))   # no argument types: the arguments are C-typed
-        raw.restype = c_int
+    dll = instance.fmu.dll
+    raw = dll._FuncPtr((function, dll))   # no argument types: the arguments are C-typed
+    raw.restype = c_int
 
-        def call(*args):
-            status = raw(*args)
-            if status > _WARNING:
-                raise FMICallException(function=function, status=status)
-            return status
+    def call(*args):
+        status = raw(*args)
+        if status > _WARNING:
+            raise FMICallException(function=function, status=status)
+        return status
 
     return timed_call(call, instance.timer) if timed else call
 
