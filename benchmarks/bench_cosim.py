@@ -18,7 +18,9 @@ FMU, as ``dualarm simulate`` records them), for MIMO-FSMC and SMC. For each cont
 - the same FMUs stepped by ecos (the ecospy engine, if installed) in this process, MIMO-FSMC,
   recording nothing: the ratio of its stepping wall time to ours (which records everything);
 - the floor: the cost of one call into an FMU that computes nothing (``trivial_slave.py``,
-  built like the project's FMUs), so the report shows how close to the limit the FMUs are;
+  built like the project's FMUs, its doStep taken by its entry point; and once built without
+  its C twin, its doStep entering Python), called as the master calls, so the report shows how
+  close to the limit the FMUs are;
 - the same closed loop of the FMI 3.0 builds of the FMUs (``NAME-fmi3.fmu``): its stepping
   real-time factor beside the FMI 2.0 one, best of ``--repeat`` runs each.
 
@@ -105,40 +107,53 @@ def ecos_stepping(fmu_dir: Path, stop: float, step: float) -> float | None:
 
 
 def call_floor(out: Path, calls: int = 20000) -> dict[str, float]:
-    """Microseconds per call into the trivial FMU: doStep, getReal of 8 values, setReal of 4."""
+    """Microseconds per call into the trivial FMU, as the master calls (ctypes function pointers
+    of fmpy's loaded library, C-typed arguments): doStep taken by the FMU's entry point, doStep
+    that enters Python (the FMU built without its C twin), getReal of 8 values, setReal of 4."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    path = build_fmu(HERE / "trivial_slave.py", out)
-    md = read_model_description(path)
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
-                    instanceName="floor")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
-    refs = {v.name: v.valueReference for v in md.modelVariables}
-    outs = (ctypes.c_uint * 8)(*(refs[f"y[{i}]"] for i in range(1, 9)))
-    ins = (ctypes.c_uint * 4)(*(refs[f"u[{i}]"] for i in range(1, 5)))
-    buffer = (ctypes.c_double * 8)()
-    c = fmu.component
-    clock = time.perf_counter
+    times = {}
+    for native in (True, False):
+        path = build_fmu(HERE / "trivial_slave.py", out / str(native), packages=[HERE / "nothing"], native=native)
+        md = read_model_description(path)
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+                        instanceName="floor")
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        refs = {v.name: v.valueReference for v in md.modelVariables}
+        outs = (ctypes.c_uint * 8)(*(refs[f"y[{i}]"] for i in range(1, 9)))
+        ins = (ctypes.c_uint * 4)(*(refs[f"u[{i}]"] for i in range(1, 5)))
+        buffer = (ctypes.c_double * 8)()
+        c, eight, four = ctypes.c_void_p(fmu.component), ctypes.c_size_t(8), ctypes.c_size_t(4)
+        do_step, get, set_ = (fmu.dll._FuncPtr((name, fmu.dll)) for name in ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal"))
+        point, size = ctypes.c_double(), ctypes.c_double(1e-3)
+        clock = time.perf_counter
 
-    def per_call(action) -> float:
-        best = float("inf")
-        for _ in range(3):
-            started = clock()
-            for k in range(calls):
-                action(k)
-            best = min(best, (clock() - started) / calls)
-        return 1e6 * best
+        def per_call(action) -> float:
+            best = float("inf")
+            for _ in range(3):
+                started = clock()
+                for _ in range(calls):
+                    action()
+                best = min(best, (clock() - started) / calls)
+            return 1e6 * best
 
-    steps = iter(range(10 ** 9))   # the FMU's time goes on across the repetitions
-    times = {"doStep": per_call(lambda k: fmu.fmi2DoStep(c, next(steps) * 1e-3, 1e-3, 1)),
-             "getReal x8": per_call(lambda k: fmu.fmi2GetReal(c, outs, 8, buffer)),
-             "setReal x4": per_call(lambda k: fmu.fmi2SetReal(c, ins, 4, buffer))}
-    fmu.terminate()
-    fmu.freeInstance()
+        steps = iter(range(10 ** 9))   # the FMU's time goes on across the repetitions
+
+        def step():
+            point.value = next(steps) * 1e-3
+            if do_step(c, point, size, 1):
+                raise RuntimeError("the trivial FMU's doStep failed")
+
+        times["doStep" if native else "doStep into Python"] = per_call(step)
+        if native:
+            times["getReal x8"] = per_call(lambda: get(c, outs, eight, buffer))
+            times["setReal x4"] = per_call(lambda: set_(c, ins, four, buffer))
+        fmu.terminate()
+        fmu.freeInstance()
     return times
 
 
@@ -213,11 +228,12 @@ def main(argv=None) -> None:
                                 "--step", str(args.step)], capture_output=True, text=True, check=True)
         print(f"\n{fresh.stdout.strip()}")
         floor = call_floor(fmu_dir / "floor")
-        print("\nfloor, one call into an FMU that computes nothing (trivial_slave.py): "
+        print("\nfloor, one call into an FMU that computes nothing (trivial_slave.py), as the master calls: "
               + ", ".join(f"{name} {us:.2f} us" for name, us in floor.items()))
         per_step = floor["doStep"] * 3 + floor["getReal x8"] * 4 + floor["setReal x4"] * 3
-        print(f"  the closed loop's {3} doSteps, 4 gets and 3 sets at that cost: {per_step:.1f} us per step "
-              f"(real-time factor {1e6 * args.step / per_step:.0f})")
+        print(f"  the closed loop's 3 doSteps, 4 gets and 3 sets at that cost: {per_step:.1f} us per step "
+              f"(real-time factor {1e6 * args.step / per_step:.0f}); "
+              f"ours: {1e6 * best_stepping['fsmc'] / round(args.stop / args.step):.1f} us (fsmc)")
 
 
 if __name__ == "__main__":

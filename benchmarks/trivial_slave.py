@@ -1,8 +1,14 @@
 """The floor of the FMU call path: an adapter FMU that computes nothing (bench_cosim.py builds it).
 
-Four Real inputs, eight Real outputs that copy nothing; doStep does no work. Its call costs are
-what any FMU of this architecture (pythonfmu, the adapter base, the shim) pays per call.
+Four Real inputs, eight Real outputs that are always 0; doStep does no work. Its call costs are
+what any FMU of this architecture (pythonfmu, the adapter base, the shim) pays per call. Built
+with its C twin (``nothing/native.c``) its entry point takes the steps itself, as the project's
+FMUs do; built without it (``native=False``) every doStep enters Python.
 """
+import ctypes
+
+from nothing import native
+
 from fmus.runtime import INPUT, OUTPUT, REAL, AdapterSlave, vector
 
 
@@ -16,7 +22,11 @@ class TrivialSlave(AdapterSlave):
     )
 
     def setup_model(self):
-        pass
+        evaluate = native.evaluate()
+        if evaluate is not None:
+            self._memory = ctypes.c_double()   # the model has none: an address to give
+            self.offer_native(evaluate, None, self._memory, ctypes.addressof(self._memory), (),
+                              [f"y[{i}]" for i in range(1, 9)])
 
     def compute_outputs(self):
         pass

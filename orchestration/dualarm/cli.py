@@ -112,17 +112,18 @@ def cmd_simulate(args) -> int:
             except (Exception, KeyboardInterrupt) as exc:
                 stopped = exc
             wall = time.perf_counter() - started
-            result = recorder.result()   # written also after a failure: the rows before it are kept
-            path = write_result(args.out / f"{controller}.csv", result, stopped is None)
+            result = recorder.result()
+            if stopped is None:   # the workers draw while the CSV file is written
+                results[controller] = result
+                figures.start(results, params)
+            path = write_result(args.out / f"{controller}.csv", result, stopped is None)   # also after a failure
             if result.size:
                 summary = summarize(result, plant, wall, stopped_before=None if stopped is None else args.stop)
                 summaries.append(format_summary(controller, summary))
             if stopped is not None:
                 failure = stopped_early(controller, stopped, result, args.stop, path), exit_status(stopped)
                 break
-            results[controller] = result
             print(f"{controller}: wrote {path}")
-            figures.start(results, params)
         if results:
             for figure in write_figures(results, figures, params=params):
                 print(f"wrote {figure}")
