@@ -94,25 +94,63 @@ from fmpy import simulate_fmu
 simulate_fmu(sys.argv[1], stop_time=0.05, step_size=0.01)
 """
 
+CLOSED_LOOP = """
+import sys
+from orchestration.dualarm.closed_loop import closed_loop
+from orchestration.dualarm.settings import parse_settings
+from orchestration.master import Execution, TimeSeriesRecorder
+settings = parse_settings(["plant.noise_period=2e-6"])   # a new noise chunk every eighth step
+with Execution(closed_loop(sys.argv[1], "fsmc", settings), 0.0, 1e-3, observers=[TimeSeriesRecorder()]) as run:
+    run.run(0.02)
+from fmpy import extract, read_model_description   # an FMU state taken and restored, steps of other sizes
+from fmpy.fmi2 import FMU2Slave
+path = sys.argv[1] + "/DualArmPlant.fmu"
+md = read_model_description(path)
+plant = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier="DualArmPlant", instanceName="p")
+plant.instantiate()
+plant.setupExperiment(startTime=0.0)
+plant.enterInitializationMode()
+plant.exitInitializationMode()
+state = plant.getFMUstate()
+for _ in range(2):
+    t = 0.0
+    for h in (1e-3, 5e-4, 2.5e-3):
+        plant.doStep(t, h)
+        t += h
+    plant.setFMUstate(state)
+plant.freeFMUstate(state)
+plant.terminate()
+plant.freeInstance()
+"""
 
-def _valgrind(fmu: Path, log: Path) -> list[str]:
-    """Run ``fmu`` under valgrind to the exit of the process; the records of invalid accesses in
-    the FMU's binaries (the shim and the export library)."""
+
+def _valgrind(fmu: Path, log: Path, script: str = "") -> list[str]:
+    """Run ``fmu`` (``script``: a folder of FMUs, with that script) under valgrind to the exit of
+    the process; the records of invalid accesses in the FMUs' binaries (the shim, the export
+    library, the models' compiled libraries in resources/)."""
     if shutil.which("valgrind") is None:
         require_or_skip("valgrind is not installed (Debian: apt-get install valgrind)")
     process = subprocess.run(
-        ["valgrind", "--error-limit=no", f"--log-file={log}", sys.executable, "-c", SCRIPT, str(fmu)],
-        capture_output=True, text=True, timeout=1200, env={**os.environ, "OPENBLAS_NUM_THREADS": "1"})
+        ["valgrind", "--error-limit=no", f"--log-file={log}", sys.executable, "-c", script or SCRIPT, str(fmu)],
+        capture_output=True, text=True, timeout=1200, cwd=ROOT, env={**os.environ, "OPENBLAS_NUM_THREADS": "1"})
     assert process.returncode == 0, process.stderr
     records = re.split(r"\n==\d+== \n", log.read_text())
     return [r for r in records if re.search(r"Invalid|uninitialised|free'd", r)
-            and ("libpythonfmu-export" in r or re.search(r"/binaries/(linux64|x86_64-linux)/", r))]
+            and ("libpythonfmu-export" in r or re.search(r"/(binaries/(linux64|x86_64-linux)|resources)/", r))]
 
 
 def test_no_memory_error_in_the_fmu_binaries_up_to_the_exit_of_the_process(fmu_dir, tmp_path):
     """pythonfmu's library released a freed block at exit (the abort of issue 9): valgrind sees
     every invalid read, write or free, in the shim and in pythonfmu's library, to the end."""
     ours = _valgrind(Path(fmu_dir) / "LoadTrajectory.fmu", tmp_path / "valgrind.log")
+    assert ours == [], "\n\n".join(ours)
+
+
+def test_no_memory_error_in_the_closed_loop_stepped_in_c(fmu_dir, tmp_path):
+    """The three FMUs' models stepped and read by their entry points (the compiled steps, their
+    state in C memory, noise chunks drawn in Python on the way), and a plant's FMU state taken
+    and restored between steps of several sizes."""
+    ours = _valgrind(Path(fmu_dir), tmp_path / "valgrind.log", CLOSED_LOOP)
     assert ours == [], "\n\n".join(ours)
 
 

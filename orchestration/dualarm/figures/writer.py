@@ -105,9 +105,11 @@ class FigureWriter:
         self._added: set[str] = set()
         self._free = 0  # workers without a figure to draw
         self._closed = False
+        self._processes: dict = {}  # the pool's workers (it forgets them when it is shut down)
         try:
             for _ in range(workers):  # the workers start, warm up, then ask for figures
                 self._pool.submit(_warm_up).add_done_callback(self._done)
+            self._processes = dict(getattr(self._pool, "_processes", None) or {})
         except OSError as exc:  # no process can be started here: this one draws them all
             log.warning("cannot start the figure workers (%s): drawing the figures in this process", exc)
             self._pool.shutdown(wait=False, cancel_futures=True)
@@ -149,13 +151,15 @@ class FigureWriter:
 
     def close(self) -> None:
         """Stop the workers: no figure is handed out any more, those being drawn are finished;
-        workers without one (warming up still, after a first run that failed) stop at once."""
+        workers without one (warming up still, after a first run that failed; done with their
+        figures, which would otherwise take a few tenths of a second to tear down their Python)
+        stop at once."""
         with self._lock:
             self._closed = True
             self._todo.clear()
             drawing = any(not future.done() for future, _ in self._taken)
         if self._pool is not None:
-            idle = [] if drawing else list((getattr(self._pool, "_processes", None) or {}).values())
+            idle = [] if drawing else list(self._processes.values())
             self._pool.shutdown(wait=drawing, cancel_futures=True)
             for process in idle:  # the executor has no public way to do it before Python 3.14
                 process.terminate()
