@@ -110,50 +110,52 @@ def call_floor(out: Path, calls: int = 20000) -> dict[str, float]:
     """Microseconds per call into the trivial FMU, as the master calls (ctypes function pointers
     of fmpy's loaded library, C-typed arguments): doStep taken by the FMU's entry point, doStep
     that enters Python (the FMU built without its C twin), getReal of 8 values, setReal of 4."""
+    native = _calls_into(build_fmu(HERE / "trivial_slave.py", out / "native", packages=[HERE / "nothing"]), calls)
+    python = _calls_into(build_fmu(HERE / "trivial_slave.py", out / "python", packages=[HERE / "nothing"],
+                                   native=False), calls)
+    return {**native, "doStep into Python": python["doStep"]}
+
+
+def _calls_into(path: Path, calls: int) -> dict[str, float]:
+    """Microseconds per doStep, getReal of 8 values and setReal of 4 into the trivial FMU ``path``."""
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    times = {}
-    for native in (True, False):
-        path = build_fmu(HERE / "trivial_slave.py", out / str(native), packages=[HERE / "nothing"], native=native)
-        md = read_model_description(path)
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
-                        instanceName="floor")
-        fmu.instantiate()
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
-        refs = {v.name: v.valueReference for v in md.modelVariables}
-        outs = (ctypes.c_uint * 8)(*(refs[f"y[{i}]"] for i in range(1, 9)))
-        ins = (ctypes.c_uint * 4)(*(refs[f"u[{i}]"] for i in range(1, 5)))
-        buffer = (ctypes.c_double * 8)()
-        c, eight, four = ctypes.c_void_p(fmu.component), ctypes.c_size_t(8), ctypes.c_size_t(4)
-        do_step, get, set_ = (fmu.dll._FuncPtr((name, fmu.dll)) for name in ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal"))
-        point, size = ctypes.c_double(), ctypes.c_double(1e-3)
-        clock = time.perf_counter
+    md = read_model_description(path)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="floor")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    refs = {v.name: v.valueReference for v in md.modelVariables}
+    outs = (ctypes.c_uint * 8)(*(refs[f"y[{i}]"] for i in range(1, 9)))
+    ins = (ctypes.c_uint * 4)(*(refs[f"u[{i}]"] for i in range(1, 5)))
+    buffer = (ctypes.c_double * 8)()
+    c, eight, four = ctypes.c_void_p(fmu.component), ctypes.c_size_t(8), ctypes.c_size_t(4)
+    do_step, get, set_ = (fmu.dll._FuncPtr((name, fmu.dll)) for name in ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal"))
+    point, size = ctypes.c_double(), ctypes.c_double(1e-3)
+    steps = iter(range(10 ** 9))   # the FMU's time goes on across the repetitions
+    clock = time.perf_counter
 
-        def per_call(action) -> float:
-            best = float("inf")
-            for _ in range(3):
-                started = clock()
-                for _ in range(calls):
-                    action()
-                best = min(best, (clock() - started) / calls)
-            return 1e6 * best
+    def step():
+        point.value = next(steps) * 1e-3
+        if do_step(c, point, size, 1):
+            raise RuntimeError("the trivial FMU's doStep failed")
 
-        steps = iter(range(10 ** 9))   # the FMU's time goes on across the repetitions
+    def per_call(action) -> float:
+        best = float("inf")
+        for _ in range(3):
+            started = clock()
+            for _ in range(calls):
+                action()
+            best = min(best, (clock() - started) / calls)
+        return 1e6 * best
 
-        def step():
-            point.value = next(steps) * 1e-3
-            if do_step(c, point, size, 1):
-                raise RuntimeError("the trivial FMU's doStep failed")
-
-        times["doStep" if native else "doStep into Python"] = per_call(step)
-        if native:
-            times["getReal x8"] = per_call(lambda: get(c, outs, eight, buffer))
-            times["setReal x4"] = per_call(lambda: set_(c, ins, four, buffer))
-        fmu.terminate()
-        fmu.freeInstance()
+    times = {"doStep": per_call(step), "getReal x8": per_call(lambda: get(c, outs, eight, buffer)),
+             "setReal x4": per_call(lambda: set_(c, ins, four, buffer))}
+    fmu.terminate()
+    fmu.freeInstance()
     return times
 
 

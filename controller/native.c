@@ -187,8 +187,8 @@ EXPORT int controller_evaluate(const double *c, double *io)
 /* The sampled controller of controller/sampled.py for a caller that evaluates and steps it in C
  * (an FMU's native entry point, fmus/build/shim_core.h): evaluate(model, t, in, out) is
  * SampledController.output_flat (in: theta_ref[4], omega_ref[4], theta[4], omega[4]; out: the
- * law's N_FLAT values, then Vdot[2]), advance(model, t, h, in, out) is advance_flat from those
- * values (h positive and finite), on the state in ControllerState.pack's order. */
+ * law's N_FLAT values, then Vdot[2]), advance(model, t, h, end, in, out) is advance_flat from
+ * those values (h positive and finite), on the state in ControllerState.pack's order. */
 enum { U_EQ_HAT = 0, PREVIOUS_V = 4, PREVIOUS_TIME = 6, HAS_PREVIOUS = 7, N_STATE = 8 };
 enum { N_FLAT = N_IO - OUT, VDOT = N_FLAT, N_SAMPLED_OUT = N_FLAT + 2 };
 typedef struct {
@@ -221,12 +221,13 @@ EXPORT int sampled_evaluate(void *model, double t, const double *in, double *out
     return OK;
 }
 
-EXPORT int sampled_advance(void *model, double t, double h, const double *in, double *out)
+EXPORT int sampled_advance(void *model, double t, double h, double end, const double *in, double *out)
 {
     Sampled *s = model;
     double *state = s->state;
     double decay = exp(-h / s->T_filter);          /* sliding_mode.filter_step */
     int i;
+    (void)end;
     (void)in;
     for (i = 0; i < 4; i++)
         state[U_EQ_HAT + i] = out[i] + (state[U_EQ_HAT + i] - out[i]) * decay;

@@ -206,8 +206,9 @@ EXPORT int dualarm_forces(const double *c, double *io)
  * DualArmModel.step and output_vector of plant/model.py (with plant/segments.py's split of a step
  * and plant/noise.py's torque) for a caller that steps the plant in C (an FMU's native entry
  * point, fmus/build/shim_core.h): plant_evaluate(model, t, in, out) is output_vector at t,
- * plant_advance(model, t, h, in, out) the step from t (in: u[4], grip as 0.0 or 1.0) that leaves
- * output_vector at t + h in out and keeps the new state only where every value is finite. Either
+ * plant_advance(model, t, h, at, in, out) the step from t to t + h (in: u[4], grip as 0.0 or 1.0)
+ * that leaves output_vector at `at` (the FMU's time after the step, not always t + h) in out and
+ * keeps the new state only where every value is finite. Either
  * returns non-zero, changing nothing, where Python raises or might (a force solve that does not
  * converge, a non-finite state or value, a noise row not drawn yet, a load change on a noise
  * boundary): the caller then runs the Python path, which says what is wrong. */
@@ -317,7 +318,7 @@ static int piece(Plant *m, double a, double b, const double *u, int grip)
     return 0;
 }
 
-EXPORT int plant_advance(void *model, double t, double h, const double *in, double *out)
+EXPORT int plant_advance(void *model, double t, double h, double at, const double *in, double *out)
 {
     Plant *m = model;
     double *io = m->io, *s = m->state, next[N_STATE], end = t + h, a = t, tol, b, j, change;
@@ -371,7 +372,7 @@ EXPORT int plant_advance(void *model, double t, double h, const double *in, doub
         next[LOAD_POSITION] = s[LOAD_POSITION];
         next[LOAD_POSITION + 1] = s[LOAD_POSITION + 1];
     }
-    if (!outputs(m, end, next, out))
+    if (!outputs(m, at, next, out))
         return 1;
     for (i = 0; i < N_OUT; i++)
         if (!isfinite(out[i]))

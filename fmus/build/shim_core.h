@@ -245,13 +245,14 @@ enum { FRESH = 0, SETTABLE = 1, STEPPABLE = 2 };
  * values at time t from the n_in inputs (in_vr: Real, or Boolean as 0.0 or 1.0); `advance`
  * (NULL: the model has no state) moves the model's state from t to t + h with the inputs held:
  * with outputs_after_step 0 from the values at t (the shim evaluates them first), with 1 it leaves
- * the values at t + h in `out` and keeps its new state only where they are all finite. Either
+ * the values at `end` in `out` and keeps its new state only where they are all finite. `end` is
+ * the FMU's time after the step, as its clock keeps it (base + count * h: not always t + h). Either
  * returns non-zero to leave the call to Python, and then has changed nothing. out[i] is the value
  * of the output out_vr[i] (Real, or Boolean as 0 or 1); NO_OUTPUT: a value that is no output. */
 #define NO_OUTPUT 0xffffffffu
 typedef struct {
     int (*evaluate)(void *model, double t, const double *in, double *out);
-    int (*advance)(void *model, double t, double h, const double *in, double *out);
+    int (*advance)(void *model, double t, double h, double end, const double *in, double *out);
     void *model;
     const unsigned *in_vr, *out_vr;
     size_t n_in, n_out;
@@ -841,10 +842,10 @@ static int native_step(const Values *x, double point, double h)
         return 0;
     if (m->advance && m->outputs_after_step) {   /* it leaves the values at the end in m->out */
         native_gather(x, m);
-        if (m->advance(m->model, t, h, m->in, m->out))
+        if (m->advance(m->model, t, h, end, m->in, m->out))
             return 0;
     } else if (m->advance) {                     /* from the values at t, with the inputs set there */
-        if (!native_evaluate(x, m, t) || m->advance(m->model, t, h, m->in, m->out))
+        if (!native_evaluate(x, m, t) || m->advance(m->model, t, h, end, m->in, m->out))
             return 0;
     } else if (m->outputs_after_step && !native_evaluate(x, m, end)) {
         return 0;

@@ -33,6 +33,7 @@ TIME = 0
 #: A value of a native model that is no output (shim_core.h's NO_OUTPUT).
 NO_OUTPUT = 0xFFFFFFFF
 
+
 class NativeModel(ctypes.Structure):
     """shim_core.h's NativeModel: a model in C that the shim evaluates and steps (see there)."""
 

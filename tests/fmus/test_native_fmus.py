@@ -176,6 +176,23 @@ def test_steps_in_c_and_in_python_give_the_same_outputs_bit_for_bit(fmu_dir, pur
     assert runs[0][30:50] == runs[0][50:70] and len({tuple(row) for row in runs[0]}) > 80   # it moved
 
 
+def test_the_plant_outputs_after_a_step_are_those_at_the_fmus_time(fmu_dir, pure_fmu_dir, native_build):
+    """The FMU's time after step k + 1 is (k + 1) h, which is not always k h + h: the outputs
+    (here the load mass, with the change at that very time) are taken at the FMU's time, as in
+    Python, not at the end of the integration."""
+    h, k = 1e-3, 1000
+    assert k * h + h < (k + 1) * h   # 1.001 < 1.0010000000000001
+    rows = []
+    for folder in (fmu_dir, pure_fmu_dir):
+        fmu = Instance(folder / "DualArmPlant.fmu").start({"load_mass_change_time": (k + 1) * h, "noise_std": 0.0})
+        fmu.set("grip", True)
+        for n in range(k + 1):
+            fmu.fmu.doStep(n * h, h)
+        rows.append((fmu.get("load_mass"), fmu.outputs()))
+        fmu.close()
+    assert rows[0] == rows[1] and rows[0][0] == 2.0   # load_mass_final
+
+
 def test_a_plant_step_that_needs_noise_rows_not_drawn_yet_is_taken_by_python(fmu_dir, pure_fmu_dir, native_build):
     """The C reads the rows drawn so far (4096 at a time): here 1000 rows a step, so every fourth
     or fifth step needs a new chunk, which the Python path draws; the C then goes on with it."""
