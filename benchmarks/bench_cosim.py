@@ -13,8 +13,9 @@ FMU, as ``dualarm simulate`` records them), for MIMO-FSMC and SMC. For each cont
   headline figures, best of ``--repeat`` runs, the first of them in brackets (the very first
   run of the process, MIMO-FSMC's, also pays for the first imports inside the FMUs);
 - what writing the CSV result file costs on top (``dualarm simulate`` writes it);
-- one more run with ``Execution(timing=True)``: the time spent inside each FMU's FMI calls
-  (doStep, get, set) against the master's own time (exchange bookkeeping, observers);
+- ``--repeat`` more runs with ``Execution(timing=True)``, the fastest shown: the time spent
+  inside each FMU's FMI calls (doStep, get, set) against the master's own time (exchange
+  bookkeeping, observers) and the timing's own cost;
 - the same FMUs stepped by ecos (the ecospy engine, if installed) in this process, MIMO-FSMC,
   recording nothing: the ratio of its stepping wall time to ours (which records everything);
 - the floor: the cost of one call into an FMU that computes nothing (``trivial_slave.py``,
@@ -22,7 +23,9 @@ FMU, as ``dualarm simulate`` records them), for MIMO-FSMC and SMC. For each cont
   its C twin, its doStep entering Python), called as the master calls, so the report shows how
   close to the limit the FMUs are;
 - the same closed loop of the FMI 3.0 builds of the FMUs (``NAME-fmi3.fmu``): its stepping
-  real-time factor beside the FMI 2.0 one, best of ``--repeat`` runs each.
+  real-time factor beside the FMI 2.0 one, best of ``--repeat`` runs each;
+- ``dualarm simulate --controller both`` with the built FMUs, figures included, each run in a
+  fresh process (``--repeat`` of them): the best and the median wall time.
 
 ``--fresh`` instead prints only the end-to-end figure of one MIMO-FSMC run in a fresh process
 (the figure that counts a first run's imports and library loads).
@@ -159,6 +162,19 @@ def _calls_into(path: Path, calls: int) -> dict[str, float]:
     return times
 
 
+def simulate_command(fmu_dir: Path, out: Path, repeat: int) -> list[float]:
+    """Wall seconds of ``dualarm simulate --controller both --fmus fmu_dir`` (figures included),
+    each in a fresh process, as a user runs it."""
+    walls = []
+    for i in range(repeat):
+        command = [sys.executable, "-m", "orchestration.dualarm", "simulate", "--controller", "both",
+                   "--fmus", str(fmu_dir), "--out", str(out / f"run{i}")]
+        started = time.perf_counter()
+        subprocess.run(command, capture_output=True, check=True, cwd=HERE.parent)
+        walls.append(time.perf_counter() - started)
+    return walls
+
+
 def fresh_end_to_end(stop: float, step: float) -> None:
     """One MIMO-FSMC run, system description to close, timed in this (fresh) process."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -209,8 +225,9 @@ def main(argv=None) -> None:
                   f"end to end {sim / best['total']:5.2f} [{sim / first['total']:5.2f}]")
             print(f"  CSV result file      {best['csv']:7.3f} s more; end to end with it: real-time factor "
                   f"{sim / (best['total'] + best['csv']):5.2f} [{sim / (first['total'] + first['csv']):5.2f}]")
-            timed = run_once(fmu_dir, controller, args.stop, args.step, timing=True)
-            print(f"  with timing=True: stepping {timed['step']:.3f} s "
+            timed = min((run_once(fmu_dir, controller, args.stop, args.step, timing=True) for _ in runs),
+                        key=lambda r: r["step"])
+            print(f"  with timing=True (best of {len(runs)}): stepping {timed['step']:.3f} s "
                   f"(real-time factor {sim / timed['step']:.2f}); where the stepping time went:")
             print("    " + str(timed["timing"]).replace("\n", "\n    "))
             if controller == "fsmc":
@@ -229,6 +246,9 @@ def main(argv=None) -> None:
         fresh = subprocess.run([sys.executable, __file__, "--fresh", "--stop", str(args.stop),
                                 "--step", str(args.step)], capture_output=True, text=True, check=True)
         print(f"\n{fresh.stdout.strip()}")
+        walls = sorted(simulate_command(fmu_dir, fmu_dir / "simulate", max(args.repeat, 1)))
+        print(f"dualarm simulate --controller both (built FMUs, figures included, a fresh process each): "
+              f"best {walls[0]:.2f} s, median {walls[len(walls) // 2]:.2f} s of {len(walls)}")
         floor = call_floor(fmu_dir / "floor")
         print("\nfloor, one call into an FMU that computes nothing (trivial_slave.py), as the master calls: "
               + ", ".join(f"{name} {us:.2f} us" for name, us in floor.items()))
