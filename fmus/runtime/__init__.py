@@ -4,7 +4,9 @@
 ``variables``                     :class:`Variable`, :func:`vector`: one scalar variable, checked
 ``table``                         :class:`VariableTable`: a class's table, compiled for the hot paths
 ``model_description``             the modelDescription.xml from a class and its table
-``slave``                         :class:`AdapterSlave`: FMI 2.0 semantics over the table and hooks
+``slave``                         :class:`AdapterSlave`: FMI 2.0 and 3.0 semantics over the table and hooks
+``access``                        its getters and setters, one path for every type
+``phases``                        the states of an instance in FMI's state machine
 ``clock``                         the FMU's exact time
 ``store``                         the instance's values, in memory the shim serves getters from
 ``status``                        the bridge to the shim: the status reported, the values attached

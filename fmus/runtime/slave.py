@@ -43,28 +43,28 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 from pythonfmu.fmi2slave import Fmi2Slave
 
+from .access import VariableAccess
 from .clock import Clock
 from .model_description import model_description
+from .phases import INITIALIZATION, INSTANTIATED, STEP, TERMINATED
 from .snapshot import Snapshot
 from .status import attach_store, status_reporter
 from .store import FRESH, NO_OUTPUT, SETTABLE, STEPPABLE, TIME, ValueStore
 from .table import VariableTable, all_finite
-from .variables import BOOLEAN, INTEGER, OUTPUT, PARAMETER, REAL
+from .variables import BOOLEAN, OUTPUT, REAL
 from .versions import FmiVersions
 
 __all__ = ["AdapterSlave", "StepDiscarded"]
 
 _DISCARD, _ERROR = Fmi2Status.discard.value, Fmi2Status.error.value
-_INSTANTIATED, _INITIALIZATION, _STEP, _TERMINATED = "Instantiated", "Initialization", "Step", "Terminated"
 _HOOKS = ("setup_model", "compute_outputs", "advance", "get_model_state", "set_model_state")
-_DEFAULT = {REAL: 0.0, INTEGER: 0, BOOLEAN: False}
 
 
 class StepDiscarded(Exception):
     """Raised by :meth:`AdapterSlave.advance` to end the step with fmi2Discard."""
 
 
-class AdapterSlave(FmiVersions, Fmi2Slave):
+class AdapterSlave(VariableAccess, FmiVersions, Fmi2Slave):
     """Base class of the FMU adapters (see the module docstring for the contract)."""
 
     variables: ClassVar[Sequence] = ()
@@ -132,7 +132,7 @@ class AdapterSlave(FmiVersions, Fmi2Slave):
         self.values = ValueStore(cls.table)
         self.start_time = 0.0
         self.stop_time: float | None = None
-        self._phase = _INSTANTIATED
+        self._phase = INSTANTIATED
         self._clock = Clock.start(0.0)   # in the store: the shim advances it when it steps
         self._dirty = True          # outputs must be recomputed before they are read
         self._needs_setup = True    # setup_model must run (again) before the model is used
@@ -296,7 +296,7 @@ class AdapterSlave(FmiVersions, Fmi2Slave):
 
     def _refresh(self) -> None:
         """Bring the outputs up to date (set-up if needed, compute_outputs, checks)."""
-        if self._phase == _INSTANTIATED or self._error is not None:
+        if self._phase == INSTANTIATED or self._error is not None:
             return
         try:
             if self._needs_setup:
@@ -318,7 +318,7 @@ class AdapterSlave(FmiVersions, Fmi2Slave):
     def _allow_native(self) -> None:
         """Let the shim evaluate and step an offered model while Python has nothing to check:
         in Step mode, without an error, the model set up (called wherever one of them changes)."""
-        self.values.control[STEPPABLE] = (self._phase == _STEP and self._error is None and self._model_ready
+        self.values.control[STEPPABLE] = (self._phase == STEP and self._error is None and self._model_ready
                                           and not self._needs_setup and self.values.offered)
 
     # ------------------------------------------------------------------ FMI: life cycle
@@ -338,12 +338,12 @@ class AdapterSlave(FmiVersions, Fmi2Slave):
     def enter_initialization_mode(self) -> None:
         if self.fmi_version == 3:
             self.experiment_from_host()
-        self._phase = _INITIALIZATION
+        self._phase = INITIALIZATION
         self._dirty = True
         self._allow_native()
 
     def exit_initialization_mode(self) -> None:
-        self._phase = _STEP
+        self._phase = STEP
         if self._error is not None:
             self._fail(_ERROR, f"exitInitializationMode at t={self._time!r}: the instance is in "
                                f"the error state ({self._error})")
@@ -353,7 +353,7 @@ class AdapterSlave(FmiVersions, Fmi2Slave):
         self._allow_native()
 
     def terminate(self) -> None:
-        self._phase = _TERMINATED
+        self._phase = TERMINATED
         self.values.control[SETTABLE] = 0   # every set now takes the checked path, which refuses
         self._allow_native()
 
@@ -371,7 +371,7 @@ class AdapterSlave(FmiVersions, Fmi2Slave):
         if self._error is not None:
             return self._step_failed(current_time, h, f"refused at t={t!r}: the instance is in the "
                                                       f"error state ({self._error})")
-        if self._phase != _STEP:
+        if self._phase != STEP:
             return self._step_failed(current_time, h, f"at t={t!r}: not allowed in {self._phase} Mode")
         if not (0.0 < h < math.inf):
             return self._step_failed(current_time, h, f"at t={t!r}: communicationStepSize = {h!r} "
@@ -419,112 +419,6 @@ class AdapterSlave(FmiVersions, Fmi2Slave):
         self._fail(_ERROR, f"{self._step_call(current_time, h)}{separator}{problem}")
         return False
 
-    # ------------------------------------------------------------------ FMI: getters and setters
-    # One path for every type: get_real, get_integer and get_boolean are made by _getter from one
-    # body, the setters by _setter (no extra call on the hot path).
-
-    def _getter(type_: str):
-        def get(self, vrs: list[int]) -> list:
-            """The values of ``vrs``, brought up to date first."""
-            if self._dirty:
-                self._refresh()
-            if self.table.of_type[type_].issuperset(vrs):
-                store = self.values.reals if type_ == REAL else self.values.ints
-                return [bool(store[vr]) for vr in vrs] if type_ == BOOLEAN else [store[vr] for vr in vrs]
-            return self._bad_get(vrs, type_)
-
-        get.__name__ = f"get_{type_.lower()}"
-        get.__qualname__ = f"AdapterSlave.{get.__name__}"
-        return get
-
-    def _setter(type_: str):
-        def set_(self, vrs: list[int], values: list) -> None:
-            """Set inputs and parameters: the fast path for unbounded inputs with plain values,
-            else every value checked, then all of them applied or none."""
-            if (self.values.control[SETTABLE] and self.table.free_inputs[type_].issuperset(vrs)
-                    and (type_ != REAL or all_finite(values))):
-                store = self.values.reals if type_ == REAL else self.values.ints
-                if type_ == BOOLEAN:
-                    values = [bool(x) for x in values]
-                for vr, x in zip(vrs, values):
-                    store[vr] = x
-                if not self._dirty and not self.table.feedthrough.isdisjoint(vrs):
-                    self._dirty = True
-                return
-            self._set_checked(vrs, values, type_)
-
-        set_.__name__ = f"set_{type_.lower()}"
-        set_.__qualname__ = f"AdapterSlave.{set_.__name__}"
-        return set_
-
-    get_real, get_integer, get_boolean = _getter(REAL), _getter(INTEGER), _getter(BOOLEAN)
-    set_real, set_integer, set_boolean = _setter(REAL), _setter(INTEGER), _setter(BOOLEAN)
-    del _getter, _setter
-
-    def get_string(self, vrs: list[int]) -> list[str]:
-        self._no_such_type("getString", "String", vrs)
-        return [""] * len(vrs)
-
-    def set_string(self, vrs: list[int], values: list[str]) -> None:
-        self._no_such_type("setString", "String", vrs)
-
-    def _bad_get(self, vrs: list[int], type_: str) -> list:
-        """The answer to a get with a wrong value reference: an error, and a list of the right length."""
-        of_type = self.table.of_type[type_]
-        try:
-            self._fail(_ERROR, f"{self.call_name('get', type_)} at t={self._time!r}: " + "; ".join(
-                self.table.describe_wrong_ref(vr, type_) for vr in vrs if vr not in of_type))
-        except Exception as exc:
-            self._fail_hook(_ERROR, self.call_name("get", type_), exc)
-        values = self.values
-        return [values[vr] if vr in of_type else _DEFAULT[type_] for vr in vrs]
-
-    def _set_checked(self, vrs: list[int], values: list, type_: str) -> None:
-        """The general setter: validate every value, then apply all of them or none."""
-        call = self.call_name("set", type_)
-        if self._phase == _TERMINATED:
-            names = ", ".join(self.table[vr].name if 0 <= vr < len(self.table) else f"#{vr}" for vr in vrs)
-            v = self.fmi_version
-            self._fail(_ERROR, f"{call} of {names} after fmi{v}Terminate: FMI {v}.0 allows no set in "
-                               f"the Terminated state (fmi{v}Reset first)")
-            return
-        try:
-            problems, changes = self.table.check_values(vrs, values, type_,
-                                                        initialized=self._phase in (_STEP, _TERMINATED))
-            for problem in problems:
-                self._fail(_ERROR, f"{call} at t={self._time!r}: {problem}")
-            if not problems:
-                self._apply(call, changes)
-        except Exception as exc:
-            self._fail_hook(_ERROR, call, exc)
-
-    def _apply(self, call: str, changes: list[tuple[int, Any]]) -> None:
-        store = self.values
-        tunable_changed = []
-        old = []
-        for vr, x in changes:
-            v = self.table[vr]
-            old.append((vr, store[vr]))
-            store[vr] = x
-            if v.causality == PARAMETER:
-                if self._phase in (_INSTANTIATED, _INITIALIZATION):
-                    self._needs_setup = True
-                    self._dirty = True
-                else:
-                    tunable_changed.append(v.name)
-            elif vr in self.table.feedthrough:
-                self._dirty = True
-        if tunable_changed:
-            names = tuple(dict.fromkeys(tunable_changed))
-            try:
-                self.parameters_changed(names)
-            except Exception as exc:
-                for vr, x in reversed(old):
-                    store[vr] = x
-                self._fail_hook(_ERROR, f"{call}: parameters_changed({', '.join(names)})", exc)
-                return
-            self._dirty = True
-
     # ------------------------------------------------------------------ FMI: FMU state
 
     def _get_fmu_state(self) -> Snapshot | None:
@@ -541,7 +435,7 @@ class AdapterSlave(FmiVersions, Fmi2Slave):
                                    f"{self.model_identifier} ({type(state).__name__})")
                 return
             state.restore(self)
-            if not state.model_ready and self._phase in (_INITIALIZATION, _STEP):
+            if not state.model_ready and self._phase in (INITIALIZATION, STEP):
                 self._needs_setup = self._dirty = True
                 self._refresh()
             self._allow_native()
