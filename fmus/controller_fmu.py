@@ -6,13 +6,11 @@ that point; doStep then advances the u_eq filter over the step with that u held.
 lives in C memory; with the compiled law, the FMU's entry point computes the outputs and takes
 the steps itself (``offer_native``).
 """
-import ctypes
-
 from controller import native
 from controller.sampled import ControllerState, SampledController
 from controller.sliding_mode import ControllerParameters
 
-from fmus.runtime import (FIXED, INPUT, OUTPUT, REAL, TUNABLE, AdapterSlave, parameter_variables,
+from fmus.runtime import (FIXED, INPUT, OUTPUT, REAL, TUNABLE, AdapterSlave, PackedState, parameter_variables,
                           read_parameters, vector)
 
 _PARAMETERS = {
@@ -77,8 +75,9 @@ class MimoFsmcController(AdapterSlave):
                 description="rate of V of arm {i}, backward difference over the last step"),
     )
 
+    state = PackedState(ControllerState)   # the filter state, where the compiled step keeps it
+
     def setup_model(self):
-        self._state = (ctypes.c_double * len(ControllerState().pack()))()
         self.state = ControllerState()
         self._input_names = [f"{v}[{i}]" for v in ("theta_ref", "omega_ref", "theta", "omega") for i in range(1, 5)]
         self._inputs = self.table.block(self._input_names)
@@ -97,14 +96,6 @@ class MimoFsmcController(AdapterSlave):
             values += [None] * 4 + ["V[1]", "V[2]", "Vdot[1]", "Vdot[2]"]   # de is no output
             self.offer_native(law.library.sampled_evaluate, law.library.sampled_advance, sampled, sampled.address,
                               self._input_names, values)
-
-    @property
-    def state(self) -> ControllerState:
-        return ControllerState.unpack(self._state)
-
-    @state.setter
-    def state(self, state: ControllerState):
-        self._state[:] = state.pack()
 
     def _law(self):
         """The law's values (:meth:`SampledController.output_flat`) for the inputs at the current

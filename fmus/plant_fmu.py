@@ -5,14 +5,12 @@ outputs are its state and functions of time: none depends directly on an input. 
 lives in C memory; with the compiled plant, the FMU's entry point takes the steps itself
 (``offer_native``).
 """
-import ctypes
-
 from plant.dynamics import ForceSolveError
 from plant import native
 from plant.model import DualArmModel, NonFiniteStateError, PlantOutputs, PlantState
 from plant.parameters import PlantParameters
 
-from fmus.runtime import (BOOLEAN, INPUT, OUTPUT, REAL, AdapterSlave, Variable, parameter_variables,
+from fmus.runtime import (BOOLEAN, INPUT, OUTPUT, REAL, AdapterSlave, PackedState, Variable, parameter_variables,
                           read_parameters, vector)
 
 _PARAMETERS = {
@@ -70,11 +68,11 @@ class DualArmPlant(AdapterSlave):
         *_OUTPUTS,
     )
 
+    state = PackedState(PlantState)   # where the compiled step keeps it
+
     def setup_model(self):
         self.model = DualArmModel(read_parameters(self, PlantParameters), native=native.find())
-        initial = self.model.initial_state()
-        self._state = (ctypes.c_double * len(initial.pack()))()
-        self.state = initial
+        self.state = self.model.initial_state()
         self._u = self.table.block(("u[1]", "u[2]", "u[3]", "u[4]"))
         self._grip = self.ref("grip")
         self._outputs = self.table.block(PlantOutputs.NAMES)
@@ -84,14 +82,6 @@ class DualArmPlant(AdapterSlave):
             self.offer_native(self._native.library.plant_evaluate, self._native.library.plant_advance,
                               self._native, self._native.address, ("u[1]", "u[2]", "u[3]", "u[4]", "grip"),
                               PlantOutputs.NAMES)
-
-    @property
-    def state(self) -> PlantState:
-        return PlantState.unpack(self._state)
-
-    @state.setter
-    def state(self, state: PlantState):
-        self._state[:] = state.pack()
 
     def compute_outputs(self):
         self.values.reals[self._outputs] = self.model.output_vector(self.time, self.state)

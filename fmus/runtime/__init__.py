@@ -15,10 +15,11 @@
 """
 from .parameters import parameter_variables, read_parameters
 from .slave import AdapterSlave, StepDiscarded
+from .store import PackedState
 from .table import VariableTable
 from .variables import (APPROX, BOOLEAN, CALCULATED, CONTINUOUS, DISCRETE, EXACT, FIXED, INPUT, INTEGER,
                         OUTPUT, PARAMETER, REAL, TUNABLE, Variable, base_unit, vector)
 
-__all__ = ["AdapterSlave", "StepDiscarded", "Variable", "VariableTable", "vector", "base_unit",
+__all__ = ["AdapterSlave", "StepDiscarded", "PackedState", "Variable", "VariableTable", "vector", "base_unit",
            "parameter_variables", "read_parameters", "REAL", "INTEGER", "BOOLEAN", "PARAMETER", "INPUT",
            "OUTPUT", "FIXED", "TUNABLE", "DISCRETE", "CONTINUOUS", "EXACT", "CALCULATED", "APPROX"]

@@ -11,6 +11,7 @@ before. What the shim may do is in :attr:`ValueStore.kinds` (per value reference
 An adapter whose model has a C twin may also offer it (:meth:`ValueStore.offer`): while
 ``control[STEPPABLE]`` is 1 the shim then evaluates the outputs and takes doStep itself, keeping
 the FMU's time in :attr:`ValueStore.clock`, and leaves to Python whatever that model declines.
+The model's state is then in C memory too (:class:`PackedState`).
 """
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ from typing import Any
 from .table import VariableTable
 from .variables import BOOLEAN, INTEGER, REAL
 
-__all__ = ["ValueStore", "NativeModel", "KIND_REAL", "KIND_INTEGER", "KIND_BOOLEAN", "KIND_FREE_INPUT",
+__all__ = ["ValueStore", "NativeModel", "PackedState", "KIND_REAL", "KIND_INTEGER", "KIND_BOOLEAN", "KIND_FREE_INPUT",
            "KIND_FEEDTHROUGH", "NO_OUTPUT"]
 
 #: Bits of :attr:`ValueStore.kinds` (the same in shim_core.h).
@@ -131,3 +132,28 @@ class ValueStore:
         native.outputs_after_step = int(outputs_after_step)
         native.time_tolerance = time_tolerance
         self._offered = (model, in_vr, out_vr, buffers)   # after the fields: the old memory may go now
+
+
+class PackedState:
+    """An adapter's model state kept in C memory, where its compiled step reads and writes it.
+
+    ``state = PackedState(PlantState)`` in the adapter class makes ``self.state`` a value of that
+    class read from the ctypes array ``self._state`` and written into it (the array is made at
+    the first write and kept: its address stays valid for the C). The class gives the floats with
+    ``pack()`` and takes them back with ``unpack(floats)``.
+    """
+
+    def __init__(self, kind: type):
+        self.kind = kind
+
+    def __get__(self, slave, owner=None):
+        if slave is None:
+            return self
+        return self.kind.unpack(slave._state)
+
+    def __set__(self, slave, state) -> None:
+        values = state.pack()
+        memory = slave.__dict__.get("_state")
+        if memory is None or len(memory) != len(values):
+            memory = slave._state = (ctypes.c_double * len(values))()
+        memory[:] = values
