@@ -310,22 +310,30 @@ def compile_do_steps(instances: Iterable[Any], timed: bool, ended: list | None =
     actions = []
     for instance in instances:
         fmi = instance.fmi
-        call = _fmi(instance, fmi.do_step, timed)
-        component = c_void_p(instance.fmu.component)
-        flags = tuple(STORAGES[fmi.storages["Boolean"]].ctype(x) for x in (False, True))   # fmi2Boolean, fmi3Boolean
-        times = c_double(), c_double()   # the point and the step size, set before each call
+        action = _do_step(instance, timed)
         if fmi.step_results:
-            action = _checked_step(instance, call, component, times, flags, [] if ended is None else ended)
-        else:
-            def action(t, h, no_set_prior, call=call, component=component, times=times, flags=flags):
-                times[0].value, times[1].value = t, h
-                call(component, *times, flags[no_set_prior])
+            action = _checked_step(instance, action, [] if ended is None else ended)
         actions.append(_tag(action, instance.name, fmi.do_step))
     return actions
 
 
-def _checked_step(instance, call: Callable, component: c_void_p, times: tuple, flags: tuple, ended: list
-                  ) -> Callable:
+def _do_step(instance, timed: bool) -> Callable:
+    """``do_step(t, h, noSetFMUStatePriorToCurrentPoint, *outputs)``: the instance's doStep, its
+    arguments put into C-typed objects made once (``outputs``: fmi3DoStep's four pointers)."""
+    call = _fmi(instance, instance.fmi.do_step, timed)
+    component = c_void_p(instance.fmu.component)
+    boolean = STORAGES[instance.fmi.storages["Boolean"]].ctype   # fmi2Boolean or fmi3Boolean
+    flags = boolean(False), boolean(True)
+    point, size = c_double(), c_double()
+
+    def do_step(t, h, no_set_prior, *outputs):
+        point.value, size.value = t, h
+        call(component, point, size, flags[no_set_prior], *outputs)
+
+    return do_step
+
+
+def _checked_step(instance, call: Callable, ended: list) -> Callable:
     """fmi3DoStep into the instance's :class:`~.fmi.StepResults`, then: ``terminateSimulation``
     after a completed step appends the instance's name to ``ended`` (the run ends at the
     communication point the step reached); ``eventHandlingNeeded`` or ``earlyReturn`` raise
@@ -337,11 +345,8 @@ def _checked_step(instance, call: Callable, component: c_void_p, times: tuple, f
     event, terminate, early = results.event_handling_needed, results.terminate_simulation, results.early_return
     name = instance.name
 
-    point, size = times
-
     def do_step(t, h, no_set_prior):
-        point.value, size.value = t, h
-        call(component, point, size, flags[no_set_prior], *outputs)
+        call(t, h, no_set_prior, *outputs)
         if event.value or early.value:
             raise _refused(instance, t, results)
         if terminate.value:
