@@ -48,13 +48,12 @@ class LoadTrajectory(AdapterSlave):
 
     def setup_model(self):
         self.trajectory = Trajectory(read_parameters(self, TrajectoryParameters), native=trajectory_native.find())
-        self._reals = self.table.block([*(f"{v}_ref[{i}]" for v in ("theta", "omega") for i in range(1, 5)),
-                                        *(name for name, _ in _M_OUTPUTS)])
+        reals = [*(f"{v}_ref[{i}]" for v in ("theta", "omega") for i in range(1, 5)), *(name for name, _ in _M_OUTPUTS)]
+        self._reals = self.table.block(reals)
         self._grip = self.ref("grip")
         native = self.trajectory.native
         if native is not None:   # its entry point evaluates it without Python
-            names = [self.table[vr].name for vr in range(self._reals.start, self._reals.stop)]
-            self.offer_native(native.library.model_evaluate, None, native, native.address, (), [*names, "grip"])
+            self.offer_native(native.library.model_evaluate, None, native, native.address, (), [*reals, "grip"])
 
     def compute_outputs(self):
         flat = self.trajectory.evaluate_flat(self.time)   # theta, omega, load, tip1, tip2, grip

@@ -115,9 +115,9 @@ class NativePlant:
     """
 
     class _Plant(ctypes.Structure):
+        # p: native.c's parameters (D1 .. MAX_SUBSTEP), io: dualarm_rk4_piece's
         _fields_ = [("consts", ctypes.c_void_p), ("state", ctypes.c_void_p), ("noise", ctypes.c_void_p),
                     ("noise_rows", ctypes.c_long), ("p", ctypes.c_double * 9), ("io", ctypes.c_double * _IO)]
-    # p: native.c's parameters (D1 .. MAX_SUBSTEP), io: dualarm_rk4_piece's
 
     def __init__(self, model, state):
         dynamics = model.native

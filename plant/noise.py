@@ -35,8 +35,8 @@ class NoiseTorque:
         self.seed = int(seed)
         self._rng = np.random.default_rng(self.seed)
         self._rows: list[tuple[float, float, float, float]] = []
-        self._chunks: list[np.ndarray] = []
-        self._drawn = np.zeros((0, 4))
+        self._table = np.zeros((0, 4))   # the rows as one array, with room to grow (doubling)
+        self._drawn = self._table
 
     @property
     def enabled(self) -> bool:
@@ -58,15 +58,20 @@ class NoiseTorque:
             raise ValueError(f"noise interval index must be non-negative, got {j} (time before 0?)")
         while j >= len(self._rows):
             chunk = self._rng.standard_normal((_CHUNK_ROWS, 4)) * self.std
-            self._chunks.append(chunk)
+            n = len(self._rows)
+            if n + _CHUNK_ROWS > len(self._table):
+                grown = np.zeros((max(2 * len(self._table), _CHUNK_ROWS), 4))
+                grown[:n] = self._table[:n]
+                self._table = grown
+            self._table[n:n + _CHUNK_ROWS] = chunk
             self._rows.extend(map(tuple, chunk.tolist()))
         return self._rows[j]
 
     def drawn(self) -> np.ndarray:
         """The rows drawn so far as one C-contiguous (n, 4) float64 array (the same numbers; the
         same object until more are drawn)."""
-        if len(self._drawn) != len(self._rows):
-            self._drawn = np.ascontiguousarray(np.concatenate(self._chunks), dtype=np.float64)
+        if len(self._drawn) != len(self._rows):   # (the table only grows with the rows)
+            self._drawn = self._table[:len(self._rows)]
         return self._drawn
 
     def at(self, t: float) -> tuple[float, float, float, float]:
