@@ -33,7 +33,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout, installed or not
 
-from fmus.build import build_all  # noqa: E402
+from fmus.packaging import build_all  # noqa: E402
 from orchestration.dualarm.closed_loop import closed_loop  # noqa: E402
 from orchestration.master import Execution  # noqa: E402
 

@@ -34,7 +34,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from fmus.build import build_all  # noqa: E402
+from fmus.packaging import build_all  # noqa: E402
 from orchestration.dualarm.closed_loop import fmu_paths  # noqa: E402
 from orchestration.dualarm.study import rows  # noqa: E402
 from orchestration.dualarm.study.design import Run, Study, parse_grid  # noqa: E402

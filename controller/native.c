@@ -1,7 +1,7 @@
 /* The native twin of controller.native: SlidingModeLaw.evaluate of controller/sliding_mode.py
  * with the fuzzy unit's fast path of controller/fuzzy/unit.py (_fuzzify, _fire, _defuzzify),
  * the same floating point operations in the same order, so the results are those of the Python
- * path bit for bit. Compiled by fmus.build.native when an FMU embeds controller/native.py;
+ * path bit for bit. Compiled by fmus.packaging.native when an FMU embeds controller/native.py;
  * loaded with ctypes.
  *
  * Where the Python path raises (a non-finite e or de for the fuzzy unit, an empty output set, a
@@ -185,7 +185,7 @@ EXPORT int controller_evaluate(const double *c, double *io)
 }
 
 /* The sampled controller of controller/sampled.py for a caller that evaluates and steps it in C
- * (an FMU's native entry point, fmus/build/shim_core.h): evaluate(model, t, in, out) is
+ * (an FMU's native entry point, fmus/c/shim/shim_core.h): evaluate(model, t, in, out) is
  * SampledController.output_flat (in: theta_ref[4], omega_ref[4], theta[4], omega[4]; out: the
  * law's N_FLAT values, then Vdot[2]), advance(model, t, h, end, in, out) is advance_flat from
  * those values (h positive and finite), on the state in ControllerState.pack's order. */

@@ -3,7 +3,7 @@
  * controller/inverse_kinematics.py (inverse_kinematics, inverse_velocity, plant/kinematics.py's
  * tip_jacobian), the same floating point operations in the same order and the same libm
  * functions CPython's math module calls, so the results are those of the Python path bit for bit.
- * Compiled by fmus.build.native when an FMU embeds controller/trajectory_native.py; loaded with
+ * Compiled by fmus.packaging.native when an FMU embeds controller/trajectory_native.py; loaded with
  * ctypes.
  *
  * Where the Python path raises (t negative or not finite, a target outside the workspace or at a
@@ -168,7 +168,7 @@ EXPORT int trajectory_evaluate(const double *c, double *io)
 }
 
 /* The trajectory as a sampled model for a caller that evaluates it in C (an FMU's native entry
- * point, fmus/build/shim_core.h): evaluate(model, t, in, out) with no inputs and out the 14 reals
+ * point, fmus/c/shim/shim_core.h): evaluate(model, t, in, out) with no inputs and out the 14 reals
  * and the grip flag (0.0 or 1.0) of trajectory_evaluate; no state. */
 typedef struct {
     const double *consts;

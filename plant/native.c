@@ -1,7 +1,7 @@
 /* The native twin of plant.native: the hot path of plant/dynamics.py (accelerations, with the
  * implicit interaction-force solve) and of plant/integrators.py (an RK4 piece), the same floating
  * point operations in the same order, so the results are those of the Python path bit for bit.
- * Compiled by fmus.build.native when an FMU embeds plant/native.py; loaded with ctypes. */
+ * Compiled by fmus.packaging.native when an FMU embeds plant/native.py; loaded with ctypes. */
 #include <math.h>
 
 #define EXPORT __attribute__((visibility("default")))
@@ -205,7 +205,7 @@ EXPORT int dualarm_forces(const double *c, double *io)
 /* ---------------------------------------------------------------- the stepping model
  * DualArmModel.step and output_vector of plant/model.py (with plant/segments.py's split of a step
  * and plant/noise.py's torque) for a caller that steps the plant in C (an FMU's native entry
- * point, fmus/build/shim_core.h): plant_evaluate(model, t, in, out) is output_vector at t,
+ * point, fmus/c/shim/shim_core.h): plant_evaluate(model, t, in, out) is output_vector at t,
  * plant_advance(model, t, h, at, in, out) the step from t to t + h (in: u[4], grip as 0.0 or 1.0)
  * that leaves output_vector at `at` (the FMU's time after the step, not always t + h) in out and
  * keeps the new state only where every value is finite. Either

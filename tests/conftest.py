@@ -39,7 +39,7 @@ def reference_run():
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory):
     """The project's three FMUs, built once for the session into a temporary folder."""
-    from fmus.build import build_all
+    from fmus.packaging import build_all
 
     out = tmp_path_factory.mktemp("fmus")
     build_all(out)
@@ -50,7 +50,7 @@ def fmu_dir(tmp_path_factory):
 def fmi3_fmus(fmu_dir):
     """The three FMUs as FMI 3.0 FMUs (``NAME-fmi3.fmu``), built once for the session beside the
     FMI 2.0 ones in ``fmu_dir`` (so that mixed closed loops find both): name -> .fmu."""
-    from fmus.build import build_all
+    from fmus.packaging import build_all
 
     return build_all(fmu_dir, fmi=3)
 

@@ -205,7 +205,7 @@ class AdapterSlave(VariableAccess, FmiVersions, Fmi2Slave):
         Boolean outputs its values are (None: a value that is no output), every output of the
         table among them. The C functions must compute what the hooks compute, bit for bit, and
         decline (return non-zero, changing nothing) wherever a hook would raise; see
-        fmus/build/shim_core.h (NativeModel)."""
+        fmus/c/shim/shim_core.h (NativeModel)."""
         table, who = self.table, f"{type(self).__name__}.offer_native"
         computed = {table.ref(name) for name in outputs if name is not None}
         missing = sorted(vr for vr, v in enumerate(table) if v.causality == OUTPUT and vr not in computed)

@@ -1,4 +1,4 @@
-"""The bridge from a Python slave to its FMU's native entry point (the shim, fmus/build/shim.c).
+"""The bridge from a Python slave to its FMU's native entry point (the shim, fmus/c/shim/fmi2_shim.c).
 
 Two things pass through it:
 
@@ -10,7 +10,7 @@ Two things pass through it:
   addresses to the shim, which then serves the getters and the free inputs' setters itself, and
   ``fmus_attach_native`` the clock and the native model the shim may evaluate and step itself;
 - FMI 3.0 only: the start and stop time of fmi3EnterInitializationMode, which pythonfmu3 does
-  not pass to Python; the FMI 3.0 shim (fmus/build/shim3.c) answers ``fmus_experiment`` with
+  not pass to Python; the FMI 3.0 shim (fmus/c/shim/fmi3_shim.c) answers ``fmus_experiment`` with
   them during that call.
 
 The shim is found through the FMU's own binary (already loaded by the host, so ``dlopen``

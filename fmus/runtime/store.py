@@ -1,7 +1,7 @@
 """The variable values of one FMU instance, in memory its native entry point reads and writes.
 
 Real values live in a C ``double`` array, Integer and Boolean values in a C ``int`` array (FMI's
-fmi2Integer and fmi2Boolean), both indexed by value reference. The shim (fmus/build/shim_core.h)
+fmi2Integer and fmi2Boolean), both indexed by value reference. The shim (fmus/c/shim/shim_core.h)
 answers fmi2GetReal/Integer/Boolean from these arrays while the outputs are up to date, and
 stores values of free inputs (no bounds) itself, without entering Python; everything else (a
 stale output, a wrong value reference, a bad value, a parameter) goes to the Python slave as

@@ -11,7 +11,7 @@ beyond that:
   fmi3GetFloat64 answers with the FMU's time, and a setter or a getter of another type refuses
   naming it (FMI 3.0 sets no independent variable);
 - the start and stop time, which FMI 3.0 passes to fmi3EnterInitializationMode: pythonfmu3
-  drops them, so the FMU's shim (fmus/build/shim3.c) holds them during that call
+  drops them, so the FMU's shim (fmus/c/shim/fmi3_shim.c) holds them during that call
   (``fmus_experiment``, :func:`~fmus.runtime.status.experiment_reader`);
 - (both versions) pythonfmu and pythonfmu3 put ``resources/`` first on ``sys.path`` at every
   instantiation, only to import the FMU's loader or entry module (which imports the adapter in
@@ -20,7 +20,7 @@ beyond that:
   value reference.
 
 ``fmi_version`` is 2 on the class; the entry module of an FMI 3.0 build
-(:mod:`fmus.build.builder`) subclasses :meth:`FmiVersions.fmi3_class`: the adapter with
+(:mod:`fmus.packaging.builder`) subclasses :meth:`FmiVersions.fmi3_class`: the adapter with
 ``fmi_version = 3`` and a ``do_step`` whose result has the ``status`` and
 ``terminateSimulation`` that pythonfmu3 looks up on it (on a plain bool both lookups fail, each
 raising and clearing an AttributeError in every step). The messages name

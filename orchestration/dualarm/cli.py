@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-from fmus.build import build_all
+from fmus.packaging import build_all
 from orchestration.master import Execution, TimeSeriesRecorder, write_result
 from orchestration.master import cli as master_cli
 from orchestration.master.cli import (MAX_STEPS, check_run, configure_logging, exit_status, positive,

@@ -16,7 +16,7 @@ import dataclasses
 from pathlib import Path
 from typing import Mapping, Sequence
 
-from fmus.build.builder import fmu_file_name
+from fmus.packaging.builder import fmu_file_name
 
 from orchestration.master import System, VariableRef
 from orchestration.master.values import parse_text, start_value

@@ -29,7 +29,7 @@ import tempfile
 from pathlib import Path
 from typing import Sequence
 
-from fmus.build import build_all
+from fmus.packaging import build_all
 from orchestration.master import System, VariableRef, read_ssp, write_ssp
 from orchestration.master.ssp import PARAMETER_SET
 from orchestration.master.values import start_value
@@ -79,7 +79,7 @@ def export_ssp(path: str | os.PathLike, fmu_dir: str | os.PathLike | None = None
         The ``.ssp`` file to write (its folder is created; an existing file is replaced).
     fmu_dir : path-like, optional
         Folder holding ``DualArmPlant.fmu``, ``MimoFsmcController.fmu`` and
-        ``LoadTrajectory.fmu``. Default: build them (:func:`fmus.build.build_all`) into a
+        ``LoadTrajectory.fmu``. Default: build them (:func:`fmus.packaging.build_all`) into a
         temporary folder; they are then bound to the Python environment running this
         function (docs/other-tools.md).
     controller : {"fsmc", "smc"}

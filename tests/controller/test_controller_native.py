@@ -1,7 +1,7 @@
 """The compiled control law (controller/native.c) against the readable Python law, bit for bit.
 
 The library is compiled once for the module with the FMU build's flags
-(:func:`fmus.build.native.compile_library`); without a C compiler the module is skipped. Every
+(:func:`fmus.packaging.native.compile_library`); without a C compiler the module is skipped. Every
 comparison is exact: the same IEEE doubles (``struct``-packed bytes, so even the sign of a zero
 counts), and where Python raises, the same exception type with the same message.
 """
@@ -19,7 +19,7 @@ from controller.fuzzy.defuzz import EmptyOutputSetError
 from controller.native import N_FLAT, NativeLaw, NativeLibrary
 from controller.sampled import ControllerState, SampledController
 from controller.sliding_mode import ControllerParameters, SlidingModeLaw
-from fmus.build.native import compile_library
+from fmus.packaging.native import compile_library
 
 _FLAT = struct.Struct(f"={N_FLAT}d")
 

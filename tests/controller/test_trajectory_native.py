@@ -2,7 +2,7 @@
 trajectory, bit for bit.
 
 The library is compiled once for the module with the FMU build's flags
-(:func:`fmus.build.native.compile_library`); without a C compiler the module is skipped. Every
+(:func:`fmus.packaging.native.compile_library`); without a C compiler the module is skipped. Every
 comparison is exact: the same IEEE doubles (``struct``-packed bytes, so even the sign of a zero
 counts), and where Python raises, the same exception type with the same message.
 """
@@ -19,7 +19,7 @@ import pytest
 from controller import trajectory_native as native_module
 from controller.trajectory import FLAT_ORDER, GRIP_TIME_TOLERANCE, Trajectory, TrajectoryParameters
 from controller.trajectory_native import N_FLAT, NativeLibrary, NativeTrajectory
-from fmus.build.native import compile_library
+from fmus.packaging.native import compile_library
 
 _FLAT = struct.Struct("=14d?")
 DEFAULTS = TrajectoryParameters()

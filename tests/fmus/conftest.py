@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from fmus.build import FMUS
+from fmus.packaging import FMUS
 
 
 @pytest.fixture(scope="session")

@@ -25,7 +25,7 @@ from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE, fmi2Ca
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, free)
 from fmpy.logging import addLoggerProxy
 
-from fmus.build.builder import build_fmu
+from fmus.packaging.builder import build_fmu
 
 HERE = Path(__file__).resolve().parent
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)

@@ -20,7 +20,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Slave, fmi3Error, fmi3LogMessageCallback, fmi3OK
 from fmpy.validation import validate_fmu
 
-from fmus.build import FMUS
+from fmus.packaging import FMUS
 
 JOINTS = (1, 2, 3, 4)
 

@@ -21,8 +21,8 @@ from fmpy import extract, read_model_description
 from fmpy.fmi3 import FMU3Slave
 
 from fmi_harness import Instance
-from fmus.build import build_all
-from fmus.build.native import compiler, native_supported
+from fmus.packaging import build_all
+from fmus.packaging.native import compiler, native_supported
 from orchestration.dualarm.closed_loop import closed_loop
 from orchestration.dualarm.settings import parse_settings
 from orchestration.master import simulate

@@ -1,6 +1,6 @@
 """The project's three FMUs (DualArmPlant, MimoFsmcController, LoadTrajectory) through real FMI calls.
 
-Built once per session by ``fmus.build.build_all`` (fixture ``project_fmus``, conftest.py) and
+Built once per session by ``fmus.packaging.build_all`` (fixture ``project_fmus``, conftest.py) and
 driven by fmpy, they are checked against the contract (the variables of docs/fmus.md) and the
 plain libraries:
 
@@ -35,7 +35,7 @@ from controller.sampled import ControllerState, SampledController
 from controller.sliding_mode import ControllerParameters
 from controller.trajectory import Trajectory, TrajectoryParameters
 from fmi_harness import DISCARD, ERROR, OK, Instance, model_description, run_in_fresh_venv, status_of, variables_by_name
-from fmus.build import docs
+from fmus.packaging import docs
 from plant.model import DualArmModel
 from plant.parameters import PlantParameters
 
@@ -1024,7 +1024,7 @@ def test_an_unreachable_trajectory_returns_error_naming_arm_time_and_target(proj
 def test_docs_fmus_md_is_generated_from_the_current_tables():
     path = Path(__file__).resolve().parents[2] / "docs" / "fmus.md"
     text = path.read_text()
-    assert docs.update(text) == text, "docs/fmus.md is out of date: run python -m fmus.build.docs"
+    assert docs.update(text) == text, "docs/fmus.md is out of date: run python -m fmus.packaging.docs"
     for name in NAMES:
         assert f"## {name}" in text
     for variable in ("`u[1..4]`", "`theta_start[1..4]`", "`lambda_centers[1..5]`", "`Vdot[1..2]`", "`grip`"):

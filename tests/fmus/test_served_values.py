@@ -7,8 +7,8 @@ import math
 import pytest
 
 from fmi_harness import ERROR, HERE, OK, Instance, status_of, temporary_folder
-from fmus.build.builder import build_fmu
-from fmus.build.native import compiler, native_supported
+from fmus.packaging.builder import build_fmu
+from fmus.packaging.native import compiler, native_supported
 
 
 @functools.lru_cache(maxsize=None)

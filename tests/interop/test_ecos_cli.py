@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 from external import require_or_skip
-from fmus.build import build_all, builder
-from fmus.build.shim import PythonBinding, compile_shim, python_binding
+from fmus.packaging import build_all, builder
+from fmus.packaging.shim import PythonBinding, compile_shim, python_binding
 from interop_support import H, OMEGA, THETA, THETA_REF, ecos_binary, master_result
 from orchestration.dualarm.export import PARAMETER_SET
 from orchestration.master import System, read_ssp, simulate, write_ssp

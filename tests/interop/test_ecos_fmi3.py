@@ -26,8 +26,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fmus.build import build_all, builder
-from fmus.build.shim import PythonBinding, compile_shim, python_binding
+from fmus.packaging import build_all, builder
+from fmus.packaging.shim import PythonBinding, compile_shim, python_binding
 from interop_support import (COMPARED, H, STEPS, JacobiThenRefresh, ecos_binary, ecos_id, ecos_structure,
                              import_ecospy, master_result, max_difference, run_ecos)
 from external import require_or_skip

@@ -17,7 +17,7 @@ import tempfile
 import pytest
 from fmpy.ssp.simulation import simulate_ssp
 
-from fmus.build import FMUS
+from fmus.packaging import FMUS
 from interop_support import H
 from orchestration.dualarm.closed_loop import closed_loop
 from orchestration.master import write_ssp

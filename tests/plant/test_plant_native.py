@@ -9,7 +9,7 @@ import pytest
 from controller.sampled import ControllerState, SampledController
 from controller.sliding_mode import ControllerParameters
 from controller.trajectory import Trajectory, TrajectoryParameters
-from fmus.build.native import compile_library
+from fmus.packaging.native import compile_library
 from plant import native
 from plant.dynamics import ForceSolveError
 from plant.model import DualArmModel

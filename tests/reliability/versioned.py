@@ -20,7 +20,7 @@ from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE, fmi2Ca
 from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
 from fmpy.logging import addLoggerProxy
 
-from fmus.build.builder import fmu_file_name
+from fmus.packaging.builder import fmu_file_name
 
 OK, WARNING, DISCARD, ERROR, FATAL = range(5)
 PLANT, CONTROLLER, TRAJECTORY = "DualArmPlant", "MimoFsmcController", "LoadTrajectory"

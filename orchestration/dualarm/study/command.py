@@ -13,7 +13,7 @@ import math
 import sys
 from pathlib import Path
 
-from fmus.build import build_all
+from fmus.packaging import build_all
 from orchestration.master.cli import MAX_STEPS, check_run, exit_status, positive, positive_int
 
 from ..closed_loop import closed_loop, fmu_paths

@@ -1,4 +1,4 @@
-"""The adapter base (fmus.runtime.slave) through real FMI calls: fmpy on FMUs built by fmus.build.
+"""The adapter base (fmus.runtime.slave) through real FMI calls: fmpy on FMUs built by fmus.packaging.
 
 The demo FMUs (demo_slave.py, demo_slave_b.py) are tiny, so these tests check the base:
 feedthrough, Initialization Mode, tunable parameters, time bookkeeping, the FMU state, the

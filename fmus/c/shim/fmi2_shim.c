@@ -1,11 +1,11 @@
-/* fmus shim: the native entry point of an FMI 2.0 FMU built by fmus.build.
+/* fmus shim: the native entry point of an FMI 2.0 FMU built by fmus.packaging.
  *
  * Forwards the FMI 2.0 co-simulation API to pythonfmu's export library (FMUS_REAL_LIBRARY, beside
  * this library in binaries/<platform>/), returns the worst status that the Python slave reported
  * during the call (fmus_report_status), answers the getters and the free inputs' setters from the
  * slave's values without entering Python (fmus_attach), and, in a process without Python, first
  * starts the interpreter the FMU was built with (FMUS_LIBPYTHON, FMUS_PYEXE). What it shares with
- * the FMI 3.0 shim (shim3.c) is in shim_core.h. Compiled by fmus/build/shim.py when an FMU is
+ * the FMI 3.0 shim (fmi3_shim.c) is in shim_core.h. Compiled by fmus/packaging/shim.py when an FMU is
  * built; the -D definitions above come from there. See that module's docstring. */
 
 /* FMI 2.0's types, before the core (which keeps the host's callbacks in every instance); nothing

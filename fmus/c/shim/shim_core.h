@@ -1,7 +1,7 @@
-/* fmus shim core: what the FMI 2.0 shim (shim.c) and the FMI 3.0 shim (shim3.c) share.
+/* fmus shim core: what the FMI 2.0 shim (fmi2_shim.c) and the FMI 3.0 shim (fmi3_shim.c) share.
  *
  * Included by exactly one of them (each is compiled on its own into an FMU's binary, see
- * fmus/build/shim.py): starting the build's Python in a host without one, loading the real
+ * fmus/packaging/shim.py): starting the build's Python in a host without one, loading the real
  * library (pythonfmu's or pythonfmu3's, FMUS_REAL_LIBRARY beside this library) and the fix of its
  * abort at exit, the status the Python slave reports (fmus_report_status) and its merge into the
  * result of a call, the slave's values (fmus_attach) and the fast getters and setters over them,

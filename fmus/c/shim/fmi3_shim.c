@@ -1,4 +1,4 @@
-/* fmus shim: the native entry point of an FMI 3.0 FMU built by fmus.build.
+/* fmus shim: the native entry point of an FMI 3.0 FMU built by fmus.packaging.
  *
  * Exports every function of FMI 3.0 (fmi3Functions.h: a host such as fmpy binds them all when it
  * loads the library) and forwards the co-simulation ones to pythonfmu3's export library
@@ -25,7 +25,7 @@
  *     nValueReferences (pythonfmu3 reads and writes it unchecked), see ACCESSOR;
  *   - the mode changes pythonfmu3 accepts in any state: configuration mode for an FMU without
  *     structural parameters, fmi3EnterStepMode without eventModeUsed.
- * Compiled by fmus/build/shim.py when an FMU is built (the -D definitions come from there). */
+ * Compiled by fmus/packaging/shim.py when an FMU is built (the -D definitions come from there). */
 
 /* FMI 3.0's types (those of fmi3PlatformTypes.h and fmi3FunctionTypes.h, without a header: the core
  * includes Python's first). A check build may include the standard's headers before this file:

@@ -1,4 +1,4 @@
-"""The loader module of an FMU built by :mod:`fmus.build`: this file, copied verbatim.
+"""The loader module of an FMU built by :mod:`fmus.packaging`: this file, copied verbatim.
 
 pythonfmu's export library puts the FMU's ``resources/`` first on ``sys.path``, imports the
 module that ``resources/slavemodule.txt`` names, runs its source once more to find the
@@ -14,7 +14,7 @@ put back afterwards, so several FMUs built from different versions of ``fmus`` o
 their own copies in one process. Embedded code must therefore import what it needs at module
 level: a lazy import inside a function would find whatever ``sys.modules`` holds when it runs.
 
-The builder imports :func:`load_isolated` from here (as ``fmus.build.loader``) to import a staging
+The builder imports :func:`load_isolated` from here (as ``fmus.packaging.loader``) to import a staging
 copy exactly as the FMU will; the code at the bottom runs only when this file is an FMU's loader.
 """
 import ctypes

@@ -3,7 +3,7 @@
 pythonfmu 0.7.0's export library (C++) has two shortcomings that this small library, compiled
 into each FMU as ``binaries/linux64/<modelIdentifier>.so``, makes up for. It exports the 34 FMI
 2.0 co-simulation functions and forwards each call to pythonfmu's library, shipped beside it as
-``libpythonfmu-export.so``. An FMI 3.0 FMU gets its own shim (``shim3.c``, see below) in
+``libpythonfmu-export.so``. An FMI 3.0 FMU gets its own shim (``fmi3_shim.c``, see below) in
 ``binaries/x86_64-linux/``, around pythonfmu3's library under the same file name.
 
 Error statuses
@@ -48,7 +48,7 @@ Exit of the process, careless hosts
     every call: a NULL, freed or foreign handle, a wrong GUID, a bad resource URI or an
     unsupported capability gets an error and a message instead of a crash (docs/reliability.md).
 
-FMI 3.0 (``shim3.c``, around pythonfmu3 0.3.4)
+FMI 3.0 (``fmi3_shim.c``, around pythonfmu3 0.3.4)
     Read in pythonfmu3's source, its library has the same shortcomings (a Python exception is
     fmi3Fatal, getters and setters otherwise always return fmi3OK; the exit-time reset; no check
     of the instance: NULL crashes; no check of the instantiationToken) and more, all made up for
@@ -65,7 +65,7 @@ FMI 3.0 (``shim3.c``, around pythonfmu3 0.3.4)
     Boolean scalars (fmi3Boolean is a one-byte bool, converted from and to the store's ints).
 
 The library is compiled when an FMU is built, with the system C compiler (``$CC``, ``cc`` or
-``gcc``), from ``shim.c`` or ``shim3.c`` beside this module, both including ``shim_core.h`` (what
+``gcc``), from ``fmi2_shim.c`` or ``fmi3_shim.c`` in fmus/c/shim/, both including ``shim_core.h`` (what
 they share: starting Python, loading the real library and the exit fix, the reported status,
 the attached values, the wrappers, the reading of resource URIs and modelDescription.xml; all
 three are package data); :func:`compile_shim` returns None where there is no compiler, and the
@@ -88,17 +88,19 @@ from typing import Literal
 
 from .native import compile_library, compiler, native_supported
 
-__all__ = ["SHIM_SOURCE", "SHIM3_SOURCE", "SHIM_CORE", "SHIM_SOURCES", "REAL_LIBRARY_NAME", "PythonBinding",
+__all__ = ["SHIM_FOLDER", "SHIM_SOURCE", "SHIM3_SOURCE", "SHIM_CORE", "SHIM_SOURCES", "REAL_LIBRARY_NAME", "PythonBinding",
            "python_binding", "compile_shim"]
 
 logger = logging.getLogger(__name__)
 
-#: The C source of the FMI 2.0 shim (package data).
-SHIM_SOURCE = Path(__file__).with_name("shim.c")
-#: The C source of the FMI 3.0 shim (package data).
-SHIM3_SOURCE = Path(__file__).with_name("shim3.c")
-#: What both include (package data; found through ``-I``: the compiler runs on a copy of the .c).
-SHIM_CORE = Path(__file__).with_name("shim_core.h")
+#: The folder of the shims' C (package data of ``fmus``: fmus/c/shim/).
+SHIM_FOLDER = Path(__file__).resolve().parents[1] / "c" / "shim"
+#: The C source of the FMI 2.0 shim.
+SHIM_SOURCE = SHIM_FOLDER / "fmi2_shim.c"
+#: The C source of the FMI 3.0 shim.
+SHIM3_SOURCE = SHIM_FOLDER / "fmi3_shim.c"
+#: What both include (found through ``-I``: the compiler runs on a copy of the .c).
+SHIM_CORE = SHIM_FOLDER / "shim_core.h"
 #: The FMI version -> the C source of its shim.
 SHIM_SOURCES = {2: SHIM_SOURCE, 3: SHIM3_SOURCE}
 
@@ -168,7 +170,7 @@ def compile_shim(binding: PythonBinding | None | Literal["auto"] = "auto", fmi: 
         interpreter (:func:`python_binding`; None if it cannot be bound), None: none (the
         FMU then needs a Python host, like plain pythonfmu).
     fmi
-        The FMI version: 2 (``shim.c``, around pythonfmu's library) or 3 (``shim3.c``, around
+        The FMI version: 2 (``fmi2_shim.c``, around pythonfmu's library) or 3 (``fmi3_shim.c``, around
         pythonfmu3's). Both include ``shim_core.h``; the real library's file name is
         :data:`REAL_LIBRARY_NAME` in both.
 

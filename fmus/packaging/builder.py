@@ -3,11 +3,11 @@
 :func:`build_fmu` writes ``<modelIdentifier>.fmu`` (FMI 2.0; ``fmi=3``: an FMI 3.0 FMU)::
 
     modelDescription.xml                      from the slave class (units, structure, GUID)
-    binaries/linux64/<id>.so                  the shim (fmus/build/shim.c) ...
+    binaries/linux64/<id>.so                  the shim (fmus/c/shim/fmi2_shim.c) ...
     binaries/linux64/libpythonfmu-export.so   ... around pythonfmu's export library
     binaries/win64/<id>.dll                   pythonfmu's export library (no shim)
     resources/slavemodule.txt                 names the loader module (pythonfmu's convention)
-    resources/_fmu_<id>_<digest>.py           the loader, fmus/build/loader.py verbatim
+    resources/_fmu_<id>_<digest>.py           the loader, fmus/packaging/loader.py verbatim
     resources/loader.json                     what the loader imports
     resources/requirements.txt                the runtime requirements, for ``pythonfmu deploy``
     resources/<package>/...                   exactly the modules the slave imports
@@ -16,7 +16,7 @@
 
 An FMI 3.0 FMU (``fmi=3``) is the same but for the model description (FMI 3.0's, from the same
 table: :mod:`fmus.runtime.model_description`), pythonfmu3's export library behind the FMI 3.0
-shim (fmus/build/shim3.c) in ``binaries/x86_64-linux/`` (no Windows binary: pythonfmu3's DLL
+shim (fmus/c/shim/fmi3_shim.c) in ``binaries/x86_64-linux/`` (no Windows binary: pythonfmu3's DLL
 without the shim leaves doStep's flags uninitialised and loses the start time) and one more
 module, the entry that ``slavemodule.txt`` names. pythonfmu3 finds the FMU's class by a class
 statement whose base is named ``Fmi3Slave``: the entry gives that name to the adapter's FMI 3.0
@@ -30,13 +30,13 @@ it uses and the adapter runtime, not the plant's dynamics or the builder. Only P
 embedded: data files that embedded code reads at run time are not.
 
 Self-contained: the loader imports the embedded packages from the FMU's ``resources/`` in
-isolation (see :mod:`fmus.build.loader`). In a host that runs no Python (a C++ FMI tool), the shim
-starts the interpreter that ran the build (see :mod:`fmus.build.shim`), so the FMU finds the
+isolation (see :mod:`fmus.packaging.loader`). In a host that runs no Python (a C++ FMI tool), the shim
+starts the interpreter that ran the build (see :mod:`fmus.packaging.shim`), so the FMU finds the
 packages of the build environment; in a Python host the host's interpreter is used.
 
 Reproducible: the model description is produced by the embedded code itself, the GUID is a hash
 of the description, no generation date is written, and the zip is written by
-:func:`fmus.build.archive.write_zip`. The loader's name carries a digest of the embedded files.
+:func:`fmus.packaging.archive.write_zip`. The loader's name carries a digest of the embedded files.
 
 Quick to load: the embedded modules come with their bytecode, compiled by the build's Python as
 unchecked hash-based ``.pyc`` files (PEP 552), so an instantiation does not compile them again
@@ -239,7 +239,7 @@ def _requirements(resources: dict[str, bytes], owned: tuple[str, ...], extra: It
     """The distributions the embedded modules import, pinned to the build's versions, then ``extra``.
 
     Read from the module-level import statements of the embedded files (embedded code imports
-    what it needs at module level, see :mod:`fmus.build.loader`): a top-level name that is
+    what it needs at module level, see :mod:`fmus.packaging.loader`): a top-level name that is
     neither embedded nor in the standard library is looked up among the installed distributions.
     """
     names = set()
@@ -335,7 +335,7 @@ def build_fmu(slave, out_dir: str | Path, *, packages: Iterable[str | Path] = ()
         ``"auto"``: ship the status shim if it can be compiled here, else pythonfmu's library
         with a warning. True: require it. False: never (see :mod:`fmus.runtime.slave`).
     native
-        Compile the native twins of the embedded modules (:mod:`fmus.build.native`) where a C
+        Compile the native twins of the embedded modules (:mod:`fmus.packaging.native`) where a C
         compiler is found (default); False: the pure-Python FMU.
     fmi
         2 (default): an FMI 2.0 co-simulation FMU; 3: an FMI 3.0 one (needs the shim, so a C

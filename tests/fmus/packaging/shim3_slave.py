@@ -1,4 +1,4 @@
-"""A tiny pythonfmu3 slave for tests/fmus/build/test_shim3.py, built with pythonfmu3's own builder.
+"""A tiny pythonfmu3 slave for tests/fmus/packaging/test_shim3.py, built with pythonfmu3's own builder.
 
 Its values live in C arrays that it hands to the FMI 3.0 shim (``fmus_attach``, as the project's
 :class:`~fmus.runtime.store.ValueStore` does), so the shim may answer getters and store free

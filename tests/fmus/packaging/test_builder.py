@@ -1,4 +1,4 @@
-"""fmus.build and the modelDescription.xml of the adapter base: validity, facts, reproducibility,
+"""fmus.packaging and the modelDescription.xml of the adapter base: validity, facts, reproducibility,
 what is embedded, self-containment (an FMU runs in a fresh virtual environment without this project)."""
 from __future__ import annotations
 
@@ -20,9 +20,9 @@ from fmpy.validation import validate_fmu
 import numpy as np
 
 from fmi_harness import DEMOS, HERE, demo_fmu, model_description, run_in_fresh_venv, variables_by_name
-from fmus.build import loader
-from fmus.build.builder import build_fmu
-from fmus.build.shim import compile_shim
+from fmus.packaging import loader
+from fmus.packaging.builder import build_fmu
+from fmus.packaging.shim import compile_shim
 
 ROOT = HERE.parents[1]
 
@@ -155,7 +155,7 @@ def test_two_builds_are_byte_identical(tmp_path):
     module, package = DEMOS["lag"]
     compile_shim.cache_clear()
     first = build_fmu(module, tmp_path / "a", packages=[package])
-    script = (f"import sys; sys.path.insert(0, {str(ROOT)!r}); from fmus.build.builder import build_fmu; "
+    script = (f"import sys; sys.path.insert(0, {str(ROOT)!r}); from fmus.packaging.builder import build_fmu; "
               f"build_fmu({str(module)!r}, {str(tmp_path / 'b')!r}, packages=[{str(package)!r}])")
     subprocess.run([sys.executable, "-c", script], check=True, timeout=120, cwd=tmp_path,
                    env={**os.environ, "PYTHONHASHSEED": "12345"})

@@ -35,8 +35,8 @@ def build_all(out_dir: str | Path, names=None, native: bool = True, fmi: int = 2
     """Build the FMUs (all, or those in ``names``) into ``out_dir``; returns name -> path.
 
     ``native=False`` builds them without their compiled twins (pure Python, see
-    :mod:`fmus.build.native`); ``fmi=3`` builds the FMI 3.0 FMUs (``<name>-fmi3.fmu``,
-    :func:`~fmus.build.builder.fmu_file_name`)."""
+    :mod:`fmus.packaging.native`); ``fmi=3`` builds the FMI 3.0 FMUs (``<name>-fmi3.fmu``,
+    :func:`~fmus.packaging.builder.fmu_file_name`)."""
     out_dir = Path(out_dir)
     names = list(FMUS) if names is None else list(names)
     unknown = [n for n in names if n not in FMUS]

@@ -6,7 +6,7 @@
 ``project``             :func:`build_all`: the project's three FMUs
 ``loader``              the FMU's loader module, copied verbatim into each FMU
 ``archive``             the reproducible zip writer
-``shim.c``, ``shim``    the native entry point of each FMU, compiled at build
+``shim``                the native entry point of each FMU (its C: fmus/c/shim/), compiled at build
 ``docs``                the generated part of docs/fmus.md
 ======================  =====================================================================
 """

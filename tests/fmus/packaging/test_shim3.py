@@ -1,8 +1,8 @@
-"""The FMI 3.0 shim (fmus/build/shim3.c) around pythonfmu3's export library, with fmpy as the host.
+"""The FMI 3.0 shim (fmus/c/shim/fmi3_shim.c) around pythonfmu3's export library, with fmpy as the host.
 
 A small FMU is built with pythonfmu3's own builder from ``shim3_slave.py`` (its values attached to
 the shim, see that module), then its binary is swapped for the shim, pythonfmu3's library beside
-it as ``libpythonfmu-export.so``, as fmus.build ships it. Each test checks one of the things the
+it as ``libpythonfmu-export.so``, as fmus.packaging ships it. Each test checks one of the things the
 shim adds to pythonfmu3: the reported status, the fast path, fmi3DoStep's outputs, the experiment,
 the checks of a careless host (pythonfmu3 alone aborts or crashes on most of them), FMU states and
 a clean exit of the process.
@@ -31,8 +31,8 @@ from fmpy.validation import validate_fmu
 from pythonfmu3.builder import FmuBuilder
 
 import reliability.test_endurance as endurance
-from fmus.build.native import compiler
-from fmus.build.shim import REAL_LIBRARY_NAME, SHIM3_SOURCE, SHIM_CORE, compile_shim, python_binding
+from fmus.packaging.native import compiler
+from fmus.packaging.shim import REAL_LIBRARY_NAME, SHIM3_SOURCE, SHIM_CORE, compile_shim, python_binding
 
 SLAVE = Path(__file__).with_name("shim3_slave.py")
 MODEL = "Shim3Probe"
