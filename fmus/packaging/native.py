@@ -1,27 +1,71 @@
-"""C compiled into an FMU when it is built: the shim, and the native twins of library modules.
+"""C compiled into an FMU when it is built: the shim, the native twins of library modules and the
+standalone FMUs' binaries.
 
 A library module ``m.py`` (of ``plant/``, ``controller/``...) with a C file ``m.c`` beside it has a
 native twin: when an FMU embeds ``m.py``, the builder compiles ``m.c`` into ``libm.so`` beside it
 in the FMU's resources (:func:`native_libraries`), and the module loads that library with ctypes
-if it is there. Where no C compiler is found the FMU is built without it and the module runs its
-pure-Python path (the same numbers, slower). Linux, 64 bit, only: elsewhere nothing is compiled.
+if it is there. ``m.c`` may be more than one compilation unit: every local header it includes
+(``#include "noise.h"``) with a ``.c`` file of the same name beside it brings that file in too
+(:func:`companion_units`), so the C has one concept a file and the build needs no list of them.
+Where no C compiler is found the FMU is built without it and the module runs its pure-Python path
+(the same numbers, slower).
+
+:func:`compile_library` compiles for a :data:`TARGETS` platform: ``linux`` (the system C
+compiler, on 64-bit Linux) or ``windows`` (Debian's mingw-w64 cross compiler). Either returns None
+where that compiler is not there.
 """
 from __future__ import annotations
 
 import functools
 import os
+import re
 import shutil
 import subprocess
 import sys
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
 
-__all__ = ["compiler", "native_supported", "compile_library", "library_name", "native_libraries"]
+__all__ = ["Target", "TARGETS", "LINUX", "WINDOWS", "compiler", "native_supported", "compile_library",
+           "companion_units", "library_name", "native_libraries"]
 
-#: Flags of every library: optimised, position independent, only the exported symbols visible,
-#: and no floating-point contraction (a fused multiply-add would round differently from Python).
-_FLAGS = ("-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-ffp-contract=off", "-Wall")
+#: Flags of every library: optimised, only the exported symbols visible, and no floating-point
+#: contraction (a fused multiply-add would round differently from Python).
+_FLAGS = ("-shared", "-O2", "-ffp-contract=off", "-Wall")
+
+
+@dataclass(frozen=True)
+class Target:
+    """A platform binaries are compiled for.
+
+    Attributes
+    ----------
+    name : str
+        ``"linux"`` or ``"windows"``.
+    suffix : str
+        The shared library's file name suffix.
+    flags : tuple of str
+        What the platform's libraries add to the common flags.
+    """
+
+    name: str
+    suffix: str
+    flags: tuple[str, ...]
+
+    def compiler(self) -> str | None:
+        """The C compiler for this platform, or None if there is none here."""
+        if self.name == "linux":
+            return compiler() if native_supported() else None
+        return os.environ.get("FMUS_MINGW_CC") or shutil.which("x86_64-w64-mingw32-gcc")
+
+
+#: x86_64 Linux: position independent, only the exported symbols visible.
+LINUX = Target("linux", ".so", ("-fPIC", "-fvisibility=hidden"))
+#: x86_64 Windows (mingw-w64): no libgcc DLL, C99 printf (not msvcrt's), no time stamp in the DLL
+#: (reproducible bytes).
+WINDOWS = Target("windows", ".dll", ("-static-libgcc", "-D__USE_MINGW_ANSI_STDIO=1", "-Wl,--no-insert-timestamp"))
+TARGETS = {target.name: target for target in (LINUX, WINDOWS)}
 
 
 def compiler() -> str | None:
@@ -30,39 +74,90 @@ def compiler() -> str | None:
 
 
 def native_supported() -> bool:
-    """True on the platforms the native code is written for (Linux, 64 bit)."""
+    """True on the platforms the native twins are built for here (Linux, 64 bit)."""
     return sys.platform.startswith("linux") and sys.maxsize > 2 ** 32
 
 
-def compile_library(source: str | os.PathLike, *, defines: Sequence[str] = (),
-                    libraries: Sequence[str] = (), what: str | None = None) -> bytes | None:
-    """The shared library compiled from the C file ``source``, or None where nothing can be
-    compiled (another platform, no compiler).
+def compile_library(files: Mapping[str, bytes | os.PathLike] | str | os.PathLike,
+                    units: Sequence[str] | None = None, *, include: Sequence[str] = (),
+                    defines: Sequence[str] = (), libraries: Sequence[str] = (), target: Target = LINUX,
+                    what: str | None = None) -> bytes | None:
+    """A shared library for ``target``, or None where it cannot be compiled here (another platform,
+    no compiler).
 
-    The compiler runs in a temporary folder on a relative file name, without debug information,
-    so the bytes depend only on the source, the flags and the compiler (reproducible builds).
+    Parameters
+    ----------
+    files
+        The source tree: {relative path: bytes or the file to read}, written into a temporary
+        folder; or one C file (its companions, :func:`companion_units`, come with it).
+    units
+        The relative paths of the compilation units among ``files`` (default: every ``.c``).
+    include
+        Include folders, relative to the tree's root (``"."``: the root).
+    defines, libraries
+        More compiler arguments (``-D...``, ``-I...``) and the libraries to link (``-lm``).
+
+    The compiler runs in that folder on relative file names, without debug information, so the
+    bytes depend only on the sources, the flags and the compiler (reproducible builds).
 
     Raises
     ------
     RuntimeError
         If the compiler exists but fails (its messages are in the exception).
     """
-    cc = compiler()
-    if not native_supported() or cc is None:
+    if not isinstance(files, Mapping):
+        units_, headers = _sources(Path(files).resolve())
+        root = Path(os.path.commonpath([path.parent for path in (*units_, *headers)]))
+        files = {path.relative_to(root).as_posix(): path for path in (*units_, *headers)}
+        units = [unit.relative_to(root).as_posix() for unit in units_]
+    cc = target.compiler()
+    if cc is None:
         return None
-    source = Path(source)
+    units = [name for name in files if name.endswith(".c")] if units is None else list(units)
     with tempfile.TemporaryDirectory(prefix="fmus_native_") as folder:
-        Path(folder, source.name).write_bytes(source.read_bytes())
-        out = f"lib{source.stem}.so"
-        command = [*cc.split(), *_FLAGS, *defines, "-o", out, source.name, *libraries]
+        for name, data in files.items():
+            path = Path(folder, name)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(data if isinstance(data, bytes) else Path(data).read_bytes())
+        out = f"library{target.suffix}"
+        command = [*cc.split(), *_FLAGS, *target.flags, *(f"-I{d}" for d in include), *defines,
+                   "-o", out, *units, *libraries]
         try:
-            subprocess.run(command, cwd=folder, check=True, capture_output=True, text=True, timeout=120)
+            subprocess.run(command, cwd=folder, check=True, capture_output=True, text=True, timeout=300)
         except FileNotFoundError:
-            return None  # $CC names no program
+            return None  # the compiler's name names no program
         except subprocess.CalledProcessError as e:
-            raise RuntimeError(f"compiling {what or source.name} failed ({' '.join(command)}):\n"
-                               f"{e.stderr}") from None
+            raise RuntimeError(f"compiling {what or ', '.join(units)} for {target.name} failed "
+                               f"({' '.join(command)}):\n{e.stderr}") from None
         return Path(folder, out).read_bytes()
+
+
+_LOCAL_INCLUDE = re.compile(rb'^\s*#\s*include\s+"([^"]+)\.h"', re.MULTILINE)
+
+
+def _sources(source: Path) -> tuple[list[Path], list[Path]]:
+    """(compilation units, local headers) of the C file ``source``: see :func:`companion_units`."""
+    units, headers, pending = [source], [], [source]
+    while pending:
+        text = pending.pop()
+        for stem in _LOCAL_INCLUDE.findall(text.read_bytes()):
+            header = (text.parent / f"{stem.decode()}.h").resolve()
+            if header in headers or not header.is_file():
+                continue
+            headers.append(header)
+            pending.append(header)   # its own includes
+            unit = header.with_suffix(".c")
+            if unit.is_file() and unit not in units:
+                units.append(unit)
+                pending.append(unit)
+    return [source, *sorted(units[1:])], sorted(headers)
+
+
+def companion_units(source: str | os.PathLike) -> list[Path]:
+    """``source`` and the C files it brings in: for every local header it includes (``#include
+    "x.h"``, also through the headers and the files brought in) the ``x.c`` beside that header,
+    if there is one. ``source`` first, then sorted."""
+    return _sources(Path(source).resolve())[0]
 
 
 def library_name(module_file: str) -> str:
@@ -73,16 +168,20 @@ def library_name(module_file: str) -> str:
 
 
 @functools.lru_cache(maxsize=None)
-def _compiled(source: Path, stamp: float) -> bytes | None:
-    return compile_library(source)
+def _compiled(source: Path, stamps: tuple) -> bytes | None:
+    units, headers = _sources(source)
+    root = Path(os.path.commonpath([path.parent for path in (*units, *headers)]))
+    files = {path.relative_to(root).as_posix(): path for path in (*units, *headers)}
+    return compile_library(files, [unit.relative_to(root).as_posix() for unit in units], libraries=("-lm",),
+                           what=source.name)
 
 
 def native_libraries(embedded: Mapping[str, Path], enabled: bool = True) -> dict[str, bytes]:
     """The native twins of the embedded modules: {archive name of the library: its bytes}.
 
     ``embedded`` maps each embedded module's archive name (``resources/plant/native.py``) to its
-    source file; a module with a ``.c`` file beside it gets that file compiled (once per process
-    and source version). ``enabled=False`` compiles nothing (the pure-Python FMU).
+    source file; a module with a ``.c`` file beside it gets that file and its companions compiled
+    (once per process and source version). ``enabled=False`` compiles nothing (the pure-Python FMU).
     """
     if not enabled:
         return {}
@@ -90,7 +189,8 @@ def native_libraries(embedded: Mapping[str, Path], enabled: bool = True) -> dict
     for name, path in sorted(embedded.items()):
         source = Path(path).with_suffix(".c")
         if name.endswith(".py") and source.is_file():
-            data = _compiled(source, source.stat().st_mtime)
+            units, headers = _sources(source.resolve())
+            data = _compiled(source.resolve(), tuple(p.stat().st_mtime_ns for p in (*units, *headers)))
             if data is not None:
                 libraries[library_name(name)] = data
     return libraries
