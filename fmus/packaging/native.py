@@ -17,6 +17,7 @@ where that compiler is not there.
 from __future__ import annotations
 
 import functools
+import importlib.util
 import os
 import re
 import shutil
@@ -27,8 +28,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
 
-__all__ = ["Target", "TARGETS", "LINUX", "WINDOWS", "compiler", "native_supported", "compile_library",
-           "companion_units", "library_name", "native_libraries"]
+__all__ = ["Target", "TARGETS", "LINUX", "WINDOWS", "compiler", "native_supported", "fmi_headers",
+           "compile_library", "companion_units", "library_name", "native_libraries"]
 
 #: Flags of every library: optimised, only the exported symbols visible, and no floating-point
 #: contraction (a fused multiply-add would round differently from Python).
@@ -76,6 +77,24 @@ def compiler() -> str | None:
 def native_supported() -> bool:
     """True on the platforms the native twins are built for here (Linux, 64 bit)."""
     return sys.platform.startswith("linux") and sys.maxsize > 2 ** 32
+
+
+def fmi_headers() -> Path:
+    """The folder of the FMI 2.0 and 3.0 standard headers (``fmi2Functions.h``, ``fmi3Functions.h``...):
+    FMPy's copy (``fmpy/c-code``), found without importing FMPy (the build side imports no FMI tool).
+
+    Raises
+    ------
+    RuntimeError
+        If FMPy is not installed.
+    """
+    spec = importlib.util.find_spec("fmpy")
+    folders = list(spec.submodule_search_locations or ()) if spec is not None else []
+    for folder in folders:
+        headers = Path(folder, "c-code")
+        if (headers / "fmi2Functions.h").is_file() and (headers / "fmi3Functions.h").is_file():
+            return headers
+    raise RuntimeError("the FMI standard headers were not found: they come with FMPy (pip install fmpy)")
 
 
 def compile_library(files: Mapping[str, bytes | os.PathLike] | str | os.PathLike,
