@@ -9,13 +9,14 @@ import ctypes
 
 from nothing import native
 
-from fmus.runtime import INPUT, OUTPUT, REAL, AdapterSlave, vector
+from fmus.runtime import INPUT, OUTPUT, REAL, AdapterSlave, CModel, vector
 
 
 class TrivialSlave(AdapterSlave):
     """Does nothing, as fast as the call path allows."""
 
     description = "An FMU that computes nothing: the call-path floor of bench_cosim.py"
+    c_model = CModel("nothing/native.c", "nothing", outputs=tuple(f"y[{i}]" for i in range(1, 9)), has_state=False)
     variables = (
         *vector("u", 4, REAL, INPUT, unit="1", start=0.0, description="input {i}"),
         *vector("y", 8, REAL, OUTPUT, unit="1", depends_on=(), description="output {i}"),
@@ -25,8 +26,7 @@ class TrivialSlave(AdapterSlave):
         evaluate = native.evaluate()
         if evaluate is not None:
             self._memory = ctypes.c_double()   # the model has none: an address to give
-            self.offer_native(evaluate, None, self._memory, ctypes.addressof(self._memory), (),
-                              [f"y[{i}]" for i in range(1, 9)])
+            self.offer_native(evaluate, None, self._memory, ctypes.addressof(self._memory))
 
     def compute_outputs(self):
         pass

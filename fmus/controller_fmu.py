@@ -10,8 +10,8 @@ from controller import native
 from controller.sampled import ControllerState, SampledController
 from controller.sliding_mode import ControllerParameters
 
-from fmus.runtime import (FIXED, INPUT, OUTPUT, REAL, TUNABLE, AdapterSlave, PackedState, parameter_variables,
-                          read_parameters, vector)
+from fmus.runtime import (FIXED, INPUT, OUTPUT, REAL, TUNABLE, AdapterSlave, CModel, PackedState,
+                          parameter_variables, read_parameters, vector)
 
 _PARAMETERS = {
     "fuzzy": (None, "true: MIMO-FSMC (lambda, Gamma from the fuzzy unit); false: classical SMC"),
@@ -42,6 +42,13 @@ def _joint_inputs(i: int) -> tuple[str, ...]:
     return tuple(f"{name}[{i}]" for name in ("theta_ref", "omega_ref", "theta", "omega"))
 
 
+#: The inputs in the order of SampledController.output_flat (and of the C model).
+_INPUTS = tuple(f"{v}[{i}]" for v in ("theta_ref", "omega_ref", "theta", "omega") for i in range(1, 5))
+#: The C model's values: the law's (SlidingModeLaw.evaluate_flat: de is no output), then Vdot.
+_VALUES = (*(f"{v}[{i}]" for v in ("u", "u_eq", "sigma", "lambda", "Gamma", "e") for i in range(1, 5)),
+           None, None, None, None, "V[1]", "V[2]", "Vdot[1]", "Vdot[2]")
+
+
 class MimoFsmcController(AdapterSlave):
     """Sliding-mode control with u_eq estimation; lambda, Gamma by a MIMO fuzzy unit or fixed."""
 
@@ -51,6 +58,8 @@ class MimoFsmcController(AdapterSlave):
     # u is recomputed from the inputs the master sets at the next point; advance has already
     # evaluated the law (and so failed on anything non-finite) with the current inputs.
     outputs_after_step = False
+    parameter_class = ControllerParameters
+    c_model = CModel("controller/native.c", "sampled", inputs=_INPUTS, outputs=_VALUES)
     variables = (
         *parameter_variables(ControllerParameters(), _PARAMETERS, _VARIABILITY),
         *vector("theta_ref", 4, REAL, INPUT, unit="rad", start=0.0, description="reference angle of joint {i}"),
@@ -79,8 +88,7 @@ class MimoFsmcController(AdapterSlave):
 
     def setup_model(self):
         self.state = ControllerState()
-        self._input_names = [f"{v}[{i}]" for v in ("theta_ref", "omega_ref", "theta", "omega") for i in range(1, 5)]
-        self._inputs = self.table.block(self._input_names)
+        self._inputs = self.table.block(_INPUTS)
         self._outputs = self.table.block([f"{v}[{i}]" for v in ("u", "u_eq", "sigma", "lambda", "Gamma", "e")
                                           for i in range(1, 5)] + ["V[1]", "V[2]", "Vdot[1]", "Vdot[2]"])
         self._build_law()
@@ -88,14 +96,11 @@ class MimoFsmcController(AdapterSlave):
     def _build_law(self):
         """The law from the parameter values, offered to the entry point if it is compiled."""
         self._last = None   # (time, inputs, the law's values, Vdot) of the last evaluation
-        self.ctl = SampledController(read_parameters(self, ControllerParameters), native=native.find())
+        self.ctl = SampledController(read_parameters(self, self.parameter_class), native=native.find())
         law = self.ctl.law.native
         if law is not None:
             sampled = native.NativeSampled(law, self.ctl.params.T_filter, self._state)
-            values = [f"{v}[{i}]" for v in ("u", "u_eq", "sigma", "lambda", "Gamma", "e") for i in range(1, 5)]
-            values += [None] * 4 + ["V[1]", "V[2]", "Vdot[1]", "Vdot[2]"]   # de is no output
-            self.offer_native(law.library.sampled_evaluate, law.library.sampled_advance, sampled, sampled.address,
-                              self._input_names, values)
+            self.offer_native(law.library.sampled_evaluate, law.library.sampled_advance, sampled, sampled.address)
 
     def _law(self):
         """The law's values (:meth:`SampledController.output_flat`) for the inputs at the current

@@ -10,8 +10,8 @@ from plant import native
 from plant.model import DualArmModel, NonFiniteStateError, PlantOutputs, PlantState
 from plant.parameters import PlantParameters
 
-from fmus.runtime import (BOOLEAN, INPUT, OUTPUT, REAL, AdapterSlave, PackedState, Variable, parameter_variables,
-                          read_parameters, vector)
+from fmus.runtime import (BOOLEAN, INPUT, OUTPUT, REAL, AdapterSlave, CModel, PackedState, Variable,
+                          parameter_variables, read_parameters, vector)
 
 _PARAMETERS = {
     "m": ("kg", "mass of link {i}"),
@@ -61,6 +61,9 @@ class DualArmPlant(AdapterSlave):
     author = "dualarm-fsmc"
     version = "0.1.0"
     discard_on = (ForceSolveError,)
+    parameter_class = PlantParameters
+    c_model = CModel("plant/native.c", "plant", inputs=("u[1]", "u[2]", "u[3]", "u[4]", "grip"),
+                     outputs=PlantOutputs.NAMES)
     variables = (
         *parameter_variables(PlantParameters(), _PARAMETERS),
         *vector("u", 4, REAL, INPUT, unit="N.m", start=0.0, description="torque of joint {i}"),
@@ -71,7 +74,7 @@ class DualArmPlant(AdapterSlave):
     state = PackedState(PlantState)   # where the compiled step keeps it
 
     def setup_model(self):
-        self.model = DualArmModel(read_parameters(self, PlantParameters), native=native.find())
+        self.model = DualArmModel(read_parameters(self, self.parameter_class), native=native.find())
         self.state = self.model.initial_state()
         self._u = self.table.block(("u[1]", "u[2]", "u[3]", "u[4]"))
         self._grip = self.ref("grip")
@@ -80,8 +83,7 @@ class DualArmPlant(AdapterSlave):
         if self.model.native is not None:
             self._native = native.NativePlant(self.model, self._state)
             self.offer_native(self._native.library.plant_evaluate, self._native.library.plant_advance,
-                              self._native, self._native.address, ("u[1]", "u[2]", "u[3]", "u[4]", "grip"),
-                              PlantOutputs.NAMES)
+                              self._native, self._native.address)
 
     def compute_outputs(self):
         self.values.reals[self._outputs] = self.model.output_vector(self.time, self.state)

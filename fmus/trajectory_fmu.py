@@ -7,7 +7,8 @@ trajectory, the FMU's entry point takes the steps itself (``offer_native``).
 from controller import trajectory_native
 from controller.trajectory import Trajectory, TrajectoryParameters
 
-from fmus.runtime import BOOLEAN, OUTPUT, REAL, AdapterSlave, Variable, parameter_variables, read_parameters, vector
+from fmus.runtime import (BOOLEAN, OUTPUT, REAL, AdapterSlave, CModel, Variable, parameter_variables, read_parameters,
+                          vector)
 
 _PARAMETERS = {
     "tip1_start_x": ("m", "x of tip 1 at t = 0"), "tip1_start_y": ("m", "y of tip 1 at t = 0"),
@@ -30,6 +31,8 @@ _PARAMETERS = {
 _M_OUTPUTS = [(f"{name}_{axis}_ref", f"reference {axis} of {what}")
               for name, what in (("load", "the load centre"), ("tip1", "tip 1"), ("tip2", "tip 2"))
               for axis in ("x", "y")]
+#: The Real outputs in the order of Trajectory.evaluate_flat (and of the C model's values, grip last).
+_REALS = (*(f"{v}_ref[{i}]" for v in ("theta", "omega") for i in range(1, 5)), *(name for name, _ in _M_OUTPUTS))
 
 
 class LoadTrajectory(AdapterSlave):
@@ -38,6 +41,8 @@ class LoadTrajectory(AdapterSlave):
     description = "Reference trajectory of a dual-arm load transport with closed-form inverse kinematics"
     author = "dualarm-fsmc"
     version = "0.1.0"
+    parameter_class = TrajectoryParameters
+    c_model = CModel("controller/trajectory_native.c", "trajectory_model", outputs=(*_REALS, "grip"), has_state=False)
     variables = (
         *parameter_variables(TrajectoryParameters(), _PARAMETERS),
         *vector("theta_ref", 4, REAL, OUTPUT, unit="rad", depends_on=(), description="reference angle of joint {i}"),
@@ -47,13 +52,12 @@ class LoadTrajectory(AdapterSlave):
     )
 
     def setup_model(self):
-        self.trajectory = Trajectory(read_parameters(self, TrajectoryParameters), native=trajectory_native.find())
-        reals = [*(f"{v}_ref[{i}]" for v in ("theta", "omega") for i in range(1, 5)), *(name for name, _ in _M_OUTPUTS)]
-        self._reals = self.table.block(reals)
+        self.trajectory = Trajectory(read_parameters(self, self.parameter_class), native=trajectory_native.find())
+        self._reals = self.table.block(_REALS)
         self._grip = self.ref("grip")
         native = self.trajectory.native
         if native is not None:   # its entry point evaluates it without Python
-            self.offer_native(native.library.model_evaluate, None, native, native.address, (), [*reals, "grip"])
+            self.offer_native(native.library.model_evaluate, None, native, native.address)
 
     def compute_outputs(self):
         flat = self.trajectory.evaluate_flat(self.time)   # theta, omega, load, tip1, tip2, grip

@@ -11,8 +11,10 @@
 ``store``                         the instance's values, in memory the shim serves getters from
 ``status``                        the bridge to the shim: the status reported, the values attached
 ``parameters``                    parameter variables from a library's parameter dataclass
+``c_model``                       :class:`CModel`: the model's C twin an adapter declares
 ================================  ==================================================================
 """
+from .c_model import CModel
 from .parameters import parameter_variables, read_parameters
 from .slave import AdapterSlave, StepDiscarded
 from .store import PackedState
@@ -20,6 +22,6 @@ from .table import VariableTable
 from .variables import (APPROX, BOOLEAN, CALCULATED, CONTINUOUS, DISCRETE, EXACT, FIXED, INPUT, INTEGER,
                         OUTPUT, PARAMETER, REAL, TUNABLE, Variable, base_unit, vector)
 
-__all__ = ["AdapterSlave", "StepDiscarded", "PackedState", "Variable", "VariableTable", "vector", "base_unit",
+__all__ = ["AdapterSlave", "StepDiscarded", "CModel", "PackedState", "Variable", "VariableTable", "vector", "base_unit",
            "parameter_variables", "read_parameters", "REAL", "INTEGER", "BOOLEAN", "PARAMETER", "INPUT",
            "OUTPUT", "FIXED", "TUNABLE", "DISCRETE", "CONTINUOUS", "EXACT", "CALCULATED", "APPROX"]

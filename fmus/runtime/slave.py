@@ -44,6 +44,7 @@ from pythonfmu.enums import Fmi2Status
 from pythonfmu.fmi2slave import Fmi2Slave
 
 from .access import VariableAccess
+from .c_model import CModel
 from .clock import Clock
 from .model_description import model_description
 from .phases import INITIALIZATION, INSTANTIATED, STEP, TERMINATED
@@ -51,7 +52,6 @@ from .snapshot import Snapshot
 from .status import attach_store, status_reporter
 from .store import FRESH, NO_OUTPUT, SETTABLE, STEPPABLE, TIME, ValueStore
 from .table import VariableTable, all_finite
-from .variables import BOOLEAN, OUTPUT, REAL
 from .versions import FmiVersions
 
 __all__ = ["AdapterSlave", "StepDiscarded"]
@@ -82,6 +82,11 @@ class AdapterSlave(VariableAccess, FmiVersions, Fmi2Slave):
     outputs_after_step: ClassVar[bool] = True
     #: The compiled table (made from ``variables`` when the class is created).
     table: ClassVar[VariableTable | None] = None
+    #: The library's parameter dataclass whose fields the parameter variables are (its ``RULES``
+    #: are the checks the standalone FMU makes too), or None.
+    parameter_class: ClassVar[type | None] = None
+    #: The model's C twin (:class:`~fmus.runtime.c_model.CModel`), or None.
+    c_model: ClassVar[CModel | None] = None
 
     # ------------------------------------------------------------------ class set-up
 
@@ -103,6 +108,8 @@ class AdapterSlave(VariableAccess, FmiVersions, Fmi2Slave):
                             f"({', '.join(cls.table[vr].name for vr in sorted(cls.table.tunable))}) "
                             f"but does not implement parameters_changed")
         cls._discard_types = tuple(cls.discard_on) + (StepDiscarded,)
+        if cls.c_model is not None:
+            cls.c_model.check(cls.table, cls.__name__)
 
     @classmethod
     def ref(cls, name: str) -> int:
@@ -196,30 +203,18 @@ class AdapterSlave(VariableAccess, FmiVersions, Fmi2Slave):
         """Write the output ``name`` (hooks only; the base checks outputs after the hook)."""
         self.values[self.table.ref(name)] = value
 
-    def offer_native(self, evaluate: int, advance: int | None, model: Any, address: int,
-                     inputs: Sequence[str], outputs: Sequence[str | None]) -> None:
-        """Let the FMU's entry point evaluate and step the model in C (from ``setup_model`` or
-        ``parameters_changed``): the addresses of its ``evaluate`` and ``advance`` functions
-        (None: the model has no state), ``model`` the object that owns its memory at
-        ``address``, the names of the Real or Boolean inputs it reads in order and of the Real or
-        Boolean outputs its values are (None: a value that is no output), every output of the
-        table among them. The C functions must compute what the hooks compute, bit for bit, and
-        decline (return non-zero, changing nothing) wherever a hook would raise; see
-        fmus/c/shim/shim_core.h (NativeModel)."""
-        table, who = self.table, f"{type(self).__name__}.offer_native"
-        computed = {table.ref(name) for name in outputs if name is not None}
-        missing = sorted(vr for vr, v in enumerate(table) if v.causality == OUTPUT and vr not in computed)
-        if missing:
-            raise TypeError(f"{who}: the native model does not compute "
-                            f"{', '.join(table[vr].name for vr in missing)}")
-        wrong = [name for name in inputs if table[table.ref(name)].type not in (REAL, BOOLEAN)]
-        wrong += [table[vr].name for vr in sorted(computed)
-                  if table[vr].causality != OUTPUT or table[vr].type not in (REAL, BOOLEAN)]
-        if wrong:
-            raise TypeError(f"{who}: {', '.join(wrong)}: the inputs must be Real or Boolean and the "
-                            f"values Real or Boolean outputs")
-        self.values.offer(evaluate, advance, model, address, [table.ref(name) for name in inputs],
-                          [NO_OUTPUT if name is None else table.ref(name) for name in outputs],
+    def offer_native(self, evaluate: int, advance: int | None, model: Any, address: int) -> None:
+        """Let the FMU's entry point evaluate and step the model of ``c_model`` in C (from
+        ``setup_model`` or ``parameters_changed``): the addresses of its ``evaluate`` and
+        ``advance`` functions (None: the model has no state), ``model`` the object that owns its
+        memory at ``address``. The C functions must compute what the hooks compute, bit for bit,
+        and decline (return non-zero, changing nothing) wherever a hook would raise; see
+        fmus/c/standalone/model.h."""
+        declared, table = self.c_model, self.table
+        if declared is None:
+            raise TypeError(f"{type(self).__name__}.offer_native: the class declares no c_model")
+        self.values.offer(evaluate, advance, model, address, [table.ref(name) for name in declared.inputs],
+                          [NO_OUTPUT if name is None else table.ref(name) for name in declared.outputs],
                           self.outputs_after_step, self.time_tolerance)
 
     def set_vector(self, base: str, values: Sequence) -> None:

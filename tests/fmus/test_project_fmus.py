@@ -338,7 +338,7 @@ def _embedded(fmu: Path, package: str) -> set[str]:
 
 
 def test_each_fmu_carries_exactly_what_it_runs(project_fmus):
-    runtime = {"__init__", "runtime/__init__", "runtime/access", "runtime/clock", "runtime/model_description",
+    runtime = {"__init__", "runtime/__init__", "runtime/access", "runtime/c_model", "runtime/clock", "runtime/model_description",
                "runtime/parameters", "runtime/phases", "runtime/slave", "runtime/snapshot", "runtime/status",
                "runtime/store", "runtime/table", "runtime/variables", "runtime/versions"}
     fuzzy = {"fuzzy/__init__", "fuzzy/defuzz", "fuzzy/membership", "fuzzy/rules", "fuzzy/unit"}

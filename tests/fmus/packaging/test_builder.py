@@ -135,7 +135,7 @@ def test_only_the_modules_the_slave_imports_are_embedded():
         embedded = {n for n in archive.namelist() if n.startswith("resources/") and n.endswith(".py")}
     project = {n for n in embedded if n.split("/")[1] in ("fmus", "demolib", "demo_slave.py")}
     assert project == {"resources/demo_slave.py", "resources/demolib/__init__.py", "resources/demolib/lag.py",
-                       *(f"resources/fmus/{m}.py" for m in ("__init__", "runtime/__init__", "runtime/access",
+                       *(f"resources/fmus/{m}.py" for m in ("__init__", "runtime/__init__", "runtime/access", "runtime/c_model",
                                                            "runtime/clock", "runtime/model_description",
                                                            "runtime/parameters", "runtime/phases", "runtime/slave",
                                                            "runtime/snapshot", "runtime/status", "runtime/store",
