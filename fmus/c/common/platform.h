@@ -1,0 +1,56 @@
+/* fmus common: what the C of both FMU runtimes needs from the platform, for gcc and clang on Linux
+ * and macOS, mingw-w64 and MSVC.
+ *
+ *   FMUS_EXPORT            a function of the library's interface (the FMI functions, the shim's)
+ *   FMUS_MODEL_EXPORT      a model function the pythonfmu FMUs' twins load with ctypes; in a
+ *                          standalone FMU (FMUS_STANDALONE defined) hidden, so that only FMI's
+ *                          functions are exported and two FMUs in one process cannot interpose
+ *   FmusMutex, FMUS_MUTEX_INIT, fmus_lock, fmus_unlock
+ *                          a mutex with static initialisation: pthread on POSIX, an SRWLOCK on
+ *                          Windows (KERNEL32 only: no winpthread)
+ *   FMUS_THREAD_LOCAL      thread-local storage: __thread with gcc and clang (mingw-w64's
+ *                          win32 thread model keeps it in KERNEL32's TLS; its posix model would
+ *                          link winpthread, which the DLL import test catches), __declspec(thread)
+ *                          with MSVC (gcc ignores that attribute on mingw, silently)
+ *
+ * C99; nothing is defined in a compilation unit, so every unit may include it.
+ */
+#ifndef FMUS_COMMON_PLATFORM_H
+#define FMUS_COMMON_PLATFORM_H
+
+#if defined(_WIN32)
+#ifndef WIN32_LEAN_AND_MEAN
+#define WIN32_LEAN_AND_MEAN
+#endif
+#include <windows.h>
+#define FMUS_EXPORT __declspec(dllexport)
+typedef SRWLOCK FmusMutex;
+#define FMUS_MUTEX_INIT SRWLOCK_INIT
+#define fmus_lock(mutex) AcquireSRWLockExclusive(mutex)
+#define fmus_unlock(mutex) ReleaseSRWLockExclusive(mutex)
+#else
+#include <pthread.h>
+#if defined(__GNUC__)
+#define FMUS_EXPORT __attribute__((visibility("default")))
+#else
+#define FMUS_EXPORT
+#endif
+typedef pthread_mutex_t FmusMutex;
+#define FMUS_MUTEX_INIT PTHREAD_MUTEX_INITIALIZER
+#define fmus_lock(mutex) pthread_mutex_lock(mutex)
+#define fmus_unlock(mutex) pthread_mutex_unlock(mutex)
+#endif
+
+#if defined(_MSC_VER) && !defined(__clang__)
+#define FMUS_THREAD_LOCAL __declspec(thread)
+#else
+#define FMUS_THREAD_LOCAL __thread
+#endif
+
+#ifdef FMUS_STANDALONE
+#define FMUS_MODEL_EXPORT
+#else
+#define FMUS_MODEL_EXPORT FMUS_EXPORT
+#endif
+
+#endif /* FMUS_COMMON_PLATFORM_H */
