@@ -1,9 +1,9 @@
 /* fmus standalone runtime: what one standalone FMU is made of.
  *
  * A standalone FMU is three parts, compiled together into its binary (and shipped as its sources):
- *   - the FMI layer (fmus/c/standalone/*.c): instances, the state machine, statuses, the log, the
- *     getters and setters with their checks, doStep, FMU states and their serialization, for FMI
- *     2.0 (fmi2.c) and FMI 3.0 (fmi3.c). It knows no model;
+ *   - the FMI layer (the .c files of fmus/c/standalone): instances, the state machine, statuses,
+ *     the log, the getters and setters with their checks, doStep, FMU states and their
+ *     serialization, for FMI 2.0 (fmi2.c) and FMI 3.0 (fmi3.c, fmi3_values.c). It knows no model;
  *   - the model's C (plant/native.c, controller/native.c, controller/trajectory_native.c): plain
  *     functions on a plain struct, which know nothing of FMI (the same code the pythonfmu FMUs'
  *     entry points step);
@@ -20,7 +20,8 @@
  *       Build the model from the parameter values (the table's first n_parameters variables, in
  *       order, Integer and Boolean ones as doubles), which the layer has checked against the
  *       rules. keep_state 0: the model's initial state (before the first step); 1: a tunable
- *       parameter changed between steps, the state is kept. 0 on success.
+ *       parameter changed between steps, the state is kept. 0 on success, else a code for
+ *       <p>_explain (where Python's set-up raises; the layer puts the model's memory back).
  *   int <p>_evaluate(void *model, double t, const double *in, double *out)
  *       The n_out values at time t from the n_in inputs (Real, or Boolean as 0.0 or 1.0).
  *   int <p>_advance(void *model, double t, double h, double end, const double *in, double *out)
@@ -30,25 +31,26 @@
  *       the evaluate at t that the layer made just before (the law that is held).
  *   void <p>_explain(const void *model, int code, double t, double h, const double *in,
  *                    int *status, char *text, size_t size)
- *       After evaluate or advance returned the non-zero code (h is 0 after an evaluate): what
+ *       After setup, evaluate or advance returned the non-zero code (h is 0 after an evaluate
+ *       or a setup; in is the inputs at t): what
  *       Python raises in the same case, as "<exception type>: <message>" in text, and the status
  *       of the FMI call, FMUS_DISCARD where the adapter's discard_on names that type, else
  *       FMUS_ERROR. The layer logs "<call> failed at t=<t>: <text>", as the adapter base does.
  *
  * evaluate and advance return non-zero exactly where the Python path raises, and then change
  * nothing but scratch memory the model keeps to explain the failure.
+ *
+ * A model's functions are declared FMUS_MODEL_EXPORT (fmus/c/common/platform.h): the pythonfmu
+ * FMUs' twins find them with ctypes, a standalone FMU (compiled with FMUS_STANDALONE) exports
+ * only FMI's functions.
  */
 #ifndef FMUS_STANDALONE_MODEL_H
 #define FMUS_STANDALONE_MODEL_H
 
 #include <stddef.h>
 
-/* The FMI statuses, the same numbers in FMI 2.0 and 3.0 */
-#define FMUS_OK 0
-#define FMUS_WARNING 1
-#define FMUS_DISCARD 2
-#define FMUS_ERROR 3
-#define FMUS_FATAL 4
+#include "../common/platform.h"
+#include "../common/status.h"       /* FMUS_OK .. FMUS_FATAL, the statuses of explain */
 
 enum { FMUS_REAL, FMUS_INTEGER, FMUS_BOOLEAN };                       /* Float64, Int32, Boolean */
 enum { FMUS_PARAMETER, FMUS_INPUT, FMUS_OUTPUT };                     /* causality */
@@ -74,16 +76,17 @@ enum {
 
 /* One rule on one variable (a vector's rule is one entry per element, except INCREASING), in the
  * order the library checks them: the first that fails is the one reported, with the library's
- * message template, whose fields are {name}, {value}, {i} (the element's index), {other},
- * {other_value} and {values} (the vector as a Python tuple). Values are written as Python's repr
- * writes them. */
+ * message template, whose fields are {name}, {value}, {i} (the element's index, 1-based as in
+ * the name), {other}, {other_value} and {values} (the vector as a Python tuple), and {{ and }}
+ * for braces. Values are written as Python's repr writes them. The message is the exception as
+ * Python shows it: "ValueError: {name} must be positive, got {value}". */
 typedef struct {
     unsigned char kind;
     unsigned vr, count;             /* the variable, and for INCREASING the vector's length */
     unsigned other;                 /* AT_MOST: the bound's variable */
     unsigned index;                 /* the element's index i (0 for a scalar) */
     const char *name, *other_name;  /* "k[2]", "L[2]"; INCREASING: the vector's name */
-    const char *message;            /* "{name} must be positive, got {value}" */
+    const char *message;            /* "ValueError: {name} must be positive, got {value}" */
 } FmuRule;
 
 typedef size_t (*FmuSize)(void);

@@ -1,0 +1,367 @@
+/* fmus standalone: the FMI 3.0 functions of a standalone co-simulation FMU.
+ *
+ * Every function of fmi3Functions.h, as the pythonfmu FMUs' FMI 3.0 binary answers it
+ * (fmus/c/shim/fmi3_shim.c around pythonfmu3's library): the shim's checks of handles, pointers
+ * and nValues, its answers to what this FMU has not (model exchange, scheduled execution, event
+ * and configuration mode, clocks, derivatives, types other than Float64, Int32 and Boolean), and
+ * the adapter base's behaviour, with FMI 3.0's own (fmus/runtime/versions.py): the independent
+ * variable time after the table's variables, the start time of fmi3EnterInitializationMode. The
+ * shared life cycle, values and states are the layer's; the getters and setters and the refused
+ * functions are in fmi3_values.c. What differs by design: the FMU state can be serialized, the
+ * resource path is not used, and the messages of the refused functions do not name pythonfmu3.
+ */
+#include "fmi3.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "log.h"
+#include "state.h"
+#include "step.h"
+#include "text.h"
+
+/* ---------------------------------------------------------------- the host's logger */
+
+static void emit(const Instance *instance, int status, const char *category, const char *text)
+{
+    fmi3LogMessageCallback logger = (fmi3LogMessageCallback)instance->logger;
+    if (logger)   /* FMI 3.0: logMessage may be NULL, and then nothing is logged */
+        logger(instance->environment, (fmi3Status)status, category, text);
+}
+
+static void log_to(fmi3LogMessageCallback logMessage, fmi3InstanceEnvironment environment, const char *format, ...)
+{
+    char text[FMUS_TEXT_SIZE];
+    va_list args;
+    if (!logMessage)
+        return;
+    va_start(args, format);
+    vsnprintf(text, sizeof text, format, args);
+    va_end(args);
+    logMessage(environment, fmi3Error, "logStatusError", text);
+}
+
+Instance *fmus_fmi3_live(fmi3Instance c)
+{
+    return fmus_handle_object(&fmus_handles, c, FMUS_LIVE_INSTANCE);
+}
+
+fmi3Status fmus_fmi3_not_an_instance(const char *function, fmi3Instance c)
+{
+    fmus_log_to_stderr(&fmus_table, "%s called with %s", function,
+                       c ? "an instance that was freed (or is no instance of this FMU)" : "no instance (NULL)");
+    return fmi3Error;
+}
+
+fmi3Status fmus_fmi3_leave(const Instance *instance, int status)
+{
+    return (fmi3Status)(instance->reported > status && status < FMUS_FATAL ? instance->reported : status);
+}
+
+/* ---------------------------------------------------------------- instantiation */
+
+const char *fmi3GetVersion(void) { return fmi3Version; }
+
+fmi3Instance fmi3InstantiateCoSimulation(
+    fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath, fmi3Boolean visible,
+    fmi3Boolean loggingOn, fmi3Boolean eventModeUsed, fmi3Boolean earlyReturnAllowed,
+    const fmi3ValueReference requiredIntermediateVariables[], size_t nRequiredIntermediateVariables,
+    fmi3InstanceEnvironment instanceEnvironment, fmi3LogMessageCallback logMessage,
+    fmi3IntermediateUpdateCallback intermediateUpdate)
+{
+    const char *name = instanceName ? instanceName : "";
+    Instance *instance;
+    (void)resourcePath;             /* nothing is read from resources/ */
+    (void)visible, (void)earlyReturnAllowed, (void)requiredIntermediateVariables;
+    (void)nRequiredIntermediateVariables, (void)intermediateUpdate;
+    if (!instanceName) {
+        log_to(logMessage, instanceEnvironment, "fmi3InstantiateCoSimulation: instanceName is NULL (FMI 3.0 "
+               "requires it)");
+        return NULL;
+    }
+    if (!instantiationToken || strcmp(instantiationToken, fmus_table.token) != 0) {
+        log_to(logMessage, instanceEnvironment, "fmi3InstantiateCoSimulation of '%s': instantiationToken \"%s\" is "
+               "not this FMU's instantiationToken \"%s\" (modelDescription.xml)", name,
+               instantiationToken ? instantiationToken : "(NULL)", fmus_table.token);
+        return NULL;
+    }
+    if (eventModeUsed) {
+        log_to(logMessage, instanceEnvironment, "fmi3InstantiateCoSimulation of '%s': eventModeUsed is true, but "
+               "this FMU has no event mode (hasEventMode is not \"true\" in its modelDescription.xml)", name);
+        return NULL;
+    }
+    instance = fmus_instance_new(&fmus_table, 3, instanceName, loggingOn, emit, (void (*)(void))logMessage,
+                                 instanceEnvironment);
+    if (instance && !(instance->handle = fmus_handle_new(&fmus_handles, FMUS_LIVE_INSTANCE, instance))) {
+        fmus_instance_free(instance);
+        instance = NULL;
+    }
+    if (!instance) {
+        log_to(logMessage, instanceEnvironment, "fmi3InstantiateCoSimulation: out of memory");
+        return NULL;
+    }
+    return instance->handle;
+}
+
+fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
+                                          fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                          fmi3InstanceEnvironment instanceEnvironment,
+                                          fmi3LogMessageCallback logMessage)
+{
+    (void)instanceName, (void)instantiationToken, (void)resourcePath, (void)visible, (void)loggingOn;
+    log_to(logMessage, instanceEnvironment, "fmi3InstantiateModelExchange: this FMU supports co-simulation only "
+           "(fmi3InstantiateCoSimulation)");
+    return NULL;
+}
+
+fmi3Instance fmi3InstantiateScheduledExecution(
+    fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath, fmi3Boolean visible,
+    fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment, fmi3LogMessageCallback logMessage,
+    fmi3ClockUpdateCallback clockUpdate, fmi3LockPreemptionCallback lockPreemption,
+    fmi3UnlockPreemptionCallback unlockPreemption)
+{
+    (void)instanceName, (void)instantiationToken, (void)resourcePath, (void)visible, (void)loggingOn;
+    (void)clockUpdate, (void)lockPreemption, (void)unlockPreemption;
+    log_to(logMessage, instanceEnvironment, "fmi3InstantiateScheduledExecution: this FMU supports co-simulation "
+           "only (fmi3InstantiateCoSimulation)");
+    return NULL;
+}
+
+void fmi3FreeInstance(fmi3Instance c)
+{
+    Instance *instance = fmus_fmi3_live(c);
+    if (!c)
+        return;
+    if (!instance) {
+        fmus_fmi3_not_an_instance("fmi3FreeInstance", c);
+        return;
+    }
+    fmus_handle_free(&fmus_handles, instance->handle);
+    fmus_instance_free(instance);
+}
+
+/* ---------------------------------------------------------------- life cycle */
+
+fmi3Status fmi3SetDebugLogging(fmi3Instance c, fmi3Boolean loggingOn, size_t nCategories,
+                               const fmi3String categories[])
+{
+    size_t i;
+    FMI3_ENTER(fmi3SetDebugLogging);
+    for (i = 0; i < nCategories && categories && categories[i]; i++)
+        ;
+    if (i < nCategories)
+        return (fmi3Status)fmus_refuse(instance, "fmi3SetDebugLogging: categories (or one of them) is NULL");
+    fmus_set_debug_logging(instance, loggingOn, nCategories, categories);
+    return fmi3OK;
+}
+
+fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
+                                       fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime)
+{
+    FMI3_ENTER(fmi3EnterInitializationMode);
+    (void)toleranceDefined, (void)tolerance;
+    if (!isfinite(startTime)) {   /* else setupExperiment's message would name FMI 2.0's call */
+        char message[256];
+        Text t;
+        text_init(&t, message, sizeof message);
+        text_put(&t, "enterInitializationMode: startTime = ");
+        text_real(&t, startTime);
+        text_put(&t, " is not finite");
+        fmus_fail(instance, FMUS_ERROR, message);
+    } else {
+        fmus_setup_experiment(instance, startTime, stopTimeDefined, stopTime);
+    }
+    fmus_enter_initialization(instance);
+    return fmus_fmi3_leave(instance, FMUS_OK);
+}
+
+fmi3Status fmi3ExitInitializationMode(fmi3Instance c)
+{
+    FMI3_ENTER(fmi3ExitInitializationMode);
+    fmus_exit_initialization(instance);
+    return fmus_fmi3_leave(instance, FMUS_OK);
+}
+
+fmi3Status fmi3Terminate(fmi3Instance c)
+{
+    FMI3_ENTER(fmi3Terminate);
+    fmus_terminate(instance);
+    return fmus_fmi3_leave(instance, FMUS_OK);
+}
+
+fmi3Status fmi3Reset(fmi3Instance c)
+{
+    FMI3_ENTER(fmi3Reset);
+    fmus_instance_reset(instance);
+    return fmus_fmi3_leave(instance, FMUS_OK);
+}
+
+#define NO_STRUCTURAL "this FMU has no structural parameters (FMI 3.0 allows configuration mode only for an " \
+    "FMU with variables of causality structuralParameter)"
+#define NO_EVENT_MODE "the instance was created with eventModeUsed false (FMI 3.0 allows event mode only " \
+    "with eventModeUsed true)"
+
+fmi3Status fmi3EnterConfigurationMode(fmi3Instance c)
+{
+    FMI3_ENTER(fmi3EnterConfigurationMode);
+    return (fmi3Status)fmus_refuse(instance, "fmi3EnterConfigurationMode: " NO_STRUCTURAL);
+}
+
+fmi3Status fmi3ExitConfigurationMode(fmi3Instance c)
+{
+    FMI3_ENTER(fmi3ExitConfigurationMode);
+    return (fmi3Status)fmus_refuse(instance, "fmi3ExitConfigurationMode: " NO_STRUCTURAL);
+}
+
+fmi3Status fmi3EnterStepMode(fmi3Instance c)
+{
+    FMI3_ENTER(fmi3EnterStepMode);
+    return (fmi3Status)fmus_refuse(instance, "fmi3EnterStepMode: " NO_EVENT_MODE ": it is in step mode from "
+                                   "fmi3ExitInitializationMode on");
+}
+
+fmi3Status fmi3EnterEventMode(fmi3Instance c)
+{
+    FMI3_ENTER(fmi3EnterEventMode);
+    return (fmi3Status)fmus_refuse(instance, "fmi3EnterEventMode: " NO_EVENT_MODE);
+}
+
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *discreteStatesNeedUpdate,
+                                    fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
+                                    fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
+                                    fmi3Float64 *nextEventTime)
+{
+    FMI3_ENTER(fmi3UpdateDiscreteStates);
+    (void)discreteStatesNeedUpdate, (void)terminateSimulation, (void)nominalsOfContinuousStatesChanged;
+    (void)valuesOfContinuousStatesChanged, (void)nextEventTimeDefined, (void)nextEventTime;
+    return (fmi3Status)fmus_refuse(instance, "fmi3UpdateDiscreteStates: " NO_EVENT_MODE);
+}
+
+/* ---------------------------------------------------------------- doStep */
+
+fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 currentCommunicationPoint, fmi3Float64 communicationStepSize,
+                      fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean *eventHandlingNeeded,
+                      fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime)
+{
+    int done;
+    FMI3_ENTER(fmi3DoStep);
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!eventHandlingNeeded || !terminateSimulation || !earlyReturn || !lastSuccessfulTime)
+        return (fmi3Status)fmus_refuse(instance, "fmi3DoStep: %s is NULL (FMI 3.0 requires the four output pointers)",
+                                       !eventHandlingNeeded ? "eventHandlingNeeded" : !terminateSimulation ?
+                                       "terminateSimulation" : !earlyReturn ? "earlyReturn" : "lastSuccessfulTime");
+    *eventHandlingNeeded = *terminateSimulation = *earlyReturn = fmi3False;
+    done = fmus_do_step(instance, currentCommunicationPoint, communicationStepSize);
+    *lastSuccessfulTime = done ? currentCommunicationPoint + communicationStepSize : currentCommunicationPoint;
+    return fmus_fmi3_leave(instance, done ? FMUS_OK : FMUS_DISCARD);
+}
+
+/* ---------------------------------------------------------------- FMU states */
+
+static State *checked_state(Instance *instance, const char *function, fmi3FMUState s)
+{
+    State *state = fmus_state_of(s);
+    if (!s)
+        fmus_refuse(instance, "%s: the FMU state is NULL", function);
+    else if (!state)
+        fmus_refuse(instance, "%s: the FMU state was freed (or is no FMU state of this FMU)", function);
+    return state;
+}
+
+fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *s)
+{
+    State *state;
+    FMI3_ENTER(fmi3GetFMUState);
+    if (!s)
+        return (fmi3Status)fmus_refuse(instance, "fmi3GetFMUState: the pointer to the FMU state is NULL");
+    if (*s) {                       /* FMI: the state given is overwritten */
+        if (!(state = checked_state(instance, "fmi3GetFMUState", *s)))
+            return fmi3Error;
+        fmus_state_retake(instance, state);
+        return fmi3OK;
+    }
+    if (!(state = fmus_state_take(instance)))
+        return (fmi3Status)fmus_refuse(instance, "fmi3GetFMUState: out of memory");
+    *s = state->handle;
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState s)
+{
+    State *state;
+    FMI3_ENTER(fmi3SetFMUState);
+    if (!(state = checked_state(instance, "fmi3SetFMUState", s)))
+        return fmi3Error;
+    fmus_state_restore(instance, state);
+    return fmus_fmi3_leave(instance, FMUS_OK);
+}
+
+fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *s)
+{
+    State *state;
+    FMI3_ENTER(fmi3FreeFMUState);
+    if (!s || !*s)
+        return fmi3OK;              /* FMI: freeing a NULL state does nothing */
+    if (!(state = checked_state(instance, "fmi3FreeFMUState", *s)))
+        return fmi3Error;
+    fmus_state_free(state);
+    *s = NULL;
+    return fmi3OK;
+}
+
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState s, size_t *size)
+{
+    State *state;
+    FMI3_ENTER(fmi3SerializedFMUStateSize);
+    if (!size)
+        return (fmi3Status)fmus_refuse(instance, "fmi3SerializedFMUStateSize: the pointer to the size is NULL");
+    if (!(state = checked_state(instance, "fmi3SerializedFMUStateSize", s)))
+        return fmi3Error;
+    *size = fmus_serialized_size(instance, state);
+    return fmi3OK;
+}
+
+fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState s, fmi3Byte serializedState[], size_t size)
+{
+    State *state;
+    size_t needed;
+    FMI3_ENTER(fmi3SerializeFMUState);
+    if (!(state = checked_state(instance, "fmi3SerializeFMUState", s)))
+        return fmi3Error;
+    needed = fmus_serialized_size(instance, state);
+    if (size < needed || !serializedState)
+        return (fmi3Status)fmus_refuse(instance, "fmi3SerializeFMUState: the buffer (%lu bytes%s) cannot hold the "
+                                       "state (%lu bytes, fmi3SerializedFMUStateSize)", (unsigned long)size,
+                                       serializedState ? "" : ", NULL", (unsigned long)needed);
+    fmus_serialize(instance, state, serializedState);
+    return fmi3OK;
+}
+
+fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte serializedState[], size_t size,
+                                   fmi3FMUState *s)
+{
+    char why[FMUS_TEXT_SIZE];
+    State *state;
+    FMI3_ENTER(fmi3DeserializeFMUState);
+    if (!serializedState && size)
+        return (fmi3Status)fmus_refuse(instance, "fmi3DeserializeFMUState: serializedState is NULL");
+    if (!s)
+        return (fmi3Status)fmus_refuse(instance, "fmi3DeserializeFMUState: the pointer to the FMU state is NULL");
+    if (*s) {
+        if (!(state = checked_state(instance, "fmi3DeserializeFMUState", *s)))
+            return fmi3Error;
+        if (!fmus_deserialize(instance, serializedState, size, state, why, sizeof why))
+            return (fmi3Status)fmus_refuse(instance, "fmi3DeserializeFMUState: %s", why);
+        return fmi3OK;
+    }
+    if (!(state = fmus_state_take(instance)))
+        return (fmi3Status)fmus_refuse(instance, "fmi3DeserializeFMUState: out of memory");
+    if (!fmus_deserialize(instance, serializedState, size, state, why, sizeof why)) {
+        fmus_state_free(state);
+        return (fmi3Status)fmus_refuse(instance, "fmi3DeserializeFMUState: %s", why);
+    }
+    *s = state->handle;
+    return fmi3OK;
+}
