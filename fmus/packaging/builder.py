@@ -67,6 +67,7 @@ import pythonfmu3
 
 from .archive import write_zip
 from .loader import CONFIG_NAME, MODULE_PREFIX, load_isolated
+from .names import fmu_file_name
 from .native import native_libraries
 from .shim import REAL_LIBRARY_NAME, compile_shim
 
@@ -289,11 +290,6 @@ def _entry_module(loader_name: str, model_identifier: str) -> bytes:
             f"Fmi3Slave = FMU_CLASS.fmi3_class()\n\n\n"
             f"class {model_identifier}(Fmi3Slave):\n"
             f'    """The FMU\'s adapter as an FMI 3.0 co-simulation FMU."""\n').encode()
-
-
-def fmu_file_name(model_identifier: str, fmi: int = 2) -> str:
-    """The file name of the FMU of ``model_identifier``: ``<id>.fmu``, FMI 3.0 ``<id>-fmi3.fmu``."""
-    return f"{model_identifier}.fmu" if fmi == 2 else f"{model_identifier}-fmi{fmi}.fmu"
 
 
 def _candidate_packages(packages: Iterable[str | Path]) -> dict[str, Path]:

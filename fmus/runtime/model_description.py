@@ -10,6 +10,11 @@ One table, two writers: FMI 2.0 (``ScalarVariable`` with a typed child, ModelStr
 1-based index) and FMI 3.0 (``Float64``/``Int32``/``Boolean`` elements, the ``independent``
 time variable after the table's variables, ModelStructure by value reference). The variable
 names, value references, units and dependencies are the same in both.
+
+Two runtimes, one writer: the pythonfmu build (``runtime="python"``) and the standalone C build
+(``runtime="c"``, fmus/c/standalone) differ only where the runtime does: the standalone FMU needs
+no execution tool, can serialize its FMU state, names its own generation tool, and an FMI 2.0
+one lists its C sources in ``<SourceFiles>`` (FMI 3.0: ``sources/buildDescription.xml``).
 """
 from __future__ import annotations
 
@@ -21,7 +26,7 @@ from pythonfmu import __version__ as PYTHONFMU_VERSION
 
 from .variables import BASE_UNITS, BOOLEAN, EXACT, INPUT, INTEGER, OUTPUT, PARAMETER, REAL, base_unit
 
-__all__ = ["model_description", "CAPABILITIES", "CAPABILITIES_FMI3", "TIME"]
+__all__ = ["model_description", "CAPABILITIES", "CAPABILITIES_FMI3", "RUNTIMES", "STANDALONE_TOOL", "TIME"]
 
 _FMI_TYPES = {2: {REAL: "Real", INTEGER: "Integer", BOOLEAN: "Boolean"},
               3: {REAL: "Float64", INTEGER: "Int32", BOOLEAN: "Boolean"}}
@@ -54,6 +59,12 @@ CAPABILITIES_FMI3 = {
     "hasEventMode": "false",
     "canHandleVariableCommunicationStepSize": "true",
 }
+#: What the standalone C build (runtime "c") declares differently, in either version's terms.
+_STANDALONE = {"needsExecutionTool": "false", "canSerializeFMUstate": "true", "canSerializeFMUState": "true"}
+#: The runtimes a description is written for.
+RUNTIMES = ("python", "c")
+#: The generation tool of a standalone FMU.
+STANDALONE_TOOL = "fmus.runtime with its standalone C layer (fmus/c/standalone)"
 #: The name of FMI 3.0's independent variable; its value reference follows the table's.
 TIME = "time"
 
@@ -67,18 +78,25 @@ def _real(x: float) -> str:
     return repr(float(x))
 
 
-def _header(cls, fmi: int) -> Element:
+def _header(cls, fmi: int, runtime: str, sources) -> Element:
     attrib = {"fmiVersion": f"{fmi}.0", "modelName": cls.model_identifier, _TOKEN[fmi]: ""}
     for key in ("description", "author", "version", "copyright", "license"):
         value = getattr(cls, key, None)
         if value:
             attrib[key] = " ".join(str(value).split())
-    attrib["generationTool"] = (f"fmus.runtime on PythonFMU {PYTHONFMU_VERSION}" if fmi == 2 else
+    attrib["generationTool"] = (STANDALONE_TOOL if runtime == "c" else
+                                f"fmus.runtime on PythonFMU {PYTHONFMU_VERSION}" if fmi == 2 else
                                 "fmus.runtime on PythonFMU3's export library")
     attrib["variableNamingConvention"] = "structured"
     root = Element("fmiModelDescription", attrib)
     capabilities = CAPABILITIES if fmi == 2 else CAPABILITIES_FMI3
-    SubElement(root, "CoSimulation", {"modelIdentifier": cls.model_identifier, **capabilities})
+    if runtime == "c":
+        capabilities = {key: _STANDALONE.get(key, value) for key, value in capabilities.items()}
+    cosimulation = SubElement(root, "CoSimulation", {"modelIdentifier": cls.model_identifier, **capabilities})
+    if fmi == 2 and sources:
+        files = SubElement(cosimulation, "SourceFiles")
+        for name in sources:
+            SubElement(files, "File", {"name": name})
     return root
 
 
@@ -153,13 +171,17 @@ def _structure(root: Element, table, fmi: int) -> None:
             SubElement(node, tag, {key: str(index[v.name]), "dependencies": " ".join(map(str, deps))})
 
 
-def model_description(cls, fmi: int = 2) -> Element:
+def model_description(cls, fmi: int = 2, runtime: str = "python", sources=()) -> Element:
     """The complete modelDescription.xml of the adapter class ``cls`` as an element tree, for
-    FMI 2.0 (``fmi=2``) or FMI 3.0 (``fmi=3``)."""
+    FMI 2.0 (``fmi=2``) or FMI 3.0 (``fmi=3``), of its pythonfmu build (``runtime="python"``) or
+    its standalone C build (``runtime="c"``; ``sources``: FMI 2.0's ``<SourceFiles>``, the C files
+    under ``sources/``)."""
     if fmi not in _TOKEN:
         raise ValueError(f"fmi must be 2 or 3, got {fmi!r}")
+    if runtime not in RUNTIMES:
+        raise ValueError(f"runtime must be one of {RUNTIMES}, got {runtime!r}")
     table = cls.table
-    root = _header(cls, fmi)
+    root = _header(cls, fmi, runtime, sources)
     _units(root, table, fmi)
     if cls.log_categories:
         categories = SubElement(root, "LogCategories")
