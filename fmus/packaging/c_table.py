@@ -8,13 +8,17 @@ values, whether it has a state), ``outputs_after_step``, ``time_tolerance``, its
 the parameter rules of its ``parameter_class`` and the token of this build's modelDescription.
 
 :func:`table_of` gathers them into a :class:`Table` (plain data, checked), :func:`render` writes
-its C. A rule is read as data, ``(kind, field, other)`` and its message template ``message``
-(``plant/validate.py``'s ``Rule``); a vector field's rule becomes one entry per element (but an
-``increasing`` one, which holds for the vector), in the order the library checks them.
+its C. The rules are the library's own data: the module that defines the class of the
+``parameter_class.RULES`` (``plant.validate``) gives ``checks(parameter_class)``, one check per
+variable in the order the library makes them (a vector's rule element by element, an
+``increasing`` one on the whole vector), each with its kind (``check.rule.kind``), its variable's
+name, the element's index, its bound's name (``at_most``) and its message template. The build
+side imports no library: the module is the one already loaded with the adapter.
 """
 from __future__ import annotations
 
 import string
+import sys
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -84,19 +88,6 @@ class Table:
     prefix: str
 
 
-def _element_refs(table, field: str, who: str) -> list[tuple[int, int]]:
-    """[(value reference, index)] of the parameter field ``field``: a vector's elements (index 1..n)
-    or the scalar (index 0)."""
-    try:
-        return [(vr, i) for i, vr in enumerate(table.refs(field), start=1)]
-    except KeyError:
-        pass
-    try:
-        return [(table.ref(field), 0)]
-    except KeyError:
-        raise ValueError(f"{who}: a parameter rule names {field!r}, which is no variable of the table") from None
-
-
 def _checked_template(message, who: str) -> str:
     if not isinstance(message, str):
         raise ValueError(f"{who}: a rule's message must be a str.format template, not {message!r}")
@@ -115,38 +106,56 @@ def _checked_template(message, who: str) -> str:
     return message
 
 
+def _library_checks(parameter_class) -> tuple:
+    """``checks(parameter_class)`` of the module that defines the class of its rules."""
+    rules = getattr(parameter_class, "RULES", ()) or ()
+    if not rules:
+        return ()
+    module = sys.modules.get(type(rules[0]).__module__)
+    checks = getattr(module, "checks", None)
+    if checks is None:
+        raise ValueError(f"{parameter_class.__name__}: the module of its rules "
+                         f"({type(rules[0]).__module__}) has no checks(), which the C table is made from")
+    return tuple(checks(parameter_class))
+
+
 def rules_of(cls) -> tuple[TableRule, ...]:
-    """The rules of ``cls.parameter_class.RULES`` on ``cls``'s table, element by element (none if
-    the class declares no parameter class or that has no rules)."""
-    who = cls.__name__
-    rules = getattr(getattr(cls, "parameter_class", None), "RULES", ()) or ()
-    table, out = cls.table, []
-    for rule in rules:
-        kind, field, other = rule.kind, rule.field, getattr(rule, "other", None)
+    """The checks of ``cls.parameter_class``'s rules on ``cls``'s table (none without a parameter
+    class or rules)."""
+    who, table = cls.__name__, cls.table
+    parameter_class = getattr(cls, "parameter_class", None)
+    out = []
+
+    def ref(name: str) -> int:
+        try:
+            vr = table.ref(name)
+        except KeyError:
+            raise ValueError(f"{who}: a parameter rule checks {name!r}, which is no variable of the table") from None
+        if table[vr].causality != PARAMETER:
+            raise ValueError(f"{who}: a parameter rule checks {name}, which is no parameter")
+        return vr
+
+    for check in _library_checks(parameter_class) if parameter_class is not None else ():
+        kind = check.rule.kind
         if kind not in RULE_KINDS:
-            raise ValueError(f"{who}: the rule kind {kind!r} (on {field}) is none the C checker knows "
+            raise ValueError(f"{who}: the rule kind {kind!r} (on {check.name}) is none the C checker knows "
                              f"({', '.join(RULE_KINDS)})")
-        message = f"{RULE_EXCEPTION}: {_checked_template(rule.message, who)}"
-        elements = _element_refs(table, field, who)
+        message = f"{RULE_EXCEPTION}: {_checked_template(check.template, who)}"
         if kind == "increasing":
-            vrs = [vr for vr, _ in elements]
-            if vrs != list(range(vrs[0], vrs[0] + len(vrs))):
-                raise ValueError(f"{who}: the increasing rule's {field} is not a run of value references")
-            out.append(TableRule(kind, vrs[0], len(vrs), 0, 0, field, None, message))
+            try:
+                vrs = table.refs(check.name)
+            except KeyError:
+                raise ValueError(f"{who}: the increasing rule checks {check.name!r}, which is no vector of the "
+                                 f"table") from None
+            if list(vrs) != list(range(vrs[0], vrs[0] + len(vrs))):
+                raise ValueError(f"{who}: the increasing rule's {check.name} is not a run of value references")
+            out.append(TableRule(kind, ref(table[vrs[0]].name), len(vrs), 0, 0, check.name, None, message))
             continue
-        if (kind == "at_most") != (other is not None):
-            raise ValueError(f"{who}: the rule {kind} on {field} {'needs' if kind == 'at_most' else 'takes no'} "
-                             f"other field")
-        bounds = _element_refs(table, other, who) if other is not None else None
-        if bounds is not None and len(bounds) not in (1, len(elements)):
-            raise ValueError(f"{who}: the at_most rule bounds the {len(elements)} elements of {field} by the "
-                             f"{len(bounds)} of {other}")
-        for j, (vr, index) in enumerate(elements):
-            bound = (bounds[j] if len(bounds) == len(elements) else bounds[0]) if bounds else None
-            if table[vr].causality != PARAMETER or (bound and table[bound[0]].causality != PARAMETER):
-                raise ValueError(f"{who}: the rule {kind} on {table[vr].name} names a variable that is no parameter")
-            out.append(TableRule(kind, vr, 1, bound[0] if bound else 0, index, table[vr].name,
-                                 table[bound[0]].name if bound else None, message))
+        if (kind == "at_most") != (check.other is not None):
+            raise ValueError(f"{who}: the rule {kind} on {check.name} "
+                             f"{'needs' if kind == 'at_most' else 'takes no'} bound")
+        out.append(TableRule(kind, ref(check.name), 1, ref(check.other) if check.other else 0, int(check.index),
+                             check.name, check.other, message))
     return tuple(out)
 
 

@@ -6,8 +6,8 @@
 
 #include "text.h"
 
-/* Whether the rule holds for the values (the comparisons of the library's checks: a value that
- * is no number passes those that compare it; the setters never store one). */
+/* Whether the rule holds for the values: the library's comparisons (plant/validate.py), so that a
+ * value that is no number fails as it does there (the setters never store one). */
 static int holds(const FmuTable *table, const FmuRule *rule, const Snapshot *values)
 {
     double v = fmus_value(values, table, rule->vr);
@@ -16,13 +16,13 @@ static int holds(const FmuTable *table, const FmuRule *rule, const Snapshot *val
     case FMUS_RULE_FINITE:
         return isfinite(v);
     case FMUS_RULE_POSITIVE:
-        return !(v <= 0.0);
+        return v > 0.0;
     case FMUS_RULE_NON_NEGATIVE:
-        return !(v < 0.0);
+        return v >= 0.0;
     case FMUS_RULE_NON_NEGATIVE_INTEGER:
-        return !(v < 0.0) && v == floor(v);
+        return v >= 0.0 && isfinite(v) && v == floor(v);
     case FMUS_RULE_AT_MOST:
-        return !(v > fmus_value(values, table, rule->other));
+        return v <= fmus_value(values, table, rule->other);
     case FMUS_RULE_INCREASING:
         for (j = 0; j + 1 < rule->count; j++)
             if (!(fmus_value(values, table, rule->vr + j) < fmus_value(values, table, rule->vr + j + 1)))
