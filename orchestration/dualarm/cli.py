@@ -73,11 +73,14 @@ def cmd_reference(args) -> int:
 
 #: --fmi -> the FMI versions to build.
 FMI_CHOICES = {"2": (2,), "3": (3,), "both": (2, 3)}
+#: --runtime -> the runtimes to build: pythonfmu's, the standalone C layer's, or both.
+RUNTIME_CHOICES = {"python": ("python",), "c": ("c",), "both": ("python", "c")}
 
 
-def _build(out: Path, versions=(2,)) -> Path:
+def _build(out: Path, versions=(2,), runtimes=("python",)) -> Path:
     started = time.perf_counter()
-    built = [path for fmi in versions for path in build_all(out, fmi=fmi).values()]
+    built = [path for runtime in runtimes for fmi in versions
+             for path in build_all(out, fmi=fmi, runtime=runtime).values()]
     for path in built:
         print(f"built {path}")
     log.info("built %d FMUs in %.2f s", len(built), time.perf_counter() - started)
@@ -85,7 +88,7 @@ def _build(out: Path, versions=(2,)) -> Path:
 
 
 def cmd_build(args) -> int:
-    _build(args.out, FMI_CHOICES[args.fmi])
+    _build(args.out, FMI_CHOICES[args.fmi], RUNTIME_CHOICES[args.runtime])
     return 0
 
 
@@ -157,6 +160,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("fmus-build"), help="folder for the .fmu files")
     p.add_argument("--fmi", choices=tuple(FMI_CHOICES), default="2",
                    help="FMI 2.0 (NAME.fmu, the default), FMI 3.0 (NAME-fmi3.fmu) or both")
+    p.add_argument("--runtime", choices=tuple(RUNTIME_CHOICES), default="python",
+                   help="python: the pythonfmu FMUs (the default); c: the standalone FMUs, C only, with Linux "
+                        "and Windows binaries and their sources (NAME-c.fmu, NAME-c-fmi3.fmu); or both")
     p.set_defaults(func=cmd_build)
 
     p = sub.add_parser("simulate", help="co-simulate the closed loop of the FMUs (fmpy master)")
