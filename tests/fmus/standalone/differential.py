@@ -240,6 +240,23 @@ class Driver:
         status = self.f("FreeFMUstate")(c_void_p(c), byref(handle))
         return self.record("FreeFMUstate", status, nulled=handle.value is None)
 
+    def serialize(self, c, state, size: int | None = None) -> tuple[int, bytes]:
+        """The bytes of ``state`` (fmiXSerializedFMUstateSize, then a buffer of ``size`` or that many)."""
+        needed = c_size_t()
+        status = self.f("SerializedFMUstateSize")(c_void_p(c), c_void_p(state), byref(needed))
+        buffer = ctypes.create_string_buffer(max(1, needed.value if size is None else size))
+        if status == 0:
+            status = self.f("SerializeFMUstate")(c_void_p(c), c_void_p(state), buffer,
+                                                 c_size_t(needed.value if size is None else size))
+        self.record("SerializeFMUstate", status, size=needed.value)
+        return status, buffer.raw[:needed.value]
+
+    def deserialize(self, c, data: bytes, state=None) -> tuple[int, int | None]:
+        handle = c_void_p(state)
+        status = self.f("DeSerializeFMUstate")(c_void_p(c), data, c_size_t(len(data)), byref(handle))
+        self.record("DeSerializeFMUstate", status, state=self.state_id(handle.value))
+        return status, handle.value
+
     def status_of(self, c, kind: str, status_kind: int):
         """FMI 2.0's fmi2GetXStatus (kind "Real", "Boolean"...)."""
         c_type = {"": c_int, "Real": c_double, "Integer": c_int, "Boolean": c_int, "String": c_char_p}[kind]
