@@ -5,7 +5,7 @@
 ``SystemStructure.ssd``
     The system ``dual_arm_closed_loop``: the components ``trajectory``, ``controller`` and
     ``plant`` (sources ``resources/<model identifier>.fmu``), every input and output as a
-    connector, the 25 connections of the closed loop, and one inline parameter binding per
+    connector, the 21 connections of the closed loop, and one inline parameter binding per
     component holding the value of *every* parameter: the FMU's default, or the value chosen
     with ``controller``/``settings``. The three bindings share the parameter set name
     :data:`~orchestration.master.ssp.PARAMETER_SET`, so a tool that applies parameter sets by
