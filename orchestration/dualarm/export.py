@@ -11,7 +11,8 @@
     :data:`~orchestration.master.ssp.PARAMETER_SET`, so a tool that applies parameter sets by
     name (ecos: ``--parameterSet start-values``) applies all of them at once. A
     DefaultExperiment gives the start and stop time (0 s, 6 s); SSP 1.0 has no place for the
-    step size (1 ms, in each FMU's DefaultExperiment).
+    step size (1 ms, in each FMU's DefaultExperiment), so it is written in the system's
+    OpenModelica annotation too, which OMSimulator's command line needs and other tools ignore.
 ``resources/DualArmPlant.fmu``, ``resources/MimoFsmcController.fmu``, ``resources/LoadTrajectory.fmu``
     The FMUs, stored as they are (``fmi=3``: the FMI 3.0 builds, ``resources/DualArmPlant-fmi3.fmu`` ...).
 
@@ -37,11 +38,11 @@ from orchestration.master.values import start_value
 from .closed_loop import closed_loop
 from .settings import Setting
 
-__all__ = ["PARAMETER_SET", "START_TIME", "STOP_TIME", "closed_loop_with_parameters", "export_ssp",
+__all__ = ["PARAMETER_SET", "START_TIME", "STOP_TIME", "STEP_SIZE", "closed_loop_with_parameters", "export_ssp",
            "fmpy_parameter_set"]
 
-#: The DefaultExperiment of the exported system [s].
-START_TIME, STOP_TIME = 0.0, 6.0
+#: The DefaultExperiment of the exported system and its communication step [s].
+START_TIME, STOP_TIME, STEP_SIZE = 0.0, 6.0, 1e-3
 
 
 def closed_loop_with_parameters(fmu_dir: str | os.PathLike, controller: str = "fsmc",
@@ -99,7 +100,7 @@ def export_ssp(path: str | os.PathLike, fmu_dir: str | os.PathLike | None = None
             build_all(folder, fmi=fmi)
             return export_ssp(path, folder, controller, settings, fmi)
     system = closed_loop_with_parameters(fmu_dir, controller, settings, fmi)
-    return write_ssp(system, path, default_experiment=(START_TIME, STOP_TIME))
+    return write_ssp(system, path, default_experiment=(START_TIME, STOP_TIME), step_size=STEP_SIZE)
 
 
 def fmpy_parameter_set(ssp_path: str | os.PathLike):

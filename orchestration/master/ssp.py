@@ -75,7 +75,7 @@ from .system import System
 from .values import parse_text, ssp_type
 
 __all__ = ["read_ssd", "read_ssp", "PARAMETER_SET", "SSD_NAME",
-           "NS", "SSD", "SSC", "SSV", "DEPENDENCIES_ANNOTATION"]
+           "NS", "SSD", "SSC", "SSV", "DEPENDENCIES_ANNOTATION", "OMS_ANNOTATION", "OMS"]
 
 logger = logging.getLogger(__name__)
 
@@ -91,8 +91,11 @@ PARAMETER_SET = "start-values"
 SSD_NAME = "SystemStructure.ssd"
 #: The type of this project's SSP annotation on a component: its direct-feedthrough statements.
 DEPENDENCIES_ANNOTATION = "org.dualarm-fsmc.dependencies"
+#: OpenModelica's annotation of a system (read by OMSimulator's command line, ignored by other
+#: tools): its master and step size. The namespace of its elements.
+OMS_ANNOTATION, OMS = "org.openmodelica", "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
 
-for _prefix, _uri in NS.items():
+for _prefix, _uri in {**NS, "oms": OMS}.items():
     ET.register_namespace(_prefix, _uri)
 
 _KINDS = {"input": "input", "output": "output", "parameter": "parameter", "calculatedParameter": "calculatedParameter"}

@@ -14,7 +14,7 @@ from xml.etree import ElementTree as ET
 
 from .errors import SSPError
 from .refs import VariableRef
-from .ssp import DEPENDENCIES_ANNOTATION, FMU_TYPE, PARAMETER_SET, SSC, SSD, SSD_NAME, SSV
+from .ssp import DEPENDENCIES_ANNOTATION, FMU_TYPE, OMS, OMS_ANNOTATION, PARAMETER_SET, SSC, SSD, SSD_NAME, SSV
 from .system import Component, System
 from .values import format_text, item_name, ssp_type
 
@@ -24,9 +24,11 @@ _ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
 
 def build_ssd(system: System, sources: dict[str, str],
-              default_experiment: tuple[float, float] | None = None) -> ET.ElementTree:
+              default_experiment: tuple[float, float] | None = None,
+              step_size: float | None = None) -> ET.ElementTree:
     """The SSD document of ``system``; ``sources`` maps each instance to its component source,
-    ``default_experiment`` is an optional (start time, stop time)."""
+    ``default_experiment`` is an optional (start time, stop time), ``step_size`` an optional
+    communication step for the system's OpenModelica annotation (:func:`write_ssp`)."""
     root = ET.Element(f"{{{SSD}}}SystemStructureDescription", {"version": "1.0", "name": system.name})
     element = ET.SubElement(root, f"{{{SSD}}}System", {"name": system.name})
     elements = ET.SubElement(element, f"{{{SSD}}}Elements")
@@ -84,6 +86,8 @@ def build_ssd(system: System, sources: dict[str, str],
                     "endConnector": connection.target.name,
                 },
             )
+    if step_size is not None:   # the last child of ssd:System (SSP 1.0 schema)
+        ET.SubElement(element, f"{{{SSD}}}Annotations").append(_step_size_annotation(step_size))
     if enumerations:  # after ssd:System (SSP 1.0: System, Enumerations, Units, DefaultExperiment, ...)
         definitions = ET.SubElement(root, f"{{{SSD}}}Enumerations")
         for (_, items), name in enumerations.items():
@@ -98,6 +102,15 @@ def build_ssd(system: System, sources: dict[str, str],
     tree = ET.ElementTree(root)
     ET.indent(tree)
     return tree
+
+
+def _step_size_annotation(step_size: float) -> ET.Element:
+    """OpenModelica's annotation of a system run by a fixed-step master at ``step_size``: OMSimulator's
+    command line needs it (SSP 1.0 has no place for the step size), the other tools ignore it."""
+    annotation = ET.Element(f"{{{SSC}}}Annotation", {"type": OMS_ANNOTATION})
+    information = ET.SubElement(ET.SubElement(annotation, f"{{{OMS}}}Annotations"), f"{{{OMS}}}SimulationInformation")
+    ET.SubElement(information, f"{{{OMS}}}FixedStepMaster", {"description": "oms-ma", "stepSize": repr(float(step_size))})
+    return annotation
 
 
 def _enumeration_name(enumerations: dict[tuple, str], declared) -> str:
@@ -170,12 +183,14 @@ def write_ssd(system: System, path: str | os.PathLike, sources: dict[str, str] |
 
 
 def write_ssp(system: System, path: str | os.PathLike,
-              default_experiment: tuple[float, float] | None = None) -> Path:
+              default_experiment: tuple[float, float] | None = None, step_size: float | None = None) -> Path:
     """Write ``system`` as an .ssp archive: ``SystemStructure.ssd`` and ``resources/<fmu>``.
 
     Instances of the same FMU file share one resource; different files with the same name are
     renamed (``name_2.fmu``...). ``default_experiment`` is an optional (start time, stop time) for
-    the SSD. The archive is reproducible (sorted entries, fixed dates; the FMUs stored as they
+    the SSD, ``step_size`` the communication step written in the system's OpenModelica annotation
+    (``org.openmodelica``: a fixed-step master at that step, which OMSimulator's command line
+    needs; other tools ignore it). The archive is reproducible (sorted entries, fixed dates; the FMUs stored as they
     are) and written atomically. Returns the path written.
     """
     path = Path(path)
@@ -196,7 +211,7 @@ def write_ssp(system: System, path: str | os.PathLike,
             resources[fmu] = f"resources/{name}"
         sources[component.name] = resources[fmu]
     buffer = io.BytesIO()
-    build_ssd(system, sources, default_experiment).write(buffer, encoding="UTF-8", xml_declaration=True)
+    build_ssd(system, sources, default_experiment, step_size).write(buffer, encoding="UTF-8", xml_declaration=True)
     files = {SSD_NAME: buffer.getvalue() + b"\n", **{arcname: fmu.read_bytes() for fmu, arcname in resources.items()}}
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_name(path.name + ".partial")

@@ -3,6 +3,7 @@
 import logging
 import os
 import zipfile
+from xml.etree import ElementTree as ET
 
 import fmpy
 import numpy as np
@@ -11,6 +12,7 @@ import pytest
 from orchestration.master import (CausalityError, SSPError, System, SystemDescriptionError, VariableRef, read_ssd,
                                   read_ssp, simulate, write_ssd, write_ssp)
 from external import import_or_skip
+from orchestration.master.ssp import NS, OMS, OMS_ANNOTATION
 from tiny_fmus import build_tiny_fmus
 
 H = 0.05
@@ -218,7 +220,20 @@ def test_an_ssp_is_reproducible_and_carries_its_default_experiment(fmus, tmp_pat
         assert {i.date_time for i in archive.infolist()} == {(1980, 1, 1, 0, 0, 0)}
         ssd = archive.read("SystemStructure.ssd").decode()
     assert '<ssd:DefaultExperiment startTime="0.0" stopTime="2.5" />' in ssd
+    assert "org.openmodelica" not in ssd   # no step size given: no OpenModelica annotation
     assert not (tmp_path / "a.ssp.partial").exists()
+
+
+def test_a_step_size_goes_into_the_systems_openmodelica_annotation_and_the_ssp_still_reads(fmus, tmp_path):
+    system = python_system(fmus)
+    path = write_ssp(system, tmp_path / "a.ssp", default_experiment=(0.0, 2.5), step_size=0.002)
+    with zipfile.ZipFile(path) as archive:
+        root = ET.fromstring(archive.read("SystemStructure.ssd"))
+    annotation = root.find("ssd:System/ssd:Annotations/ssc:Annotation", NS)
+    assert annotation.get("type") == OMS_ANNOTATION and list(root.find("ssd:System", NS))[-1].tag.endswith("Annotations")
+    master = annotation.find(f"{{{OMS}}}Annotations/{{{OMS}}}SimulationInformation/{{{OMS}}}FixedStepMaster")
+    assert master.attrib == {"description": "oms-ma", "stepSize": "0.002"}
+    assert read_ssp(path).start_values == system.start_values
 
 
 def test_the_extracted_archive_lives_as_long_as_its_system(fmus, tmp_path):
