@@ -1,4 +1,4 @@
-/* A model that computes nothing, in the form an FMU's entry point calls (fmus/c/shim/shim_core.h,
+/* A model that computes nothing, in the form an FMU's entry point calls (fmus/c/shim/values.h,
  * NativeModel): evaluate writes its eight outputs as zeros; it has no state. */
 #define EXPORT __attribute__((visibility("default")))
 

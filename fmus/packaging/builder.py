@@ -3,7 +3,7 @@
 :func:`build_fmu` writes ``<modelIdentifier>.fmu`` (FMI 2.0; ``fmi=3``: an FMI 3.0 FMU)::
 
     modelDescription.xml                      from the slave class (units, structure, GUID)
-    binaries/linux64/<id>.so                  the shim (fmus/c/shim/fmi2_shim.c) ...
+    binaries/linux64/<id>.so                  the shim (fmus/c/shim/, fmi2_shim.c and the core) ...
     binaries/linux64/libpythonfmu-export.so   ... around pythonfmu's export library
     binaries/win64/<id>.dll                   pythonfmu's export library (no shim)
     resources/slavemodule.txt                 names the loader module (pythonfmu's convention)
@@ -68,7 +68,7 @@ import pythonfmu3
 from .archive import write_zip
 from .loader import CONFIG_NAME, MODULE_PREFIX, load_isolated
 from .native import native_libraries
-from .shim import REAL_LIBRARY_NAME, compile_shim
+from .shim import REAL_LIBRARY_NAME, Declared, compile_shim
 
 __all__ = ["build_fmu", "load_slave_class", "fmu_file_name"]
 
@@ -256,14 +256,16 @@ def _requirements(resources: dict[str, bytes], owned: tuple[str, ...], extra: It
     return [*pinned, *(line.strip() for line in extra if line.strip())]
 
 
-def _binaries(model_identifier: str, status_shim: bool | Literal["auto"], fmi: int) -> dict[str, bytes]:
+def _binaries(model_identifier: str, status_shim: bool | Literal["auto"], description: bytes,
+              fmi: int) -> dict[str, bytes]:
     """The binaries/ entries: the shim around pythonfmu's (FMI 3.0: pythonfmu3's) library where
-    possible. FMI 3.0 requires the shim: without it pythonfmu3 returns uninitialised doStep flags."""
+    possible, with the token and the capabilities of ``description`` (the FMU's modelDescription.xml)
+    compiled in. FMI 3.0 requires the shim: without it pythonfmu3 returns uninitialised doStep flags."""
     files = {}
     linux_folder, windows_folder, binaries = _PLATFORMS[fmi]
     linux = binaries / linux_folder / "libpythonfmu-export.so"
     windows = binaries / windows_folder / "pythonfmu-export.dll" if windows_folder else None
-    shim = compile_shim(fmi=fmi) if status_shim else None
+    shim = compile_shim(Declared.of(description)) if status_shim else None
     if shim is None and (status_shim is True or fmi == 3):
         raise RuntimeError(f"{'status_shim=True' if fmi == 2 else 'an FMI 3.0 build needs the shim'}, "
                            f"but the shim cannot be built here (it needs Linux and a C compiler: "
@@ -382,7 +384,7 @@ def build_fmu(slave, out_dir: str | Path, *, packages: Iterable[str | Path] = ()
     resources["resources/slavemodule.txt"] = entry_name.encode()
     resources.update(_bytecode(resources))
 
-    files = {"modelDescription.xml": description, **resources, **_binaries(cls.model_identifier, status_shim, fmi)}
+    files = {"modelDescription.xml": description, **resources, **_binaries(cls.model_identifier, status_shim, description, fmi)}
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     return write_zip(out / fmu_file_name(cls.model_identifier, fmi), files,

@@ -1,14 +1,15 @@
-"""The bridge from a Python slave to its FMU's native entry point (the shim, fmus/c/shim/fmi2_shim.c).
+"""The bridge from a Python slave to its FMU's native entry point (the shim, fmus/c/shim/).
 
-Two things pass through it:
+Three things pass through it:
 
 - the status an FMI call returns. pythonfmu 0.7.0 maps a Python exception in any FMI call to
   fmi2Fatal and has no other way for the Python side to return a status (setters always return
-  fmi2OK). The shim exports ``fmus_report_status(status)``: called during an FMI call, it makes
-  that call return the worse of the two statuses;
+  fmi2OK). The shim exports ``fmus_report_status(status)`` (report.c): called during an FMI
+  call, on its thread, it makes that call return the worse of the two statuses;
 - the instance's values (:class:`~fmus.runtime.store.ValueStore`): ``fmus_attach`` hands their
-  addresses to the shim, which then serves the getters and the free inputs' setters itself, and
-  ``fmus_attach_native`` the clock and the native model the shim may evaluate and step itself;
+  addresses to the shim (values.c: to the instance being created on the calling thread), which
+  then serves the getters and the free inputs' setters itself, and ``fmus_attach_native`` the
+  clock and the native model the shim may evaluate and step itself (native.c);
 - FMI 3.0 only: the start and stop time of fmi3EnterInitializationMode, which pythonfmu3 does
   not pass to Python; the FMI 3.0 shim (fmus/c/shim/fmi3_shim.c) answers ``fmus_experiment`` with
   them during that call.

@@ -1,7 +1,7 @@
 """The variable values of one FMU instance, in memory its native entry point reads and writes.
 
 Real values live in a C ``double`` array, Integer and Boolean values in a C ``int`` array (FMI's
-fmi2Integer and fmi2Boolean), both indexed by value reference. The shim (fmus/c/shim/shim_core.h)
+fmi2Integer and fmi2Boolean), both indexed by value reference. The shim (fmus/c/shim/values.c)
 answers fmi2GetReal/Integer/Boolean from these arrays while the outputs are up to date, and
 stores values of free inputs (no bounds) itself, without entering Python; everything else (a
 stale output, a wrong value reference, a bad value, a parameter) goes to the Python slave as
@@ -24,19 +24,19 @@ from .variables import BOOLEAN, INTEGER, REAL
 __all__ = ["ValueStore", "NativeModel", "PackedState", "KIND_REAL", "KIND_INTEGER", "KIND_BOOLEAN", "KIND_FREE_INPUT",
            "KIND_FEEDTHROUGH", "NO_OUTPUT"]
 
-#: Bits of :attr:`ValueStore.kinds` (the same in shim_core.h).
+#: Bits of :attr:`ValueStore.kinds` (the same in fmus/c/shim/values.h).
 KIND_REAL, KIND_INTEGER, KIND_BOOLEAN, KIND_FREE_INPUT, KIND_FEEDTHROUGH = 1, 2, 4, 8, 16
 _KIND = {REAL: KIND_REAL, INTEGER: KIND_INTEGER, BOOLEAN: KIND_BOOLEAN}
 #: Slots of :attr:`ValueStore.control`.
 FRESH, SETTABLE, STEPPABLE = 0, 1, 2
 #: Slots of :attr:`ValueStore.clock` (a :class:`~fmus.runtime.clock.Clock`: time, t_base, h, k).
 TIME = 0
-#: A value of a native model that is no output (shim_core.h's NO_OUTPUT).
+#: A value of a native model that is no output (fmus/c/shim/values.h's NO_OUTPUT).
 NO_OUTPUT = 0xFFFFFFFF
 
 
 class NativeModel(ctypes.Structure):
-    """shim_core.h's NativeModel: a model in C that the shim evaluates and steps (see there)."""
+    """fmus/c/shim/values.h's NativeModel: a model in C that the shim evaluates and steps (see there)."""
 
     _fields_ = [("evaluate", ctypes.c_void_p), ("advance", ctypes.c_void_p), ("model", ctypes.c_void_p),
                 ("in_vr", ctypes.POINTER(ctypes.c_uint)), ("out_vr", ctypes.POINTER(ctypes.c_uint)),
@@ -120,7 +120,7 @@ class ValueStore:
         functions (None: no state), ``model`` the object that owns the memory at ``address``
         (kept alive while offered), the value references of its inputs (Real or Boolean) and of
         its values (``NO_OUTPUT`` where a value is no output), when the outputs are evaluated, how
-        far a step's start may be from the FMU's time (relative); see shim_core.h."""
+        far a step's start may be from the FMU's time (relative); see fmus/c/shim/values.h."""
         in_vr = (ctypes.c_uint * max(1, len(inputs)))(*inputs)
         out_vr = (ctypes.c_uint * max(1, len(outputs)))(*outputs)
         buffers = (ctypes.c_double * max(1, len(inputs)))(), (ctypes.c_double * max(1, len(outputs)))()

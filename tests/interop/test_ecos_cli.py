@@ -115,8 +115,7 @@ def test_an_fmu_whose_python_environment_is_gone_says_so(ecos, tmp_path, monkeyp
     with ``-l debug``; the shim also writes the reason to stderr."""
     binding = python_binding()
     gone = PythonBinding(binding.libpython, str(tmp_path / "moved-venv" / "bin" / "python"), binding.include)
-    shim = compile_shim(gone)
-    monkeypatch.setattr(builder, "compile_shim", lambda *args, **kwargs: shim)
+    monkeypatch.setattr(builder, "compile_shim", lambda declared: compile_shim(declared, gone))
     fmu = build_all(tmp_path / "gone", ["LoadTrajectory"])["LoadTrajectory"]
     done = run_ecos_cli(ecos, _trajectory_ssp(fmu, tmp_path / "gone.ssp"), tmp_path, "0.02", "-l", "debug")
     message = f"the Python environment this FMU was built with is gone: {gone.executable}"

@@ -227,8 +227,7 @@ def test_an_fmi3_fmu_whose_python_environment_is_gone_says_so(ecos, tmp_path, mo
     NULL instance; the shim answers fmi3Error, without a crash."""
     binding = python_binding()
     gone = PythonBinding(binding.libpython, str(tmp_path / "moved-venv" / "bin" / "python"), binding.include)
-    shim = compile_shim(gone, fmi=3)
-    monkeypatch.setattr(builder, "compile_shim", lambda *args, **kwargs: shim)
+    monkeypatch.setattr(builder, "compile_shim", lambda declared: compile_shim(declared, gone))
     fmu = build_all(tmp_path / "gone", ["LoadTrajectory"], fmi=3)["LoadTrajectory"]
     system = System("trajectory_only")
     system.add_instance("trajectory", fmu)

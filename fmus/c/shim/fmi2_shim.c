@@ -2,58 +2,69 @@
  *
  * Forwards the FMI 2.0 co-simulation API to pythonfmu's export library (FMUS_REAL_LIBRARY, beside
  * this library in binaries/<platform>/), returns the worst status that the Python slave reported
- * during the call (fmus_report_status), answers the getters and the free inputs' setters from the
- * slave's values without entering Python (fmus_attach), and, in a process without Python, first
- * starts the interpreter the FMU was built with (FMUS_LIBPYTHON, FMUS_PYEXE). What it shares with
- * the FMI 3.0 shim (fmi3_shim.c) is in shim_core.h. Compiled by fmus/packaging/shim.py when an FMU is
- * built; the -D definitions above come from there. See that module's docstring. */
+ * during the call (report.c), answers the getters and the free inputs' setters from the slave's
+ * values without entering Python (values.c, native.c), and, in a process without Python, first
+ * starts one (python.c). What it shares with the FMI 3.0 shim (fmi3_shim.c) is in the other units
+ * of this folder. Compiled by fmus/packaging/shim.py when an FMU is built, with the -D definitions
+ * of what its modelDescription.xml declares:
+ *   FMUS_TOKEN                    its guid (a C string)
+ *   FMUS_CAN_GET_AND_SET_STATE    canGetAndSetFMUstate (0 or 1)
+ *   FMUS_CAN_SERIALIZE_STATE      canSerializeFMUstate (0 or 1)
+ * See that module's docstring. */
+#include <dlfcn.h>
+#include <stdio.h>
+#include <string.h>
 
-/* FMI 2.0's types, before the core (which keeps the host's callbacks in every instance); nothing
- * here needs a header. */
-typedef void *fmi2Component;
-typedef void *fmi2ComponentEnvironment;
-typedef void *fmi2FMUstate;
-typedef unsigned int fmi2ValueReference;
-typedef double fmi2Real;
-typedef int fmi2Integer;
-typedef int fmi2Boolean;
-typedef char fmi2Char;
-typedef const fmi2Char *fmi2String;
-typedef char fmi2Byte;
-typedef int fmi2Status;      /* fmi2OK .. fmi2Pending = 0 .. 5 */
-typedef int fmi2Type;
-typedef int fmi2StatusKind;
-typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status,
-                                   fmi2String, fmi2String, ...);
-typedef struct {
-    fmi2CallbackLogger logger;
-    void *allocateMemory;
-    void *freeMemory;
-    void *stepFinished;
-    fmi2ComponentEnvironment componentEnvironment;
-} fmi2CallbackFunctions;
+#include "fmi2Functions.h"
 
-/* What the core needs to know (see shim_core.h) */
 typedef fmi2Status Status;
-typedef fmi2CallbackFunctions Host;   /* pythonfmu keeps the pointer it is given: the instance's copy */
-#define FMUS_FREE_STATE "fmi2FreeFMUstate"
-#define FMUS_TOKEN "guid"
-#define FMUS_CAN_GET_AND_SET "canGetAndSetFMUstate"
-#define FMUS_CAN_SERIALIZE "canSerializeFMUstate"
 
-#include "shim_core.h"
+#include "forward.h"
+#include "real.h"
+#include "states.h"
+#include "uri.h"
+#include "values.h"
 
-enum { fmi2OK = 0, fmi2Warning = 1, fmi2Error = 3, fmi2Fatal = 4 };
-enum { fmi2CoSimulation = 1 };
-enum { fmi2False = 0 };
-enum { fmi2Terminated = 3 };   /* fmi2StatusKind */
+#if !defined(FMUS_TOKEN) || !defined(FMUS_CAN_GET_AND_SET_STATE) || !defined(FMUS_CAN_SERIALIZE_STATE)
+#error "FMUS_TOKEN, FMUS_CAN_GET_AND_SET_STATE and FMUS_CAN_SERIALIZE_STATE must be defined"
+#endif
+
+const Declared declared = {FMUS_TOKEN, "GUID", FMUS_CAN_GET_AND_SET_STATE, FMUS_CAN_SERIALIZE_STATE,
+                           "canGetAndSetFMUstate", "canSerializeFMUstate"};
+
+/* The functions of pythonfmu's library the shim forwards to: all 32 but the two it answers. */
+#define REAL_FUNCTIONS(X)                                                      \
+    X(fmi2Instantiate) X(fmi2FreeInstance) X(fmi2SetDebugLogging) X(fmi2SetupExperiment) \
+    X(fmi2EnterInitializationMode) X(fmi2ExitInitializationMode) X(fmi2Terminate) X(fmi2Reset) \
+    X(fmi2GetReal) X(fmi2GetInteger) X(fmi2GetBoolean) X(fmi2GetString)       \
+    X(fmi2SetReal) X(fmi2SetInteger) X(fmi2SetBoolean) X(fmi2SetString)       \
+    X(fmi2GetFMUstate) X(fmi2SetFMUstate) X(fmi2FreeFMUstate) X(fmi2SerializedFMUstateSize) \
+    X(fmi2SerializeFMUstate) X(fmi2DeSerializeFMUstate) X(fmi2GetDirectionalDerivative) \
+    X(fmi2SetRealInputDerivatives) X(fmi2GetRealOutputDerivatives) X(fmi2DoStep) X(fmi2CancelStep) \
+    X(fmi2GetStatus) X(fmi2GetRealStatus) X(fmi2GetIntegerStatus) X(fmi2GetBooleanStatus) \
+    X(fmi2GetStringStatus)
+
+static struct { REAL_FUNCTIONS(REAL_MEMBER) } real;
+
+const char *resolve_real(void *library)
+{
+    REAL_FUNCTIONS(REAL_LOOKUP)
+    return NULL;
+}
+
+void free_real_state(Instance *instance, void *real_state)
+{
+    if (real_state)
+        real.fmi2FreeFMUstate(instance->real, &real_state);
+}
 
 /* The core's logger hook: to the host's logger (a format: '%' escaped), or stderr without one. */
-static void host_log(const Host *functions, const char *name, int status, const char *text)
+void host_log(const Host *host, const char *name, int status, const char *text)
 {
+    const fmi2CallbackFunctions *functions = &host->fmi2;
     char escaped[4096];
     size_t i, j = 0;
-    if (!functions || !functions->logger) {
+    if (!functions->logger) {
         fprintf(stderr, "%s\n", text);
         return;
     }
@@ -63,22 +74,20 @@ static void host_log(const Host *functions, const char *name, int status, const 
         escaped[j++] = text[i];
     }
     escaped[j] = '\0';
-    functions->logger(functions->componentEnvironment, name, status,
+    functions->logger(functions->componentEnvironment, name, (fmi2Status)status,
                       status == fmi2Error ? "logStatusError" : "logStatusFatal", escaped);
 }
 
-/* ---------------------------------------------------------------- fmi2Instantiate's checks */
+/* ---------------------------------------------------------------- fmi2Instantiate */
 
-/* NULL if this FMU may be instantiated so, else why not (in `why`). `resources` gets the path,
- * `description` what modelDescription.xml declares (all capabilities, if it cannot be read). */
+/* NULL if this FMU may be instantiated so, else why not (in `why`). `resources` gets the path. */
 static const char *instantiation_problem(fmi2Type fmuType, fmi2String fmuGUID, fmi2String location,
-                                         char *resources, size_t size, Description *description,
-                                         char *why, size_t why_size)
+                                         char *resources, size_t size, char *why, size_t why_size)
 {
     const char *problem;
     if (fmuType != fmi2CoSimulation) {
         snprintf(why, why_size, "fmuType %d: this FMU supports co-simulation (fmi2CoSimulation = 1) "
-                 "only", fmuType);
+                 "only", (int)fmuType);
         return why;
     }
     if (!location || !*location) {
@@ -91,61 +100,63 @@ static const char *instantiation_problem(fmi2Type fmuType, fmi2String fmuGUID, f
                  "(file:///path, file:/path or file://localhost/path): %s", location, problem);
         return why;
     }
-    return resources_problem("fmuResourceLocation", location, resources, "fmuGUID", "GUID", fmuGUID,
-                             description, why, why_size);
+    if (resources_problem("fmuResourceLocation", location, resources, why, why_size))
+        return why;
+    if (!fmuGUID || strcmp(fmuGUID, declared.token) != 0) {
+        snprintf(why, why_size, "fmuGUID \"%s\" is not this FMU's GUID \"%s\" (modelDescription.xml)",
+                 fmuGUID ? fmuGUID : "(NULL)", declared.token);
+        return why;
+    }
+    return NULL;
 }
 
-/* ---------------------------------------------------------------- the FMI functions */
+FMUS_EXPORT const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+FMUS_EXPORT const char *fmi2GetVersion(void) { return fmi2Version; }
 
-EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
-EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
-
-EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
-                                     fmi2String fmuGUID, fmi2String fmuResourceLocation,
-                                     const fmi2CallbackFunctions *functions,
-                                     fmi2Boolean visible, fmi2Boolean loggingOn)
+FMUS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
+                                          fmi2String fmuGUID, fmi2String fmuResourceLocation,
+                                          const fmi2CallbackFunctions *functions,
+                                          fmi2Boolean visible, fmi2Boolean loggingOn)
 {
-    typedef fmi2Component (*instantiate_t)(fmi2String, fmi2Type, fmi2String, fmi2String,
-                                           const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
-    static instantiate_t f;
     char resources[4096], why[8192];
-    Description description;
     const char *name = instanceName ? instanceName : "";
+    Host host;
     Instance *instance;
     fmi2Component component;
-    if (!f)
-        f = (instantiate_t)resolve("fmi2Instantiate");
-    if (!f) {
-        log_to(functions, name, fmi2Fatal, "%s",
-               load_error[0] ? load_error : "fmus shim: fmi2Instantiate not found");
+    memset(&host, 0, sizeof host);
+    if (functions)
+        host.fmi2 = *functions;
+    if (!real_ready()) {
+        log_to(&host, name, fmi2Fatal, "%s", real_error());
         return NULL;
     }
     if (!functions || !functions->logger || !instanceName) {
-        log_to(functions, name, fmi2Error, "fmi2Instantiate: %s is NULL (FMI 2.0 requires it)",
+        log_to(&host, name, fmi2Error, "fmi2Instantiate: %s is NULL (FMI 2.0 requires it)",
                !instanceName ? "instanceName" : !functions ? "functions" : "functions->logger");
         return NULL;
     }
     if (instantiation_problem(fmuType, fmuGUID, fmuResourceLocation, resources, sizeof resources,
-                              &description, why, sizeof why)) {
-        log_to(functions, name, fmi2Error, "fmi2Instantiate of '%s': %s", name, why);
+                              why, sizeof why)) {
+        log_to(&host, name, fmi2Error, "fmi2Instantiate of '%s': %s", name, why);
         return NULL;
     }
-    if (!(instance = new_instance(functions, name, &description))) {
-        log_to(functions, name, fmi2Error, "fmi2Instantiate: out of memory");
+    if (!(instance = new_instance(&host, name))) {
+        log_to(&host, name, fmi2Error, "fmi2Instantiate: out of memory");
         return NULL;
     }
-    /* pythonfmu's logger keeps the pointer it is given: give it our copy */
-    ATTACHING(instance, component = f(instanceName, fmuType, fmuGUID, resources, &instance->host,
-                                      visible, loggingOn));
+    /* pythonfmu's logger keeps the pointer it is given: give it the instance's copy */
+    ATTACHING(&instance->values, component = real.fmi2Instantiate(instanceName, fmuType, fmuGUID, resources,
+                                                                  &instance->host.fmi2, visible, loggingOn));
+    if (!component)
+        log_to(&host, name, fmi2Error, "fmi2Instantiate of '%s': pythonfmu could not create the Python "
+               "slave%s", name, loggingOn ? " (its messages are above)" : " (instantiate with loggingOn "
+               "for pythonfmu's messages)");
     return born(instance, component);
 }
 
-EXPORT void fmi2FreeInstance(fmi2Component c)
+FMUS_EXPORT void fmi2FreeInstance(fmi2Component c)
 {
-    static void (*f)(fmi2Component);
-    if (!f && live(c))
-        f = (void (*)(fmi2Component))resolve("fmi2FreeInstance");
-    free_instance(c, "fmi2FreeInstance", f);
+    free_instance(c, "fmi2FreeInstance", live(c) ? real.fmi2FreeInstance : NULL);
 }
 
 FORWARD(fmi2SetDebugLogging,
@@ -158,55 +169,38 @@ FORWARD(fmi2EnterInitializationMode, (fmi2Component c), (c))
 FORWARD(fmi2ExitInitializationMode, (fmi2Component c), (c))
 FORWARD(fmi2Terminate, (fmi2Component c), (c))
 
-EXPORT fmi2Status fmi2Reset(fmi2Component c)
+/* pythonfmu's Reset creates a new Python slave, whose values are attached. */
+FMUS_EXPORT fmi2Status fmi2Reset(fmi2Component c)
 {
-    REAL(fmi2Reset, f, (void *));
-    return reset(c, "fmi2Reset", f);
+    Instance *instance = c;
+    fmi2Status status;
+    if (!live(instance))
+        return not_an_instance("fmi2Reset", instance);
+    ATTACHING(&instance->values, WITH_REPORTED(status, status = real.fmi2Reset(instance->real)));
+    return status;
 }
 
-/* The getters and setters: answered by the core's fast path where the attached values allow
- * (see Values), else forwarded to Python. */
-FAST_GETTER(fast_get_real, fmi2Real, reals, KIND_REAL)
-FAST_GETTER(fast_get_integer, fmi2Integer, ints, KIND_INTEGER)
-FAST_GETTER(fast_get_boolean, fmi2Boolean, ints, KIND_BOOLEAN)
-FAST_SETTER(fast_set_real, fmi2Real, reals, KIND_REAL, isfinite, SAME)
-FAST_SETTER(fast_set_integer, fmi2Integer, ints, KIND_INTEGER, ANY, SAME)
-FAST_SETTER(fast_set_boolean, fmi2Boolean, ints, KIND_BOOLEAN, ANY, TRUTH)
-
-#define GETTER(name, type, fast)                                               \
-    EXPORT fmi2Status name(fmi2Component c, const fmi2ValueReference vr[], size_t n, type v[]) \
+/* The getters and setters: answered by the fast path where the attached values allow (see
+ * values.h), else forwarded to Python. */
+#define ACCESSOR(name, values_type, fast)                                      \
+    FMUS_EXPORT fmi2Status name(fmi2Component c, const fmi2ValueReference vr[], size_t n, values_type v[]) \
     {                                                                          \
         Instance *instance = c;                                                \
         fmi2Status status;                                                     \
-        REAL(name, f, (fmi2Component, const fmi2ValueReference[], size_t, type[])); \
         if (!live(instance))                                                   \
             return not_an_instance(#name, instance);                           \
-        if (fast(instance, vr, n, v))                                          \
+        if (fast)                                                              \
             return fmi2OK;                                                     \
-        WITH_REPORTED(status, status = f(instance->real, vr, n, v));           \
+        WITH_REPORTED(status, status = real.name(instance->real, vr, n, v));   \
         return status;                                                         \
     }
 
-#define SETTER(name, type, fast)                                               \
-    EXPORT fmi2Status name(fmi2Component c, const fmi2ValueReference vr[], size_t n, const type v[]) \
-    {                                                                          \
-        Instance *instance = c;                                                \
-        fmi2Status status;                                                     \
-        REAL(name, f, (fmi2Component, const fmi2ValueReference[], size_t, const type[])); \
-        if (!live(instance))                                                   \
-            return not_an_instance(#name, instance);                           \
-        if (fast(instance, vr, n, v))                                          \
-            return fmi2OK;                                                     \
-        WITH_REPORTED(status, status = f(instance->real, vr, n, v));           \
-        return status;                                                         \
-    }
-
-GETTER(fmi2GetReal, fmi2Real, fast_get_real)
-GETTER(fmi2GetInteger, fmi2Integer, fast_get_integer)
-GETTER(fmi2GetBoolean, fmi2Boolean, fast_get_boolean)
-SETTER(fmi2SetReal, fmi2Real, fast_set_real)
-SETTER(fmi2SetInteger, fmi2Integer, fast_set_integer)
-SETTER(fmi2SetBoolean, fmi2Boolean, fast_set_boolean)
+ACCESSOR(fmi2GetReal, fmi2Real, fast_get_reals(&instance->values, vr, n, v))
+ACCESSOR(fmi2GetInteger, fmi2Integer, fast_get_ints(&instance->values, KIND_INTEGER, vr, n, v))
+ACCESSOR(fmi2GetBoolean, fmi2Boolean, fast_get_ints(&instance->values, KIND_BOOLEAN, vr, n, v))
+ACCESSOR(fmi2SetReal, const fmi2Real, fast_set_reals(&instance->values, vr, n, v))
+ACCESSOR(fmi2SetInteger, const fmi2Integer, fast_set_ints(&instance->values, KIND_INTEGER, vr, n, v))
+ACCESSOR(fmi2SetBoolean, const fmi2Boolean, fast_set_ints(&instance->values, KIND_BOOLEAN, vr, n, v))
 FORWARD(fmi2GetString,
         (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]),
         (c, vr, n, v))
@@ -214,42 +208,45 @@ FORWARD(fmi2SetString,
         (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]),
         (c, vr, n, v))
 
-/* The FMU state functions: the core's (checks, wrappers, capabilities) around pythonfmu's. */
-EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s)
+/* The FMU state functions: states.c's (checks, wrappers, capabilities) around pythonfmu's. */
+static int get_real(void *c, void **s) { return real.fmi2GetFMUstate(c, s); }
+static int set_real(void *c, void *s) { return real.fmi2SetFMUstate(c, s); }
+static int free_real(void *c, void **s) { return real.fmi2FreeFMUstate(c, s); }
+static int size_real(void *c, void *s, size_t *n) { return real.fmi2SerializedFMUstateSize(c, s, n); }
+static int serialize_real(void *c, void *s, void *b, size_t n) { return real.fmi2SerializeFMUstate(c, s, b, n); }
+static int deserialize_real(void *c, const void *b, size_t n, void **s)
 {
-    REAL(fmi2GetFMUstate, f, (void *, void **));
-    return get_state(c, "fmi2GetFMUstate", f, s);
+    return real.fmi2DeSerializeFMUstate(c, b, n, s);
 }
 
-EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
+FMUS_EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s)
 {
-    REAL(fmi2SetFMUstate, f, (void *, void *));
-    return set_state(c, "fmi2SetFMUstate", f, s);
+    return get_state(c, "fmi2GetFMUstate", get_real, s);
 }
 
-EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
+FMUS_EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
 {
-    REAL(fmi2FreeFMUstate, f, (void *, void **));
-    return free_state(c, "fmi2FreeFMUstate", f, s);
+    return set_state(c, "fmi2SetFMUstate", set_real, s);
 }
 
-EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n)
+FMUS_EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
 {
-    REAL(fmi2SerializedFMUstateSize, f, (void *, void *, size_t *));
-    return state_size(c, "fmi2SerializedFMUstateSize", f, s, n);
+    return free_state(c, "fmi2FreeFMUstate", free_real, s);
 }
 
-EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n)
+FMUS_EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n)
 {
-    REAL(fmi2SerializeFMUstate, f, (void *, void *, void *, size_t));
-    return serialize_state(c, "fmi2SerializeFMUstate", f, s, b, n);
+    return state_size(c, "fmi2SerializedFMUstateSize", size_real, s, n);
 }
 
-EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n,
-                                          fmi2FMUstate *s)
+FMUS_EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n)
 {
-    REAL(fmi2DeSerializeFMUstate, f, (void *, const void *, size_t, void **));
-    return deserialize_state(c, "fmi2DeSerializeFMUstate", f, b, n, s);
+    return serialize_state(c, "fmi2SerializeFMUstate", serialize_real, s, b, n);
+}
+
+FMUS_EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s)
+{
+    return deserialize_state(c, "fmi2DeSerializeFMUstate", deserialize_real, b, n, s);
 }
 
 FORWARD(fmi2GetDirectionalDerivative,
@@ -266,16 +263,15 @@ FORWARD(fmi2GetRealOutputDerivatives,
 
 /* A step the attached model can take in C is taken there (see native_step), any other goes to
  * Python. */
-EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
+FMUS_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
 {
     Instance *instance = c;
     fmi2Status status;
-    REAL(fmi2DoStep, f, (fmi2Component, fmi2Real, fmi2Real, fmi2Boolean));
     if (!live(instance))
         return not_an_instance("fmi2DoStep", instance);
     if (native_step(&instance->values, t, h))
         return fmi2OK;
-    WITH_REPORTED(status, status = f(instance->real, t, h, noSetPrior));
+    WITH_REPORTED(status, status = real.fmi2DoStep(instance->real, t, h, noSetPrior));
     return status;
 }
 FORWARD(fmi2CancelStep, (fmi2Component c), (c))
@@ -286,11 +282,10 @@ FORWARD(fmi2GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Inte
 /* pythonfmu answers fmi2Terminated with true after any discarded step, which tells a master
    that the FMU asks to end the simulation (FMI 2.0, 4.2.3). These FMUs never ask that: a
    discarded step is a step they could not compute, and a master may retry it or stop. */
-EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v)
+FMUS_EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v)
 {
     Instance *instance = c;
     fmi2Status status;
-    REAL(fmi2GetBooleanStatus, f, (fmi2Component, const fmi2StatusKind, fmi2Boolean *));
     if (!live(instance))
         return not_an_instance("fmi2GetBooleanStatus", instance);
     if (k == fmi2Terminated) {
@@ -299,7 +294,7 @@ EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, 
         *v = fmi2False;
         return fmi2OK;
     }
-    WITH_REPORTED(status, status = f(instance->real, k, v));
+    WITH_REPORTED(status, status = real.fmi2GetBooleanStatus(instance->real, k, v));
     return status;
 }
 FORWARD(fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind k, fmi2String *v), (c, k, v))

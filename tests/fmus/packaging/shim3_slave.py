@@ -17,7 +17,7 @@ import os
 
 from pythonfmu3 import Boolean, Fmi3Causality, Fmi3Slave, Fmi3Variability, Float64, Int32
 
-#: The bits and slots of fmus/runtime/store.py (the same in shim_core.h).
+#: The bits and slots of fmus/runtime/store.py (the same in fmus/c/shim/values.h).
 KIND_REAL, KIND_INTEGER, KIND_BOOLEAN, KIND_FREE_INPUT = 1, 2, 4, 8
 FRESH, SETTABLE = 0, 1
 

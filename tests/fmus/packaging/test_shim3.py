@@ -10,6 +10,7 @@ a clean exit of the process.
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import os
 import re
 import shutil
@@ -32,7 +33,7 @@ from pythonfmu3.builder import FmuBuilder
 
 import reliability.test_endurance as endurance
 from fmus.packaging.native import compiler
-from fmus.packaging.shim import REAL_LIBRARY_NAME, SHIM3_SOURCE, SHIM_CORE, compile_shim, python_binding
+from fmus.packaging.shim import REAL_LIBRARY_NAME, Declared, compile_shim, python_binding
 
 SLAVE = Path(__file__).with_name("shim3_slave.py")
 MODEL = "Shim3Probe"
@@ -48,12 +49,13 @@ OK, ERROR = 0, 3
 @pytest.fixture(scope="module")
 def fmu3(tmp_path_factory) -> Path:
     """The probe FMU with the shim as its binary."""
-    shim = compile_shim(fmi=3)
-    if shim is None:
-        pytest.skip("no C compiler (or not Linux): the FMI 3.0 shim cannot be built here")
     folder = tmp_path_factory.mktemp("shim3")
     built = FmuBuilder.build_FMU(SLAVE, dest=folder / "pythonfmu3", canGetAndSetFMUState=True,
                                  canSerializeFMUState=True, canHandleVariableCommunicationStepSize=True)
+    with zipfile.ZipFile(built) as archive:
+        shim = compile_shim(Declared.of(archive.read("modelDescription.xml")))
+    if shim is None:
+        pytest.skip("no C compiler (or not Linux): the FMI 3.0 shim cannot be built here")
     path = folder / f"{MODEL}.fmu"
     with zipfile.ZipFile(built) as source, zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as target:
         for item in source.infolist():
@@ -135,19 +137,14 @@ def probe(unzipped):
 
 # ---------------------------------------------------------------- the library
 
-def test_the_shim_exports_every_fmi3_function_and_defines_them_as_the_standard_declares(unzipped):
+def test_the_shim_exports_every_fmi3_function_of_the_standard(unzipped):
+    """Defined against the standard's own prototypes (fmi3Functions.h, included: see test_shim.py)."""
     names = re.findall(r"FMI3_Export\s+\w+TYPE\s+(fmi3\w+);", (FMPY_HEADERS / "fmi3Functions.h").read_text())
     assert len(names) == 75
     shim = ctypes.CDLL(str(unzipped.binary))
     assert [n for n in [*names, "fmus_report_status", "fmus_attach", "fmus_experiment"] if not hasattr(shim, n)] == []
     shim.fmi3GetVersion.restype = ctypes.c_char_p
     assert shim.fmi3GetVersion() == b"3.0"
-    # compiled against the standard's own prototypes (fmpy's copy of the FMI 3.0 headers)
-    check = subprocess.run([*compiler().split(), "-fsyntax-only", "-Wall", "-Werror", "-D_GNU_SOURCE",
-                            f"-I{SHIM_CORE.parent}", f"-I{FMPY_HEADERS}", "-include", "fmi3Functions.h",
-                            f'-DFMUS_REAL_LIBRARY="{REAL_LIBRARY_NAME}"', str(SHIM3_SOURCE)],
-                           capture_output=True, text=True)
-    assert check.returncode == 0, check.stderr
 
 
 def test_the_fmu_validates(fmu3):
@@ -291,14 +288,26 @@ def test_fmu_states_are_got_set_serialized_and_checked(probe):
     fmu.freeFMUState(restored)
 
 
-def test_the_capabilities_come_from_the_model_description(fmu3, tmp_path):
+@pytest.mark.parametrize("damage", ["removed", "garbled", "made capable"])
+def test_the_token_and_the_capabilities_are_compiled_in(fmu3, tmp_path, damage):
+    """What the modelDescription.xml declared when the shim was built, whatever the unzipped file
+    says later: removed or unreadable, it used to grant every capability and check no token."""
+    with zipfile.ZipFile(fmu3) as archive:
+        declared = Declared.of(archive.read("modelDescription.xml"))
+    assert declared.can_get_and_set_state and declared.can_serialize_state
+    incapable = compile_shim(dataclasses.replace(declared, can_get_and_set_state=False, can_serialize_state=False))
     unzipped = _unzipped(fmu3, tmp_path / "incapable")
+    unzipped.binary.write_bytes(incapable)
     description = unzipped.folder / "modelDescription.xml"
-    text = description.read_text()
-    for capability in ("canGetAndSetFMUState", "canSerializeFMUState"):
-        text = text.replace(f'{capability}="true"', f'{capability}="false"')
-    description.write_text(text)
+    if damage == "removed":
+        description.unlink()
+    elif damage == "garbled":
+        description.write_bytes(b"\x00<fmiModelDescription instantiationToken='wrong-token'")
+    else:
+        description.write_text(description.read_text().replace('="false"', '="true"'))
     probe = Probe(unzipped)
+    assert not probe.instantiate(b"wrong-token")
+    assert f'instantiationToken "wrong-token" is not this FMU\'s instantiationToken "{declared.token}"' in probe.messages()
     try:
         probe.started()
         state, size = ctypes.c_void_p(), ctypes.c_size_t()
