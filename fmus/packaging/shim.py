@@ -40,8 +40,9 @@ one concept a compilation unit (package data of ``fmus``):
     its static Python state from an ELF destructor after the C++ static destructor freed it: the
     shim resets it first, from an exit handler);
 ``wrappers.c``, ``states.c``, ``log.c``, ``uri.c``
-    the host gets wrappers of the instances and FMU states, checked on every call: a NULL, freed
-    or foreign handle, a wrong token, a bad resource URI or an unsupported capability gets an error
+    the host gets handles of the instances and FMU states (fmus/c/common/registry.h, shared with
+    the standalone runtime, as are the platform layer and the statuses), checked on every call: a
+    NULL, freed or foreign handle, a wrong token, a bad resource URI or an unsupported capability gets an error
     and a message instead of a crash (docs/reliability.md). The token and the capabilities are those
     of the FMU's modelDescription.xml, compiled in (:class:`Declared`): nothing is read from the
     unzipped FMU but its resources.
@@ -77,7 +78,7 @@ from typing import Literal
 
 from .native import compile_library, compiler, fmi_headers, native_supported
 
-__all__ = ["SHIM_FOLDER", "CORE_UNITS", "VERSION_UNITS", "REAL_LIBRARY_NAME", "PYTHON_VARIABLE",
+__all__ = ["SHIM_FOLDER", "COMMON_FOLDER", "COMMON_FILES", "CORE_UNITS", "VERSION_UNITS", "REAL_LIBRARY_NAME", "PYTHON_VARIABLE",
            "LIBPYTHON_VARIABLE", "Declared", "PythonBinding", "canonical_python", "python_binding",
            "shim_sources", "compile_shim"]
 
@@ -85,6 +86,11 @@ logger = logging.getLogger(__name__)
 
 #: The folder of the shims' C (package data of ``fmus``: fmus/c/shim/).
 SHIM_FOLDER = Path(__file__).resolve().parents[1] / "c" / "shim"
+#: The C both FMU runtimes share (fmus/c/common/): the platform layer, the registry of handles, the
+#: statuses.
+COMMON_FOLDER = SHIM_FOLDER.parent / "common"
+#: What the shim takes of it: {unit or header: whether it is a compilation unit}.
+COMMON_FILES = {"platform.h": False, "registry.h": False, "registry.c": True, "status.h": False}
 #: The compilation units both versions are made of.
 CORE_UNITS = ("log.c", "native.c", "python.c", "real.c", "report.c", "states.c", "uri.c", "values.c",
               "wrappers.c")
@@ -246,11 +252,13 @@ def _c_string(text: str) -> str:
 
 def shim_sources(fmi: int) -> dict[str, Path]:
     """The source tree of the FMI ``fmi`` shim: {relative path: file}, the shim's C under
-    ``shim/``, the FMI standard's headers under ``fmi/``."""
+    ``shim/``, what it shares with the standalone runtime under ``common/``, the FMI standard's
+    headers under ``fmi/``."""
     if fmi not in VERSION_UNITS:
         raise ValueError(f"fmi={fmi!r}: the shim exists for FMI 2 and 3 only")
     files = {f"shim/{path.name}": path for path in sorted(SHIM_FOLDER.glob("*.h"))}
     files.update({f"shim/{name}": SHIM_FOLDER / name for name in (*VERSION_UNITS[fmi], *CORE_UNITS)})
+    files.update({f"common/{name}": COMMON_FOLDER / name for name in COMMON_FILES})
     headers = fmi_headers()
     files.update({f"fmi/{name}": headers / name for name in _FMI_HEADERS})
     return files
@@ -304,8 +312,9 @@ def _compiled(declared: Declared, binding: PythonBinding | None, warnings: tuple
                     f"-DFMUS_BUILD_PYTHON={_c_string(binding.executable)}"]
         if binding.multiarch:
             defines.append(f"-DFMUS_MULTIARCH={_c_string(binding.multiarch)}")
-    return compile_library(shim_sources(fmi), [f"shim/{unit}" for unit in (*VERSION_UNITS[fmi], *CORE_UNITS)],
-                           include=("shim", "fmi"), defines=defines, libraries=("-ldl", "-lpthread"),
+    units = [*(f"shim/{unit}" for unit in (*VERSION_UNITS[fmi], *CORE_UNITS)),
+             *(f"common/{name}" for name, unit in COMMON_FILES.items() if unit)]
+    return compile_library(shim_sources(fmi), units, include=("shim", "common", "fmi"), defines=defines, libraries=("-ldl", "-lpthread"),
                            what=f"the FMI {fmi}.0 shim")
 
 

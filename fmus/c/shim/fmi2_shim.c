@@ -156,7 +156,7 @@ FMUS_EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuT
 
 FMUS_EXPORT void fmi2FreeInstance(fmi2Component c)
 {
-    free_instance(c, "fmi2FreeInstance", live(c) ? real.fmi2FreeInstance : NULL);
+    free_instance(c, "fmi2FreeInstance", real.fmi2FreeInstance);
 }
 
 FORWARD(fmi2SetDebugLogging,
@@ -172,10 +172,10 @@ FORWARD(fmi2Terminate, (fmi2Component c), (c))
 /* pythonfmu's Reset creates a new Python slave, whose values are attached. */
 FMUS_EXPORT fmi2Status fmi2Reset(fmi2Component c)
 {
-    Instance *instance = c;
+    Instance *instance = instance_of(c);
     fmi2Status status;
-    if (!live(instance))
-        return not_an_instance("fmi2Reset", instance);
+    if (!instance)
+        return not_an_instance("fmi2Reset", c);
     ATTACHING(&instance->values, WITH_REPORTED(status, status = real.fmi2Reset(instance->real)));
     return status;
 }
@@ -185,10 +185,10 @@ FMUS_EXPORT fmi2Status fmi2Reset(fmi2Component c)
 #define ACCESSOR(name, values_type, fast)                                      \
     FMUS_EXPORT fmi2Status name(fmi2Component c, const fmi2ValueReference vr[], size_t n, values_type v[]) \
     {                                                                          \
-        Instance *instance = c;                                                \
+        Instance *instance = instance_of(c);                                                \
         fmi2Status status;                                                     \
-        if (!live(instance))                                                   \
-            return not_an_instance(#name, instance);                           \
+        if (!instance)                                                   \
+            return not_an_instance(#name, c);                           \
         if (fast)                                                              \
             return fmi2OK;                                                     \
         WITH_REPORTED(status, status = real.name(instance->real, vr, n, v));   \
@@ -265,10 +265,10 @@ FORWARD(fmi2GetRealOutputDerivatives,
  * Python. */
 FMUS_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior)
 {
-    Instance *instance = c;
+    Instance *instance = instance_of(c);
     fmi2Status status;
-    if (!live(instance))
-        return not_an_instance("fmi2DoStep", instance);
+    if (!instance)
+        return not_an_instance("fmi2DoStep", c);
     if (native_step(&instance->values, t, h))
         return fmi2OK;
     WITH_REPORTED(status, status = real.fmi2DoStep(instance->real, t, h, noSetPrior));
@@ -284,10 +284,10 @@ FORWARD(fmi2GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Inte
    discarded step is a step they could not compute, and a master may retry it or stop. */
 FMUS_EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v)
 {
-    Instance *instance = c;
+    Instance *instance = instance_of(c);
     fmi2Status status;
-    if (!live(instance))
-        return not_an_instance("fmi2GetBooleanStatus", instance);
+    if (!instance)
+        return not_an_instance("fmi2GetBooleanStatus", c);
     if (k == fmi2Terminated) {
         if (!v)
             return refuse(instance, "fmi2GetBooleanStatus: the pointer to the value is NULL");

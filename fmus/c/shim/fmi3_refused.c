@@ -46,9 +46,9 @@ FMUS_EXPORT fmi3Instance fmi3InstantiateScheduledExecution(
 #define REFUSED(name, params, why)                                             \
     FMUS_EXPORT fmi3Status name params                                         \
     {                                                                          \
-        Instance *instance = c;                                                \
-        if (!live(instance))                                                   \
-            return not_an_instance(#name, instance);                           \
+        Instance *instance = instance_of(c);                                                \
+        if (!instance)                                                   \
+            return not_an_instance(#name, c);                           \
         return refuse(instance, #name ": " why);                               \
     }
 
@@ -56,9 +56,9 @@ FMUS_EXPORT fmi3Instance fmi3InstantiateScheduledExecution(
 #define NO_TYPE(name, params, type)                                            \
     FMUS_EXPORT fmi3Status name params                                              \
     {                                                                          \
-        Instance *instance = c;                                                \
-        if (!live(instance))                                                   \
-            return not_an_instance(#name, instance);                           \
+        Instance *instance = instance_of(c);                                                \
+        if (!instance)                                                   \
+            return not_an_instance(#name, c);                           \
         if (nvr == 0)                                                          \
             return fmi3OK;                                                     \
         return refuse(instance, #name ": this FMU has no " type " variables (pythonfmu3 supports "  \

@@ -192,7 +192,7 @@ FMUS_EXPORT fmi3Instance fmi3InstantiateCoSimulation(
 
 FMUS_EXPORT void fmi3FreeInstance(fmi3Instance c)
 {
-    free_instance(c, "fmi3FreeInstance", live(c) ? real.fmi3FreeInstance : NULL);
+    free_instance(c, "fmi3FreeInstance", real.fmi3FreeInstance);
 }
 
 /* ---------------------------------------------------------------- the forwarded functions */
@@ -218,11 +218,11 @@ FMUS_EXPORT fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean t
                                                    fmi3Float64 tolerance, fmi3Float64 startTime,
                                                    fmi3Boolean stopTimeDefined, fmi3Float64 stopTime)
 {
-    Instance *instance = c;
+    Instance *instance = instance_of(c);
     Experiment outer = experiment;
     fmi3Status status;
-    if (!live(instance))
-        return not_an_instance("fmi3EnterInitializationMode", instance);
+    if (!instance)
+        return not_an_instance("fmi3EnterInitializationMode", c);
     /* pythonfmu3 passes none of the arguments on: the slave asks fmus_experiment */
     experiment.active = 1;
     experiment.tolerance_defined = toleranceDefined;
@@ -242,10 +242,10 @@ FORWARD(fmi3Terminate, (fmi3Instance c), (c))
 /* pythonfmu3's Reset creates a new Python slave, whose values are attached. */
 FMUS_EXPORT fmi3Status fmi3Reset(fmi3Instance c)
 {
-    Instance *instance = c;
+    Instance *instance = instance_of(c);
     fmi3Status status;
-    if (!live(instance))
-        return not_an_instance("fmi3Reset", instance);
+    if (!instance)
+        return not_an_instance("fmi3Reset", c);
     ATTACHING(&instance->values, WITH_REPORTED(status, status = real.fmi3Reset(instance->real)));
     return status;
 }
@@ -273,10 +273,10 @@ FMUS_EXPORT fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *dis
                                                 fmi3Boolean *valuesOfContinuousStatesChanged,
                                                 fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime)
 {
-    Instance *instance = c;
+    Instance *instance = instance_of(c);
     fmi3Status status;
-    if (!live(instance))
-        return not_an_instance("fmi3UpdateDiscreteStates", instance);
+    if (!instance)
+        return not_an_instance("fmi3UpdateDiscreteStates", c);
     if (!instance->host.event_mode_used)
         return refuse(instance, "fmi3UpdateDiscreteStates: " NO_EVENT_MODE);
     if (!discreteStatesNeedUpdate || !terminateSimulation || !nominalsOfContinuousStatesChanged ||
@@ -300,11 +300,11 @@ FMUS_EXPORT fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 currentCommunicati
                                   fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation,
                                   fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime)
 {
-    Instance *instance = c;
+    Instance *instance = instance_of(c);
     fmi3Status status;
     const double t = currentCommunicationPoint, h = communicationStepSize;
-    if (!live(instance))
-        return not_an_instance("fmi3DoStep", instance);
+    if (!instance)
+        return not_an_instance("fmi3DoStep", c);
     if (!eventHandlingNeeded || !terminateSimulation || !earlyReturn || !lastSuccessfulTime)
         return refuse(instance, "fmi3DoStep: %s is NULL (FMI 3.0 requires the four output pointers)",
                       !eventHandlingNeeded ? "eventHandlingNeeded" : !terminateSimulation ?

@@ -20,10 +20,10 @@
     FMUS_EXPORT fmi3Status name(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, \
                                 values_type v[], size_t nv)                    \
     {                                                                          \
-        Instance *instance = c;                                                \
+        Instance *instance = instance_of(c);                                                \
         fmi3Status status;                                                     \
-        if (!live(instance))                                                   \
-            return not_an_instance(#name, instance);                           \
+        if (!instance)                                                   \
+            return not_an_instance(#name, c);                           \
         if (nv == nvr && (fast))                                               \
             return fmi3OK;                                                     \
         if ((!vr && nvr) || (!v && nv))                                        \
@@ -79,8 +79,9 @@ FMUS_EXPORT fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *s)
 
 FMUS_EXPORT fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState s, size_t *size)
 {
-    if (!size && live(c))   /* pythonfmu3 writes it unchecked */
-        return refuse(c, "fmi3SerializedFMUStateSize: the pointer to the size is NULL");
+    Instance *instance = instance_of(c);
+    if (!size && instance)   /* pythonfmu3 writes it unchecked */
+        return refuse(instance, "fmi3SerializedFMUStateSize: the pointer to the size is NULL");
     return state_size(c, "fmi3SerializedFMUStateSize", size_real, s, size);
 }
 
@@ -94,7 +95,7 @@ FMUS_EXPORT fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState s, fmi
     if (status > fmi3Warning)
         return status;
     if (size < needed || (!serializedState && needed))
-        return refuse(c, "fmi3SerializeFMUState: the buffer (%zu bytes%s) cannot hold the state (%zu "
+        return refuse(instance_of(c), "fmi3SerializeFMUState: the buffer (%zu bytes%s) cannot hold the state (%zu "
                       "bytes, fmi3SerializedFMUStateSize)", size, serializedState ? "" : ", NULL", needed);
     return serialize_state(c, "fmi3SerializeFMUState", serialize_real, s, serializedState, needed);
 }
@@ -102,7 +103,8 @@ FMUS_EXPORT fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState s, fmi
 FMUS_EXPORT fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte serializedState[], size_t size,
                                                fmi3FMUState *s)
 {
-    if (!serializedState && size && live(c))
-        return refuse(c, "fmi3DeserializeFMUState: serializedState is NULL");
+    Instance *instance = instance_of(c);
+    if (!serializedState && size && instance)
+        return refuse(instance, "fmi3DeserializeFMUState: serializedState is NULL");
     return deserialize_state(c, "fmi3DeserializeFMUState", deserialize_real, serializedState, size, s);
 }

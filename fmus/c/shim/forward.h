@@ -14,10 +14,10 @@
 #define FORWARD_UNLESS(name, params, args, bad, ...)                           \
     FMUS_EXPORT Status name params                                             \
     {                                                                          \
-        Instance *instance = c;                                                \
+        Instance *instance = instance_of(c);                                                \
         Status status;                                                         \
-        if (!live(instance))                                                   \
-            return not_an_instance(#name, instance);                           \
+        if (!instance)                                                   \
+            return not_an_instance(#name, c);                           \
         if (bad)                                                               \
             return refuse(instance, #name ": " __VA_ARGS__);                   \
         c = instance->real;                                                    \

@@ -4,7 +4,7 @@
 #include <stdio.h>
 
 #include "log.h"
-#include "report.h"
+#include "status.h"
 
 static void vlog_to(const Host *host, const char *name, int status, const char *format, va_list args)
 {
@@ -36,9 +36,9 @@ int unsupported(Instance *instance, const char *function, const char *attribute)
                   "modelDescription.xml)", function, attribute);
 }
 
-int not_an_instance(const char *function, const Instance *instance)
+int not_an_instance(const char *function, const void *c)
 {
     fprintf(stderr, "fmus shim: %s called with %s\n", function,
-            instance ? "an instance that was freed (or is no instance of this FMU)" : "no instance (NULL)");
+            c ? "an instance that was freed (or is no instance of this FMU)" : "no instance (NULL)");
     return FMUS_ERROR;
 }

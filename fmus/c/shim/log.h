@@ -19,7 +19,7 @@ int refuse(Instance *instance, const char *format, ...) __attribute__((format(pr
 /* Refuse `function`, which needs the capability `attribute` (of <CoSimulation>). */
 int unsupported(Instance *instance, const char *function, const char *attribute);
 
-/* FMUS_ERROR, with a message on stderr: `function` got a handle that is no live instance. */
-int not_an_instance(const char *function, const Instance *instance);
+/* FMUS_ERROR, with a message on stderr: `function` got the handle `c`, which is no live instance. */
+int not_an_instance(const char *function, const void *c);
 
 #endif /* FMUS_SHIM_LOG_H */

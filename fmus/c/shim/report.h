@@ -1,4 +1,4 @@
-/* fmus shim: the FMI statuses and the status the Python slave reports during a call.
+/* fmus shim: the status the Python slave reports during a call (the statuses: common/status.h).
  *
  * pythonfmu maps a Python exception to fmi2Fatal and has no other way to return a status: during
  * an FMI call the slave calls fmus_report_status (fmus/runtime/status.py), and the shim returns
@@ -8,13 +8,7 @@
 #define FMUS_SHIM_REPORT_H
 
 #include "platform.h"
-
-/* The statuses, the same numbers in FMI 2.0 and 3.0 (ints: the versions' types are enums) */
-#define FMUS_OK 0
-#define FMUS_WARNING 1
-#define FMUS_DISCARD 2
-#define FMUS_ERROR 3
-#define FMUS_FATAL 4
+#include "status.h"
 
 /* The worst status reported by Python during the current call on this thread. */
 extern FMUS_THREAD_LOCAL int shim_reported;

@@ -7,8 +7,8 @@
 
 /* Return the refusal unless `instance` is live and declares the capability `flag`. */
 #define ADMIT(function, flag, attribute)                                       \
-    if (!live(instance))                                                       \
-        return not_an_instance(function, instance);                            \
+    if (!instance)                                                             \
+        return not_an_instance(function, c);                                   \
     if (!declared.flag)                                                        \
         return unsupported(instance, function, declared.attribute)
 
@@ -19,11 +19,10 @@ static int discard_taken(Instance *instance, void *taken, int status)
     return status;
 }
 
-/* GetFMUstate and DeSerializeFMUstate: a new state in *s, or the state *s overwritten (FMI lets the
- * host pass one to reuse; pythonfmu would leak it). */
-static int store_state(Instance *instance, const char *function, void **s, void *taken)
+/* GetFMUstate and DeSerializeFMUstate: a new state in *s, or `state` (the state *s, NULL if none)
+ * overwritten (FMI lets the host pass one to reuse; pythonfmu would leak it). */
+static int store_state(Instance *instance, const char *function, void **s, State *state, void *taken)
 {
-    State *state = *s;
     if (state) {
         free_real_state(instance, state->real);
         state->real = taken;
@@ -33,39 +32,41 @@ static int store_state(Instance *instance, const char *function, void **s, void 
         free_real_state(instance, taken);
         return refuse(instance, "%s: out of memory", function);
     }
-    *s = state;
+    *s = state->handle;
     return FMUS_OK;
 }
 
-/* The end of GetFMUstate and DeSerializeFMUstate: `taken` returned by the real call with `status`. */
-static int keep_taken(Instance *instance, const char *function, void **s, void *taken, int status)
+/* The end of GetFMUstate and DeSerializeFMUstate: `taken` returned by the real call with `status`,
+ * for *s (its state `reuse`, or NULL). */
+static int keep_taken(Instance *instance, const char *function, void **s, State *reuse, void *taken, int status)
 {
     if (status > FMUS_WARNING)
         return discard_taken(instance, taken, status);
     if (!taken)
         return refuse(instance, "%s: pythonfmu returned no state", function);
-    if (store_state(instance, function, s, taken) != FMUS_OK)
+    if (store_state(instance, function, s, reuse, taken) != FMUS_OK)
         return FMUS_ERROR;
     return status;
 }
 
 int get_state(void *c, const char *function, int (*f)(void *, void **), void **s)
 {
-    Instance *instance = c;
+    Instance *instance = instance_of(c);
     void *taken = NULL;
+    State *reuse = NULL;
     int status;
     ADMIT(function, can_get_and_set_state, get_and_set_attribute);
     if (!s)
         return refuse(instance, "%s: the pointer to the FMU state is NULL", function);
-    if (*s && !checked_state(instance, function, *s))
+    if (*s && !(reuse = checked_state(instance, function, *s)))
         return FMUS_ERROR;
     WITH_REPORTED(status, status = f(instance->real, &taken));
-    return keep_taken(instance, function, s, taken, status);
+    return keep_taken(instance, function, s, reuse, taken, status);
 }
 
 int set_state(void *c, const char *function, int (*f)(void *, void *), void *s)
 {
-    Instance *instance = c;
+    Instance *instance = instance_of(c);
     State *state;
     int status;
     ADMIT(function, can_get_and_set_state, get_and_set_attribute);
@@ -77,7 +78,7 @@ int set_state(void *c, const char *function, int (*f)(void *, void *), void *s)
 
 int free_state(void *c, const char *function, int (*f)(void *, void **), void **s)
 {
-    Instance *instance = c;
+    Instance *instance = instance_of(c);
     State *state;
     int status;
     ADMIT(function, can_get_and_set_state, get_and_set_attribute);
@@ -93,7 +94,7 @@ int free_state(void *c, const char *function, int (*f)(void *, void **), void **
 
 int state_size(void *c, const char *function, int (*f)(void *, void *, size_t *), void *s, size_t *n)
 {
-    Instance *instance = c;
+    Instance *instance = instance_of(c);
     State *state;
     int status;
     ADMIT(function, can_serialize_state, serialize_attribute);
@@ -106,7 +107,7 @@ int state_size(void *c, const char *function, int (*f)(void *, void *, size_t *)
 int serialize_state(void *c, const char *function, int (*f)(void *, void *, void *, size_t), void *s,
                     void *b, size_t n)
 {
-    Instance *instance = c;
+    Instance *instance = instance_of(c);
     State *state;
     int status;
     ADMIT(function, can_serialize_state, serialize_attribute);
@@ -119,14 +120,15 @@ int serialize_state(void *c, const char *function, int (*f)(void *, void *, void
 int deserialize_state(void *c, const char *function, int (*f)(void *, const void *, size_t, void **),
                       const void *b, size_t n, void **s)
 {
-    Instance *instance = c;
+    Instance *instance = instance_of(c);
     void *taken = NULL;
+    State *reuse = NULL;
     int status;
     ADMIT(function, can_serialize_state, serialize_attribute);
     if (!s)
         return refuse(instance, "%s: the pointer to the FMU state is NULL", function);
-    if (*s && !checked_state(instance, function, *s))
+    if (*s && !(reuse = checked_state(instance, function, *s)))
         return FMUS_ERROR;
     WITH_REPORTED(status, status = f(instance->real, b, n, &taken));
-    return keep_taken(instance, function, s, taken, status);
+    return keep_taken(instance, function, s, reuse, taken, status);
 }

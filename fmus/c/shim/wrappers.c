@@ -1,71 +1,61 @@
-/* fmus shim: the instance and FMU-state wrappers and their registry (see wrappers.h). */
+/* fmus shim: the instances and FMU states behind the host's handles (see wrappers.h). */
 #include <stdio.h>
 #include <stdlib.h>
 
 #include "log.h"
-#include "platform.h"
 #include "wrappers.h"
 
-#define LIVE_STATE 0x53554d46u          /* "FMUS" */
-#define DEAD 0u
+/* The handles of this library's instances and states (the common registry: a freed handle is
+ * kept dead for reuse, never returned to malloc, so a stale one is safe to check). */
+static FmusRegistry registry = FMUS_REGISTRY_INIT;
 
-static FmusMutex registry = FMUS_MUTEX_INITIALIZER;
-static Instance *free_instances;
-static State *free_states;
-
-/* Keep the wrapper of a freed (or never created) instance for the next one. */
-static void recycle_instance(Instance *instance)
+Instance *instance_of(const void *c)
 {
-    fmus_lock(&registry);
-    instance->next_free = free_instances;
-    free_instances = instance;
-    fmus_unlock(&registry);
+    return fmus_handle_object(&registry, c, FMUS_LIVE_INSTANCE);
 }
 
 Instance *new_instance(const Host *host, const char *name)
 {
-    Instance *instance;
-    fmus_lock(&registry);
-    instance = free_instances;
-    if (instance)
-        free_instances = instance->next_free;
-    fmus_unlock(&registry);
-    if (!instance && !(instance = malloc(sizeof *instance)))
+    Instance *instance = malloc(sizeof *instance);
+    if (!instance)
         return NULL;
-    instance->magic = DEAD;
+    if (!(instance->handle = fmus_handle_new(&registry, FMUS_LIVE_INSTANCE, instance))) {
+        free(instance);
+        return NULL;
+    }
+    instance->real = NULL;
     instance->values.n = 0;
+    instance->states = NULL;
     instance->host = *host;
     snprintf(instance->name, sizeof instance->name, "%s", name);
-    instance->states = NULL;
     return instance;
 }
 
-Instance *born(Instance *instance, void *component)
+void *born(Instance *instance, void *component)
 {
+    void *handle = instance->handle;
     if (!component) {
-        recycle_instance(instance);
+        fmus_handle_free(&registry, instance->handle);
+        free(instance);
         return NULL;
     }
     instance->real = component;
-    instance->magic = LIVE_INSTANCE;
-    return instance;
+    return handle;
 }
 
 State *new_state(Instance *owner, void *real_state)
 {
-    State *state;
-    fmus_lock(&registry);
-    state = free_states;
-    if (state)
-        free_states = state->next;
-    fmus_unlock(&registry);
-    if (!state && !(state = malloc(sizeof *state)))
+    State *state = malloc(sizeof *state);
+    if (!state)
         return NULL;
+    if (!(state->handle = fmus_handle_new(&registry, FMUS_LIVE_STATE, state))) {
+        free(state);
+        return NULL;
+    }
     state->owner = owner;
     state->real = real_state;
     state->next = owner->states;
     owner->states = state;
-    state->magic = LIVE_STATE;
     return state;
 }
 
@@ -76,21 +66,18 @@ void unlink_state(State *state)
         link = &(*link)->next;
     if (*link)
         *link = state->next;
-    state->magic = DEAD;
-    fmus_lock(&registry);
-    state->next = free_states;
-    free_states = state;
-    fmus_unlock(&registry);
+    fmus_handle_free(&registry, state->handle);
+    free(state);
 }
 
 State *checked_state(Instance *instance, const char *function, void *handle)
 {
-    State *state = handle;
-    if (!state) {
+    State *state;
+    if (!handle) {
         refuse(instance, "%s: the FMU state is NULL", function);
         return NULL;
     }
-    if (state->magic != LIVE_STATE) {
+    if (!(state = fmus_handle_object(&registry, handle, FMUS_LIVE_STATE))) {
         refuse(instance, "%s: the FMU state was freed (or is no FMU state of this FMU)", function);
         return NULL;
     }
@@ -99,20 +86,19 @@ State *checked_state(Instance *instance, const char *function, void *handle)
 
 void free_instance(void *c, const char *function, void (*f)(void *))
 {
-    Instance *instance = c;
+    Instance *instance = instance_of(c);
     if (!c)
         return;
-    if (!live(instance)) {
-        not_an_instance(function, instance);
+    if (!instance) {
+        not_an_instance(function, c);
         return;
     }
     while (instance->states) {          /* the states the host did not free */
         free_real_state(instance, instance->states->real);
         unlink_state(instance->states);
     }
-    instance->magic = DEAD;
+    fmus_handle_free(&registry, instance->handle);
     instance->values.n = 0;
-    if (f)
-        f(instance->real);
-    recycle_instance(instance);
+    f(instance->real);
+    free(instance);
 }

@@ -1,9 +1,8 @@
-/* fmus shim: the instance and FMU-state wrappers the host gets instead of pythonfmu's pointers.
+/* fmus shim: the instances and FMU states the host gets handles of instead of pythonfmu's pointers.
  *
- * A call with a freed or foreign handle returns an error instead of crashing: one comparison per
- * call. Freed wrappers are marked dead and kept for reuse (never returned to malloc), so reading a
- * stale handle's magic is always safe; a stale handle reused by a later instance is not detected
- * (FMI leaves such calls undefined). */
+ * The handles are those of the common registry (fmus/c/common/registry.h, shared with the
+ * standalone runtime): a call with a freed, foreign or NULL handle returns an error and a message
+ * instead of crashing. */
 #ifndef FMUS_SHIM_WRAPPERS_H
 #define FMUS_SHIM_WRAPPERS_H
 
@@ -11,6 +10,7 @@
 
 #include "fmi2FunctionTypes.h"
 #include "fmi3FunctionTypes.h"
+#include "registry.h"
 #include "values.h"
 
 /* What the builder compiled in from the FMU's modelDescription.xml (fmus/packaging/shim.py): the
@@ -35,49 +35,46 @@ typedef struct {
 } Host;
 
 typedef struct State {
-    unsigned magic;
+    FmusHandle *handle;                 /* what the host holds */
     struct Instance *owner;
     void *real;
-    struct State *next;                 /* the owner's next live state, or the next free wrapper */
+    struct State *next;                 /* the owner's next live state */
 } State;
 
 typedef struct Instance {
-    unsigned magic;
+    FmusHandle *handle;                 /* what the host holds */
     void *real;
     Values values;                      /* values.n == 0: none attached, everything goes to Python */
     State *states;                      /* live states taken from this instance */
     Host host;
     char name[256];
-    struct Instance *next_free;
 } Instance;
 
-#define LIVE_INSTANCE 0x494d5546u       /* "FUMI" */
+/* The instance behind the handle `c` a host passed, or NULL if that is no live instance of this
+ * FMU (NULL, freed, foreign). */
+Instance *instance_of(const void *c);
 
-/* 1 if `instance` is a live instance of this FMU. */
-static inline int live(const Instance *instance)
-{
-    return instance && instance->magic == LIVE_INSTANCE;
-}
-
-/* A wrapper for a new instance named `name` (a reused one if any), or NULL (out of memory). Not
- * live until `born`. */
+/* A new instance named `name` with its handle, or NULL (out of memory); its real component is
+ * set by `born`. */
 Instance *new_instance(const Host *host, const char *name);
 
-/* The instance, live around the real library's `component`, or NULL (the wrapper recycled) if
- * that is NULL. */
-Instance *born(Instance *instance, void *component);
+/* The handle of the instance around the real library's `component`, or NULL (the instance
+ * discarded) if that is NULL. */
+void *born(Instance *instance, void *component);
 
-/* Free the instance `c` (a handle the host passed to `function`) with the real library's free
- * function `f` (NULL: none), and the states the host did not free. */
+/* Free the instance behind `c` (a handle the host passed to `function`) with the real library's
+ * free function `f`, and the states the host did not free. */
 void free_instance(void *c, const char *function, void (*f)(void *));
 
-/* A new live state of `owner` around the real library's `real_state`, or NULL (out of memory). */
+/* A new live state of `owner` around the real library's `real_state`, with its handle, or NULL
+ * (out of memory). */
 State *new_state(Instance *owner, void *real_state);
 
-/* Take the live `state` from its owner and keep the wrapper for reuse. */
+/* Take the `state` from its owner and free it (its handle is dead from now on). */
 void unlink_state(State *state);
 
-/* The state argument `handle` of a call on `instance`: a live state, or NULL (refused, logged). */
+/* The state behind the handle `handle` a host passed in a call on `instance`: a live state, or
+ * NULL (refused, logged). */
 State *checked_state(Instance *instance, const char *function, void *handle);
 
 /* Defined by the version's unit: the real library's FreeFMUstate on a state it returned. */
