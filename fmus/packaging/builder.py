@@ -31,11 +31,14 @@ embedded: data files that embedded code reads at run time are not.
 
 Self-contained: the loader imports the embedded packages from the FMU's ``resources/`` in
 isolation (see :mod:`fmus.packaging.loader`). In a host that runs no Python (a C++ FMI tool), the shim
-starts the interpreter that ran the build (see :mod:`fmus.packaging.shim`), so the FMU finds the
-packages of the build environment; in a Python host the host's interpreter is used.
+starts the interpreter that ran the build, or the one ``FMUS_PYTHON`` names at load time (see
+:mod:`fmus.packaging.shim`), so the FMU finds the packages of that environment; in a Python host
+the host's interpreter is used. The shim has the token and the capabilities of the model
+description compiled in.
 
 Reproducible: the model description is produced by the embedded code itself, the GUID is a hash
-of the description, no generation date is written, and the zip is written by
+of the description, no generation date is written, the shim names the build's interpreter one way
+however it was started (:func:`~fmus.packaging.shim.canonical_python`), and the zip is written by
 :func:`fmus.packaging.archive.write_zip`. The loader's name carries a digest of the embedded files.
 
 Quick to load: the embedded modules come with their bytecode, compiled by the build's Python as

@@ -7,7 +7,8 @@ environment of the process asks for when an instance is created or set up.
   (y = k u), ``"input"`` or ``"output"`` the same with an input or output value reference far
   beyond the FMU's (a careless offer the shim must not use);
 - ``SHIM_PROBE_REPORT``: a file the instance writes the Python it runs in into (sys.prefix and
-  sys.executable, one a line).
+  sys.executable, one a line);
+- ``SHIM_PROBE_FAIL``: its creation raises (pythonfmu's instantiation then returns NULL).
 
 ``python_steps`` counts the steps Python took, ``native_calls`` the calls of the offered model.
 """
@@ -38,6 +39,8 @@ class ShimProbe(AdapterSlave):
     )
 
     def __init__(self, **kwargs):
+        if os.environ.get("SHIM_PROBE_FAIL"):
+            raise RuntimeError("SHIM_PROBE_FAIL is set")
         super().__init__(**kwargs)
         report = os.environ.get("SHIM_PROBE_REPORT")
         if report:

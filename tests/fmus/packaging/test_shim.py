@@ -290,3 +290,193 @@ def test_two_threads_instantiate_side_by_side_and_one_may_hold_the_gil(probe):
     assert observed["elapsed"] < 1.8, observed        # one second each, side by side
     assert observed["values"] == [3.0, 5.0]           # each instance serves its own values
     assert observed["held"] and observed["other"]
+
+
+# ---------------------------------------------------------------- a host without Python
+
+C_HOST = r"""
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+typedef void (*logger_t)(void *, const char *, int, const char *, const char *, ...);
+typedef struct { logger_t logger; void *allocate, *free, *step_finished, *environment; } Callbacks;
+typedef void *(*instantiate_t)(const char *, int, const char *, const char *, const Callbacks *, int, int);
+typedef int (*setup_t)(void *, int, double, double, int, double);
+typedef int (*call_t)(void *);
+typedef int (*reals_t)(void *, const unsigned *, size_t, double *);
+typedef int (*step_t)(void *, double, double, int);
+static void logger(void *env, const char *name, int status, const char *category, const char *message, ...)
+{
+    va_list args;
+    (void)env, (void)name, (void)category;
+    va_start(args, message);
+    printf("[%d] ", status);
+    vprintf(message, args);
+    printf("\n");
+    va_end(args);
+}
+#define F(type, name) ((type)dlsym(lib, name))
+int main(int argc, char **argv)   /* FMU binary, GUID, resources URI, loggingOn, vr of u, vr of y */
+{
+    void *lib = argc == 7 ? dlopen(argv[1], RTLD_NOW | RTLD_LOCAL) : NULL, *c;
+    Callbacks callbacks = {logger, (void *)calloc, (void *)free, NULL, NULL};
+    unsigned u, y;
+    double two = 2.0, value = 0.0;
+    if (!lib)
+        return 10;
+    u = (unsigned)atoi(argv[5]);
+    y = (unsigned)atoi(argv[6]);
+    c = F(instantiate_t, "fmi2Instantiate")("c", 1, argv[2], argv[3], &callbacks, 0, atoi(argv[4]));
+    if (!c) {
+        printf("no instance\n");
+        return 0;
+    }
+    if (F(setup_t, "fmi2SetupExperiment")(c, 0, 0.0, 0.0, 0, 0.0) || F(call_t, "fmi2EnterInitializationMode")(c) ||
+        F(call_t, "fmi2ExitInitializationMode")(c) || F(reals_t, "fmi2SetReal")(c, &u, 1, &two) ||
+        F(step_t, "fmi2DoStep")(c, 0.0, 0.5, 1) || F(reals_t, "fmi2GetReal")(c, &y, 1, &value) ||
+        F(call_t, "fmi2Terminate")(c))
+        return 12;
+    F(void (*)(void *), "fmi2FreeInstance")(c);
+    printf("y=%g\n", value);
+    return 0;
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def c_host(tmp_path_factory) -> Path:
+    """An FMI 2.0 host in C (no Python in its process): instantiate, u = 2, one step, print y."""
+    folder = tmp_path_factory.mktemp("c_host")
+    (folder / "host.c").write_text(C_HOST)
+    subprocess.run([*compiler().split(), "-Wall", "-Wextra", "-Werror", "-o", str(folder / "host"),
+                    str(folder / "host.c"), "-ldl"], check=True, capture_output=True)
+    return folder / "host"
+
+
+@pytest.fixture(scope="module")
+def probe2(tmp_path_factory) -> SimpleNamespace:
+    folder = tmp_path_factory.mktemp("shim_probe_c_host")
+    return _unzipped(build_fmu(PROBE, folder / "built"), folder / "unzipped", 2)
+
+
+@pytest.fixture(scope="module")
+def other_venv(tmp_path_factory) -> Path:
+    """A second virtual environment of the base interpreter, with nothing installed (the probe
+    needs nothing but what it embeds): its ``bin/python3.X``."""
+    folder = tmp_path_factory.mktemp("other venv")
+    base = Path(sys.base_prefix, "bin", f"python{sys.version_info[0]}.{sys.version_info[1]}")
+    subprocess.run([str(base), "-m", "venv", "--without-pip", str(folder / "env")], check=True, capture_output=True,
+                   timeout=120)
+    return folder / "env" / "bin" / base.name
+
+
+def _host_run(c_host: Path, fmu: SimpleNamespace, logging_on: bool = False, **environment) -> subprocess.CompletedProcess:
+    """The C host on `fmu`, in a process with only PATH and `environment` (no PYTHON* variables)."""
+    return subprocess.run([str(c_host), str(fmu.binary), fmu.token, (fmu.folder / "resources").as_uri(),
+                           str(int(logging_on)), str(fmu.vr["u"]), str(fmu.vr["y"])],
+                          env={"PATH": "/usr/bin:/bin", **environment}, capture_output=True, text=True, timeout=120)
+
+
+def _bound(probe2: SimpleNamespace, folder: Path, **binding) -> SimpleNamespace:
+    """The probe with a shim bound to another Python than the build's (`binding`: PythonBinding's
+    fields that differ)."""
+    shim = compile_shim(probe2.declared, dataclasses.replace(python_binding(), **binding))
+    return _copy(probe2, folder, shim)
+
+
+def test_a_host_without_python_starts_the_build_s(c_host, probe2, tmp_path):
+    report = tmp_path / "python.txt"
+    done = _host_run(c_host, probe2, SHIM_PROBE_REPORT=str(report))
+    assert (done.returncode, done.stdout, done.stderr) == (0, "y=4\n", "")
+    assert report.read_text().split("\n")[0] == sys.prefix      # the build's environment
+
+
+def test_fmus_python_names_the_python_to_start(c_host, probe2, other_venv, tmp_path):
+    """A Python of the same version elsewhere (another virtual environment here): its libpython is
+    found from its layout (pyvenv.cfg's home), its environment is the FMU's (sys.prefix)."""
+    gone = tmp_path / "gone-venv" / "bin" / "python3"
+    fmu = _bound(probe2, tmp_path / "gone", executable=str(gone))
+    done = _host_run(c_host, fmu)
+    message = f"fmus shim: the Python environment this FMU was built with is gone: {gone} is not an executable"
+    assert done.stdout.startswith(f"[4] {message}") and "no instance" in done.stdout
+    assert message in done.stderr                              # also there: some hosts show no log
+    report = tmp_path / "python.txt"
+    done = _host_run(c_host, fmu, FMUS_PYTHON=str(other_venv), SHIM_PROBE_REPORT=str(report))
+    assert (done.returncode, done.stdout, done.stderr) == (0, "y=4\n", "")
+    prefix, executable = report.read_text().split("\n")[:2]
+    assert (prefix, executable) == (str(other_venv.parents[1]), str(other_venv))
+    # the same interpreter named by a symbolic link elsewhere: the same environment
+    link = tmp_path / "link"
+    link.symlink_to(other_venv.parent, target_is_directory=True)
+    done = _host_run(c_host, fmu, FMUS_PYTHON=str(link / other_venv.name), SHIM_PROBE_REPORT=str(report))
+    assert (done.returncode, done.stdout) == (0, "y=4\n"), done.stderr
+
+
+def _failure(c_host, fmu, **environment) -> str:
+    """The message of a host without Python that could not start one: the same on stderr and in
+    the log (loggingOn false), and no instance."""
+    done = _host_run(c_host, fmu, **environment)
+    assert done.returncode == 0 and done.stdout.endswith("no instance\n"), (done.stdout, done.stderr)
+    logged = done.stdout.splitlines()[0]
+    assert logged.startswith("[4] fmus shim: ") and logged[4:] in done.stderr, (done.stdout, done.stderr)
+    return logged[4:]
+
+
+def test_every_failure_to_start_python_is_a_message_logging_on_or_not(c_host, probe2, other_venv, tmp_path):
+    assert "FMUS_PYTHON=/no/python3 is not an executable" in _failure(c_host, probe2, FMUS_PYTHON="/no/python3")
+    assert "FMUS_PYTHON=bin/python3 is not an absolute path" in _failure(c_host, probe2, FMUS_PYTHON="bin/python3")
+    missing = tmp_path / "lib" / "libpython3.so.1.0"
+    assert (f"cannot load the Python library this FMU was built with: {missing}: cannot open shared object file"
+            in _failure(c_host, _bound(probe2, tmp_path / "nolib", libpython=str(missing))))
+    assert (f"cannot load the Python library {missing} (FMUS_LIBPYTHON={missing})"
+            in _failure(c_host, probe2, FMUS_LIBPYTHON=str(missing)))
+    other_home = Path(sys.base_prefix).parent / "elsewhere"
+    assert (f"PYTHONHOME={other_home} is not the installation of the Python this FMU starts "
+            f"({python_binding().executable}, installed in {os.path.realpath(sys.base_prefix)})"
+            in _failure(c_host, probe2, PYTHONHOME=str(other_home)))
+    assert _host_run(c_host, probe2, PYTHONHOME=sys.base_prefix).stdout == "y=4\n"   # its own: fine
+    # a venv without its base
+    broken = tmp_path / "broken" / "bin" / "python3"
+    broken.parent.mkdir(parents=True)
+    broken.symlink_to(other_venv)
+    (broken.parents[1] / "pyvenv.cfg").write_text(f"home = {tmp_path / 'nowhere' / 'bin'}\n")
+    assert (f"FMUS_PYTHON={broken}: its installation {tmp_path / 'nowhere'} has no "
+            f"{Path(python_binding().libpython).name} in lib/" in _failure(c_host, probe2, FMUS_PYTHON=str(broken)))
+    # the slave cannot be created (pythonfmu says why only with loggingOn): the shim says so anyway
+    done = _host_run(c_host, probe2, SHIM_PROBE_FAIL="1")
+    assert ("[3] fmi2Instantiate of 'c': pythonfmu could not create the Python slave (instantiate with "
+            "loggingOn for pythonfmu's messages)") in done.stdout
+
+
+@pytest.mark.skipif(not OTHER_PYTHON.is_file(), reason=f"no other Python version here ({OTHER_PYTHON})")
+def test_a_python_of_another_version_is_refused_with_a_message(c_host, probe2):
+    version = f"{sys.version_info[0]}.{sys.version_info[1]}"
+    assert (f"FMUS_PYTHON={OTHER_PYTHON}: its installation {OTHER_PYTHON.parents[1]} has no "
+            f"{Path(python_binding().libpython).name} in lib/: it must be a Python {version} built with "
+            f"--enable-shared") in _failure(c_host, probe2, FMUS_PYTHON=str(OTHER_PYTHON))
+    library = next((OTHER_PYTHON.parents[1] / "lib").glob("libpython3.*.so.1.0"))
+    assert (f"{library} (FMUS_LIBPYTHON={library}) is Python 3.12.1, but this FMU was built for Python {version}"
+            in _failure(c_host, probe2, FMUS_LIBPYTHON=str(library)))
+
+
+# ---------------------------------------------------------------- the same bytes
+
+def test_the_interpreter_s_spellings_give_the_same_fmu(tmp_path):
+    """``python -m ...`` runs sys.prefix/bin/python, a console script bin/python3: one environment,
+    one FMU (the shim names the interpreter as canonical_python does)."""
+    spellings = [Path(sys.prefix, "bin", name) for name in ("python", "python3")]
+    spellings = [path for path in spellings if path.is_file()]
+    assert len(spellings) == 2, "this environment has no python and python3 to compare"
+    script = ("import sys; from fmus.packaging.builder import build_fmu; from fmus.packaging.shim import "
+              "canonical_python; print(sys.executable, canonical_python()); build_fmu(sys.argv[1], sys.argv[2])")
+    built, named = [], set()
+    for i, python in enumerate(spellings):
+        done = subprocess.run([str(python), "-c", script, str(PROBE), str(tmp_path / str(i))], capture_output=True,
+                              text=True, timeout=300, env={**os.environ, "PYTHONPATH": str(HERE.parents[2])})
+        assert done.returncode == 0, done.stderr
+        executable, canonical = done.stdout.split()
+        assert executable == str(python)
+        named.add(canonical)
+        built.append((tmp_path / str(i) / f"{MODEL}.fmu").read_bytes())
+    assert named == {canonical_python()} and built[0] == built[1]
