@@ -305,7 +305,9 @@ def compile_shim(declared: Declared, binding: PythonBinding | None | Literal["au
 @functools.lru_cache(maxsize=None)
 def _compiled(declared: Declared, binding: PythonBinding | None, warnings: tuple[str, ...]) -> bytes | None:
     fmi = declared.fmi
-    defines = [*warnings, f"-DFMUS_REAL_LIBRARY={_c_string(REAL_LIBRARY_NAME)}", *declared.defines()]
+    # -flto: the units' small functions (the handle check, the fast getters) inlined across units,
+    # as they were in the one unit of before (a getter served by the shim: 11 ns without, 8 with)
+    defines = ["-flto", *warnings, f"-DFMUS_REAL_LIBRARY={_c_string(REAL_LIBRARY_NAME)}", *declared.defines()]
     if binding is not None:
         defines += [*(f"-I{folder}" for folder in binding.include),
                     f"-DFMUS_BUILD_LIBPYTHON={_c_string(binding.libpython)}",
