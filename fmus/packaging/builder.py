@@ -3,7 +3,7 @@
 :func:`build_fmu` writes ``<modelIdentifier>.fmu`` (FMI 2.0; ``fmi=3``: an FMI 3.0 FMU)::
 
     modelDescription.xml                      from the slave class (units, structure, GUID)
-    binaries/linux64/<id>.so                  the shim (fmus/c/shim/fmi2_shim.c) ...
+    binaries/linux64/<id>.so                  the shim (fmus/c/shim/, fmi2_shim.c and the core) ...
     binaries/linux64/libpythonfmu-export.so   ... around pythonfmu's export library
     binaries/win64/<id>.dll                   pythonfmu's export library (no shim)
     resources/slavemodule.txt                 names the loader module (pythonfmu's convention)
@@ -31,11 +31,14 @@ embedded: data files that embedded code reads at run time are not.
 
 Self-contained: the loader imports the embedded packages from the FMU's ``resources/`` in
 isolation (see :mod:`fmus.packaging.loader`). In a host that runs no Python (a C++ FMI tool), the shim
-starts the interpreter that ran the build (see :mod:`fmus.packaging.shim`), so the FMU finds the
-packages of the build environment; in a Python host the host's interpreter is used.
+starts the interpreter that ran the build, or the one ``FMUS_PYTHON`` names at load time (see
+:mod:`fmus.packaging.shim`), so the FMU finds the packages of that environment; in a Python host
+the host's interpreter is used. The shim has the token and the capabilities of the model
+description compiled in.
 
 Reproducible: the model description is produced by the embedded code itself, the GUID is a hash
-of the description, no generation date is written, and the zip is written by
+of the description, no generation date is written, the shim names the build's interpreter one way
+however it was started (:func:`~fmus.packaging.shim.canonical_python`), and the zip is written by
 :func:`fmus.packaging.archive.write_zip`. The loader's name carries a digest of the embedded files.
 
 Quick to load: the embedded modules come with their bytecode, compiled by the build's Python as
@@ -69,7 +72,7 @@ from .archive import write_zip
 from .loader import CONFIG_NAME, MODULE_PREFIX, load_isolated
 from .names import fmu_file_name
 from .native import native_libraries
-from .shim import REAL_LIBRARY_NAME, compile_shim
+from .shim import REAL_LIBRARY_NAME, Declared, compile_shim
 
 __all__ = ["build_fmu", "load_slave_class", "fmu_file_name"]
 
@@ -257,14 +260,16 @@ def _requirements(resources: dict[str, bytes], owned: tuple[str, ...], extra: It
     return [*pinned, *(line.strip() for line in extra if line.strip())]
 
 
-def _binaries(model_identifier: str, status_shim: bool | Literal["auto"], fmi: int) -> dict[str, bytes]:
+def _binaries(model_identifier: str, status_shim: bool | Literal["auto"], description: bytes,
+              fmi: int) -> dict[str, bytes]:
     """The binaries/ entries: the shim around pythonfmu's (FMI 3.0: pythonfmu3's) library where
-    possible. FMI 3.0 requires the shim: without it pythonfmu3 returns uninitialised doStep flags."""
+    possible, with the token and the capabilities of ``description`` (the FMU's modelDescription.xml)
+    compiled in. FMI 3.0 requires the shim: without it pythonfmu3 returns uninitialised doStep flags."""
     files = {}
     linux_folder, windows_folder, binaries = _PLATFORMS[fmi]
     linux = binaries / linux_folder / "libpythonfmu-export.so"
     windows = binaries / windows_folder / "pythonfmu-export.dll" if windows_folder else None
-    shim = compile_shim(fmi=fmi) if status_shim else None
+    shim = compile_shim(Declared.of(description)) if status_shim else None
     if shim is None and (status_shim is True or fmi == 3):
         raise RuntimeError(f"{'status_shim=True' if fmi == 2 else 'an FMI 3.0 build needs the shim'}, "
                            f"but the shim cannot be built here (it needs Linux and a C compiler: "
@@ -378,7 +383,7 @@ def build_fmu(slave, out_dir: str | Path, *, packages: Iterable[str | Path] = ()
     resources["resources/slavemodule.txt"] = entry_name.encode()
     resources.update(_bytecode(resources))
 
-    files = {"modelDescription.xml": description, **resources, **_binaries(cls.model_identifier, status_shim, fmi)}
+    files = {"modelDescription.xml": description, **resources, **_binaries(cls.model_identifier, status_shim, description, fmi)}
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     return write_zip(out / fmu_file_name(cls.model_identifier, fmi), files,
