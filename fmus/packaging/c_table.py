@@ -99,8 +99,8 @@ def _checked_template(message, who: str) -> str:
         if field is None:
             continue
         if field not in TEMPLATE_FIELDS or spec or conversion:
-            raise ValueError(f"{who}: the rule message {message!r} uses {{{field}}}{'!' + conversion if conversion else ''}"
-                             f"{':' + spec if spec else ''}: the C checker knows only "
+            used = f"{{{field}}}{'!' + conversion if conversion else ''}{':' + spec if spec else ''}"
+            raise ValueError(f"{who}: the rule message {message!r} uses {used}: the C checker knows only "
                              f"{', '.join('{' + f + '}' for f in sorted(TEMPLATE_FIELDS))}, without conversions "
                              f"or format specifications")
     return message

@@ -1,12 +1,14 @@
 """The reliability catalogue against the FMI 3.0 FMUs, part 1: a careless FMI 3.0 host.
 
 test_foreign_host.py for FMI 3.0: each case of ``raw_host3.py`` (raw_host.py's cases on the FMI
-3.0 API, and FMI 3.0's own) runs on DualArmPlant-fmi3.fmu, extracted into a folder whose path has
-a space, in a process of its own: a crash is a failed case, not a crashed test run. A row gives
-what the case must observe, the message the FMU must log (through the host's logMessage), and
-what the shim must print on stderr when there is no instance to log through. Where FMI 3.0's
-answer differs from FMI 2.0's (a plain resource path is FMI 3.0's form; logMessage may be NULL),
-the row says so. OK = 0, ERROR = 3.
+3.0 API, and FMI 3.0's own) runs on an FMI 3.0 FMU of each runtime (the plant's pythonfmu FMU, a
+standalone FMU), extracted into a folder whose path has a space, in a process of its own: a crash
+is a failed case, not a crashed test run. A row gives what the case must observe, the message
+the FMU must log (through the host's logMessage; conftest.ROLE names the variables of the FMU at
+hand), and what the FMU must print on stderr when there is no instance to log through. Where FMI
+3.0's answer differs from FMI 2.0's (a plain resource path is FMI 3.0's form; logMessage may be
+NULL), the row says so; where the standalone FMU's does (it reads nothing from resources/, it can
+serialize its FMU state), the row's ``c``. OK = 0, ERROR = 3.
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ import fmpy
 import pytest
 
 import raw_host3
+from conftest import ROLE, RUNTIMES, fill, roles
 
 HOST = Path(__file__).with_name("raw_host3.py")
 OK, ERROR = 0, 3
@@ -36,11 +39,16 @@ NO_EVENT_MODE = "the instance was created with eventModeUsed false (FMI 3.0 allo
 FALSE3 = [False] * 3
 
 
+#: The standalone FMU's answer to a resource path the pythonfmu FMU refuses: it reads none.
+ANY_LOCATION = ({"instance": True}, None)
+
+
 class Case(NamedTuple):
     name: str
     observed: dict
     log: str | None = None
     stderr: str | None = None
+    c: tuple[dict, str | None] | None = None   # (observed, log) of the standalone FMU, where it differs
 
 
 CASES = [
@@ -55,22 +63,28 @@ CASES = [
     Case("uri_trailing_slash", {"instance": True}),
     Case("uri_every_octet_encoded", {"instance": True}),
     # ... anything else is refused with NULL and a message
-    Case("path_relative", {"instance": False}, f"{PATH_ERROR}: it is neither an absolute path nor a file: URI"),
-    Case("path_missing_folder", {"instance": False}, "no-such-folder is not a folder"),
-    Case("path_a_file", {"instance": False}, "modelDescription.xml is not a folder"),
-    Case("path_not_the_resources", {"instance": False}, "has no slavemodule.txt, so it is not this FMU's resources"),
-    Case("path_with_percent_20", {"instance": False}, "its path contains \"%20\" or \"file://\", which pythonfmu"),
-    Case("uri_remote_host", {"instance": False}, f"{PATH_ERROR}: it names a remote host"),
-    Case("uri_http", {"instance": False}, f"{PATH_ERROR}: it is neither an absolute path nor a file: URI"),
-    Case("uri_relative", {"instance": False}, f"{PATH_ERROR}: its path is not absolute"),
-    Case("uri_null", {"instance": False}, f"{INSTANTIATE} is NULL: this FMU needs the path of its resources"),
-    Case("uri_empty", {"instance": False}, f"{INSTANTIATE} is empty"),
-    Case("uri_bad_percent", {"instance": False}, "malformed percent-encoded octet"),
-    Case("uri_encoded_nul", {"instance": False}, "malformed percent-encoded octet"),
-    Case("uri_query", {"instance": False}, "it has a query or a fragment"),
-    Case("uri_missing_folder", {"instance": False}, "no-such-folder is not a folder"),
-    Case("uri_a_file", {"instance": False}, "modelDescription.xml is not a folder"),
-    Case("uri_not_the_resources", {"instance": False}, "has no slavemodule.txt, so it is not this FMU's resources"),
+    Case("path_relative", {"instance": False}, f"{PATH_ERROR}: it is neither an absolute path nor a file: URI",
+         c=ANY_LOCATION),
+    Case("path_missing_folder", {"instance": False}, "no-such-folder is not a folder", c=ANY_LOCATION),
+    Case("path_a_file", {"instance": False}, "modelDescription.xml is not a folder", c=ANY_LOCATION),
+    Case("path_not_the_resources", {"instance": False}, "has no slavemodule.txt, so it is not this FMU's resources",
+         c=ANY_LOCATION),
+    Case("path_with_percent_20", {"instance": False}, "its path contains \"%20\" or \"file://\", which pythonfmu",
+         c=ANY_LOCATION),
+    Case("uri_remote_host", {"instance": False}, f"{PATH_ERROR}: it names a remote host", c=ANY_LOCATION),
+    Case("uri_http", {"instance": False}, f"{PATH_ERROR}: it is neither an absolute path nor a file: URI",
+         c=ANY_LOCATION),
+    Case("uri_relative", {"instance": False}, f"{PATH_ERROR}: its path is not absolute", c=ANY_LOCATION),
+    Case("uri_null", {"instance": False}, f"{INSTANTIATE} is NULL: this FMU needs the path of its resources",
+         c=ANY_LOCATION),
+    Case("uri_empty", {"instance": False}, f"{INSTANTIATE} is empty", c=ANY_LOCATION),
+    Case("uri_bad_percent", {"instance": False}, "malformed percent-encoded octet", c=ANY_LOCATION),
+    Case("uri_encoded_nul", {"instance": False}, "malformed percent-encoded octet", c=ANY_LOCATION),
+    Case("uri_query", {"instance": False}, "it has a query or a fragment", c=ANY_LOCATION),
+    Case("uri_missing_folder", {"instance": False}, "no-such-folder is not a folder", c=ANY_LOCATION),
+    Case("uri_a_file", {"instance": False}, "modelDescription.xml is not a folder", c=ANY_LOCATION),
+    Case("uri_not_the_resources", {"instance": False}, "has no slavemodule.txt, so it is not this FMU's resources",
+         c=ANY_LOCATION),
     Case("wrong_guid", {"instance": False}, f'instantiationToken "{{00000000-0000-0000-0000-000000000000}}" {TOKEN}'),
     Case("null_guid", {"instance": False}, f'instantiationToken "(NULL)" {TOKEN}'),
     Case("model_exchange", {"instance": False}, "fmi3InstantiateModelExchange: this FMU supports co-simulation only"),
@@ -92,7 +106,10 @@ CASES = [
     Case("get_state_null_pointer", {"statuses": [ERROR]}, "fmi3GetFMUState: the pointer to the FMU state is NULL"),
     Case("get_state_in_place", {"statuses": [OK] * 6, "same_handle": True}),
     Case("serialize_unsupported", {"statuses": [OK, ERROR, ERROR, ERROR, OK]},
-         'fmi3SerializeFMUState: this FMU does not support it (canSerializeFMUState is not "true"'),
+         'fmi3SerializeFMUState: this FMU does not support it (canSerializeFMUState is not "true"',
+         # the standalone FMU serializes: 16 bytes hold no state, and 16 bytes of zeros are none
+         c=({"statuses": [OK, OK, ERROR, ERROR, OK]}, "fmi3SerializeFMUState: the buffer (16 bytes) cannot hold the "
+                                                       "state")),
     Case("serialized_size_of_freed_state", {"statuses": [OK, ERROR]}, "fmi3SerializedFMUStateSize"),
     Case("states_left_at_free_instance", {"statuses": [OK, OK, OK, OK]}),
     # calls after fmi3FreeInstance, or without an instance
@@ -103,17 +120,18 @@ CASES = [
     Case("call_with_null_instance", {"statuses": [ERROR, ERROR, ERROR]},
          stderr="fmi3DoStep called with no instance (NULL)"),
     # the state machine after fmi3Terminate
-    Case("set_real_after_terminate", {"statuses": [OK, ERROR, OK], "input": 0.0}, f"setFloat64 of u[1] {TERMINATED}"),
-    Case("set_integer_after_terminate", {"statuses": [OK, ERROR]}, f"setInt32 of noise_seed {TERMINATED}"),
-    Case("set_boolean_after_terminate", {"statuses": [OK, ERROR]}, f"setBoolean of grip {TERMINATED}"),
+    Case("set_real_after_terminate", {"statuses": [OK, ERROR, OK], "input": 0.0},
+         f"setFloat64 of {ROLE['input']} {TERMINATED}"),
+    Case("set_integer_after_terminate", {"statuses": [OK, ERROR]}, f"setInt32 of {ROLE['integer']} {TERMINATED}"),
+    Case("set_boolean_after_terminate", {"statuses": [OK, ERROR]}, f"setBoolean of {ROLE['boolean']} {TERMINATED}"),
     Case("step_after_terminate", {"statuses": [OK, ERROR]}, "not allowed in Terminated Mode"),
     Case("reset_after_terminate_then_set", {"statuses": [OK, OK, OK]}),
     Case("terminate_twice", {"statuses": [OK, OK]}),                  # as fmi2Terminate: nothing happens
     # bad values
-    Case("set_real_nan_input", {"statuses": [ERROR, ERROR]}, "setFloat64 at t=0.0: input u[1] = nan rejected: not a "
+    Case("set_real_nan_input", {"statuses": [ERROR, ERROR]}, "setFloat64 at t=0.0: input {input} = nan rejected: not a "
                                                              "finite number"),
     Case("set_fixed_parameter_after_initialization", {"statuses": [ERROR]},
-         "setFloat64 at t=0.0: fixed parameter m[1] cannot be changed after initialization"),
+         "setFloat64 at t=0.0: fixed parameter {parameter} cannot be changed after initialization"),
     Case("step_at_the_wrong_time", {"statuses": [ERROR]}, "currentCommunicationPoint = 0.5 is not the FMU's time"),
     Case("step_negative", {"statuses": [ERROR]}, "communicationStepSize = -0.1 must be positive and finite"),
     Case("start_time_not_finite", {"statuses": [ERROR, ERROR]},
@@ -126,9 +144,9 @@ CASES = [
     # the independent variable time
     Case("get_time", {"statuses": [OK, OK], "time": 0.25}),
     Case("set_time", {"statuses": [ERROR, ERROR]},
-         "setFloat64 at t=0.0: value reference 70 is time, the independent variable: it cannot be set"),
+         "setFloat64 at t=0.0: value reference {time_vr} is time, the independent variable: it cannot be set"),
     Case("time_of_another_type", {"statuses": [ERROR, ERROR]},
-         "setInt32 at t=0.0: value reference 70 is time, the independent variable: it is Float64, not Int32"),
+         "setInt32 at t=0.0: value reference {time_vr} is time, the independent variable: it is Float64, not Int32"),
     # nValues: all variables of these FMUs are scalars
     Case("get_float64_more_values_than_references", {"statuses": [ERROR, OK]},
          f"fmi3GetFloat64: nValues = 2 for nValueReferences = 1: {SCALAR}"),
@@ -142,7 +160,7 @@ CASES = [
          "fmi3SetFloat64: nValues = 2 for nValueReferences = 1"),
     Case("get_float64_null_arrays", {"statuses": [ERROR] * 3}, "fmi3SetFloat64: values is NULL"),
     Case("types_without_variables", {"statuses": [ERROR, OK, ERROR, ERROR, ERROR, ERROR]},
-         "getString: value references [46] at t=0.0: this FMU has no String variables"),
+         "getString: value references [{output_vr}] at t=0.0: this FMU has no String variables"),
     # what FMI 3.0 has and these FMUs do not use
     Case("event_mode", {"statuses": [ERROR, ERROR, OK]}, f"fmi3UpdateDiscreteStates: {NO_EVENT_MODE}"),
     Case("enter_step_mode_in_step_mode", {"statuses": [ERROR, OK]},
@@ -159,33 +177,44 @@ CASES = [
 
 
 @pytest.fixture(scope="module")
-def outcomes(fmi3_fmus, tmp_path_factory) -> dict[str, subprocess.CompletedProcess]:
-    """Every case run once, two at a time, each in its own process."""
-    folder = tmp_path_factory.mktemp("with space") / "DualArmPlant"
-    fmpy.extract(str(fmi3_fmus["DualArmPlant"]), unzipdir=str(folder))
+def outcomes(careless_host_fmu, tmp_path_factory):
+    """``outcomes(runtime)``: every case run once on the runtime's FMI 3.0 FMU, two at a time, each
+    in its own process; (the results by case, the roles of the FMU's variables)."""
+    cache = {}
 
-    def run(case: Case) -> subprocess.CompletedProcess:
-        return subprocess.run([sys.executable, str(HOST), str(folder), case.name], capture_output=True,
-                              text=True, timeout=120)
+    def of(runtime: str):
+        if runtime not in cache:
+            folder = tmp_path_factory.mktemp("with space") / "fmu"
+            fmpy.extract(str(careless_host_fmu(runtime, 3)), unzipdir=str(folder))
 
-    with ThreadPoolExecutor(max_workers=max(os.cpu_count() or 1, 2)) as pool:
-        return dict(zip((c.name for c in CASES), pool.map(run, CASES)))
+            def run(case: Case) -> subprocess.CompletedProcess:
+                return subprocess.run([sys.executable, str(HOST), str(folder), case.name], capture_output=True,
+                                      text=True, timeout=120)
+
+            with ThreadPoolExecutor(max_workers=max(os.cpu_count() or 1, 2)) as pool:
+                cache[runtime] = dict(zip((c.name for c in CASES), pool.map(run, CASES))), roles(folder)
+        return cache[runtime]
+
+    return of
 
 
 def test_the_catalogue_covers_every_case_of_both_hosts():
     assert sorted(raw_host3.CASES) == sorted(case.name for case in CASES)
 
 
+@pytest.mark.parametrize("runtime", RUNTIMES)
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
-def test_a_careless_fmi3_host_gets_an_answer_not_a_crash(outcomes, case):
-    process = outcomes[case.name]
+def test_a_careless_fmi3_host_gets_an_answer_not_a_crash(outcomes, case, runtime):
+    results, names = outcomes(runtime)
+    process = results[case.name]
     assert process.returncode == 0, f"exit status {process.returncode}\n{process.stderr[-3000:]}"
     observed = json.loads(process.stdout)
     log = "\n".join(text for _, text in observed.pop("log"))
-    assert observed == case.observed, log
-    if case.log is None:
+    expected, message = case.c if runtime == "c" and case.c else (case.observed, case.log)
+    assert observed == expected, log
+    if message is None:
         assert log == ""
     else:
-        assert case.log in log
+        assert fill(message, names) in log
     if case.stderr is not None:
         assert case.stderr in process.stderr

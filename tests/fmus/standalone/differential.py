@@ -82,15 +82,19 @@ class Driver:
         def first(predicate):
             return next((v.name for v in self.variables.values() if predicate(v)), None)
         real = ("Real", "Float64")
+        def output(v):
+            return v.type in real and v.causality == "output"
+
         return {
-            "input": lambda: first(lambda v: v.type in real and v.causality == "input" and v.min is None and v.max is None),
+            "input": lambda: first(lambda v: v.type in real and v.causality == "input" and v.min is None
+                                   and v.max is None),
             "bounded_input": lambda: first(lambda v: v.type in real and v.causality == "input" and v.min is not None),
             "boolean_input": lambda: first(lambda v: v.type == "Boolean" and v.causality == "input"),
-            "output": lambda: first(lambda v: v.type in real and v.causality == "output" and v.name in self.feedthrough)
-            or first(lambda v: v.type in real and v.causality == "output"),
-            "state": lambda: first(lambda v: v.type in real and v.causality == "output" and v.name not in self.feedthrough),
+            "output": lambda: first(lambda v: output(v) and v.name in self.feedthrough) or first(output),
+            "state": lambda: first(lambda v: output(v) and v.name not in self.feedthrough),
             "boolean_output": lambda: first(lambda v: v.type == "Boolean" and v.causality == "output"),
-            "fixed": lambda: first(lambda v: v.type in real and v.causality == "parameter" and v.variability == "fixed"),
+            "fixed": lambda: first(lambda v: v.type in real and v.causality == "parameter"
+                                   and v.variability == "fixed"),
             "tunable": lambda: first(lambda v: v.causality == "parameter" and v.variability == "tunable"),
             "integer": lambda: first(lambda v: v.type in ("Integer", "Int32") and v.causality == "parameter"),
             "bounded_integer": lambda: first(lambda v: v.type in ("Integer", "Int32") and v.max is not None),
