@@ -137,14 +137,21 @@ def _build_description(model_identifier: str, units: list[str]) -> bytes:
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8") + b"\n"
 
 
+def _no_compiler(target: Target, what: str) -> StandaloneBuildError:
+    return StandaloneBuildError(
+        f"{what}: no C compiler for {target.name} here (install the Debian package "
+        f"{COMPILER_PACKAGES[target.name]}, see scripts/system-deps.sh): a standalone FMU carries both "
+        f"its Linux and its Windows binary")
+
+
 def _compiled(files: dict[str, bytes], units: list[str], target: Target, what: str) -> bytes:
-    binary = compile_library(files, units, defines=(*_DEFINES, f"-I{fmi_headers()}"), libraries=("-lm",),
+    # a shared library links with undefined symbols where a DLL does not: a model function the
+    # table names and the model's C lacks is an error here too, not at the host's dlopen
+    link = ("-Wl,--no-undefined",) if target is LINUX else ()
+    binary = compile_library(files, units, defines=(*_DEFINES, f"-I{fmi_headers()}", *link), libraries=("-lm",),
                              target=target, what=what)
     if binary is None:
-        raise StandaloneBuildError(
-            f"{what}: no C compiler for {target.name} here (install the Debian package "
-            f"{COMPILER_PACKAGES[target.name]}, see scripts/system-deps.sh): a standalone FMU carries both "
-            f"its Linux and its Windows binary")
+        raise _no_compiler(target, what)
     return binary
 
 
@@ -170,6 +177,9 @@ def build_standalone_fmu(cls, out_dir: str | Path, fmi: int = 2) -> Path:
     if fmi not in BINARY_FOLDERS:
         raise ValueError(f"fmi must be 2 or 3, got {fmi!r}")
     identifier = cls.model_identifier
+    for target in (LINUX, WINDOWS):     # both, before anything is generated or compiled
+        if target.compiler() is None:
+            raise _no_compiler(target, f"{identifier} ({target.name})")
     tree, units = source_files(cls, fmi)
     table_name = table_file_name(identifier)
     units = [*units, table_name]
