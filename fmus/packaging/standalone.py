@@ -27,7 +27,6 @@ fmus.packaging.archive's.
 """
 from __future__ import annotations
 
-import importlib.util
 import os
 import re
 import sys
@@ -66,21 +65,22 @@ class StandaloneBuildError(RuntimeError):
 
 
 def _model_source(cls) -> Path:
-    """The model's C file of ``cls.c_model`` (``package/file.c`` in the package that holds it)."""
+    """The model's C file of ``cls.c_model`` (``package/file.c`` in the package that holds it): the
+    package beside the adapter's module or above it (the project's ``plant/`` beside ``fmus/``),
+    else on ``sys.path``. Not through ``sys.modules``: a pythonfmu build imports the library from
+    staged copies, which are gone once it is built."""
     declared = cls.c_model
     if declared is None:
         raise StandaloneBuildError(f"{cls.__name__} declares no c_model: a standalone FMU needs its model in C")
     package, _, name = declared.source.partition("/")
-    module = sys.modules.get(package)
-    folders = list(getattr(module, "__path__", None) or ())
-    if not folders:
-        spec = importlib.util.find_spec(package)
-        folders = list(spec.submodule_search_locations or ()) if spec is not None else []
-    for folder in folders:
-        if Path(folder, name).is_file():
-            return Path(folder, name).resolve()
-    raise StandaloneBuildError(f"{cls.__name__}: its c_model source {declared.source!r} was not found in the "
-                               f"package {package!r}")
+    module_file = getattr(sys.modules.get(cls.__module__), "__file__", None)
+    here = [Path(module_file).resolve().parent] if module_file else []
+    roots = [*here, *(here[0].parents if here else ()), *(Path(entry or ".").resolve() for entry in sys.path)]
+    for root in roots:
+        if (root / package / "__init__.py").is_file() and (root / package / name).is_file():
+            return (root / package / name).resolve()
+    raise StandaloneBuildError(f"{cls.__name__}: its c_model source {declared.source!r} was found in no package "
+                               f"{package!r} beside its module or on sys.path")
 
 
 def _headers(units: Iterable[Path]) -> list[Path]:

@@ -32,9 +32,12 @@ def lag_fmus(tmp_path_factory) -> dict[tuple[str, str, int], Path]:
 
     out = tmp_path_factory.mktemp("lag_fmus")
     jobs = [(name, fmi) for name, versions in ADAPTERS.items() for fmi in versions]
-    with ThreadPoolExecutor(max_workers=2) as pool:   # the compilers run while Python builds
-        standalone = {job: pool.submit(build_standalone_fmu, getattr(lag_fmu, job[0]), out, job[1]) for job in jobs}
-        built = {(name, "python", fmi): build_fmu(getattr(lag_fmu, name), out, packages=[HERE / "lagmodel"], fmi=fmi)
-                 for name, fmi in jobs}
-        built.update({(name, "c", fmi): future.result() for (name, fmi), future in standalone.items()})
+    # the standalone builds two at a time (their compilers), before the pythonfmu builds: those
+    # import the library in isolation, from staged copies in sys.modules, which the standalone
+    # build reads (the rules' checks)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        built = dict(zip([(name, "c", fmi) for name, fmi in jobs],
+                         pool.map(lambda job: build_standalone_fmu(getattr(lag_fmu, job[0]), out, job[1]), jobs)))
+    built.update({(name, "python", fmi): build_fmu(getattr(lag_fmu, name), out, packages=[HERE / "lagmodel"], fmi=fmi)
+                  for name, fmi in jobs})
     return built

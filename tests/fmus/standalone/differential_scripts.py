@@ -1,7 +1,8 @@
 """The call sequences of the differential host (differential.py): what a host may do to an FMU,
 careless calls included. Each is a function of a :class:`~differential.Driver`; it returns False
-where the FMU lacks a variable it needs (then it is not run). The generic ones name variables by
-their role, the ``lag_`` ones use the test lag's own (lag_fmu.py).
+where the FMU lacks a variable it needs (then it is not run). These name variables by their role;
+those that need a model's own variables are in differential_model_scripts.py. :data:`SCRIPTS`
+has both.
 """
 from __future__ import annotations
 
@@ -425,127 +426,12 @@ def fmi2_status_functions(d):
     d.free(c)
 
 
-# ---------------------------------------------------------------- the test lag's own
+def _scripts() -> dict:
+    import differential_model_scripts
 
-def _lag(d):
-    return "x_max" in d.variables and "breakpoints[3]" in d.variables
-
-
-def _initialized_with(d, parameters, inputs=()):
-    c = d.instantiate()
-    d.enter(c)
-    for name, value in [*parameters, *inputs]:
-        d.set(c, [name], [value])
-    d.simple(c, "ExitInitializationMode")
-    return c
+    return {name: f for module in (globals(), vars(differential_model_scripts)) for name, f in list(module.items())
+            if callable(f) and getattr(f, "__module__", None) in (__name__, "differential_model_scripts")
+            and not name.startswith("_")}
 
 
-def lag_rules_at_initialization(d):
-    if not _lag(d):
-        return False
-    for parameters in ([("k", -1.0)], [("offset[2]", 2.0)], [("limit[1]", 0.0), ("offset[1]", -1.0)],
-                       [("breakpoints[2]", 0.1)], [("breakpoints[3]", 0.2)], [("x_max", 0.0), ("k", 0.0)],
-                       [("delay", 6)], [("delay", -1)]):
-        c = _initialized_with(d, parameters)
-        _outputs(d, c)
-        d.step(c, 0.0, H)
-        d.free(c)
-
-
-def lag_rule_at_the_first_read(d):
-    if not _lag(d):
-        return False
-    c = d.instantiate()
-    d.enter(c)
-    d.set(c, ["k"], [-2.0])
-    _outputs(d, c)                      # set up, and refused, at the first read
-    d.set(c, ["k"], [2.0])
-    _outputs(d, c)                      # the error state stays
-    d.simple(c, "ExitInitializationMode")
-    d.free(c)
-
-
-def lag_tunable_parameters(d):
-    if not _lag(d):
-        return False
-    c = d.started(parameters=[("u", 1.0)])
-    _steps(d, c, 1)
-    d.set(c, ["gain[1]", "gain[2]", "gain[1]"], [3.0, 4.0, 5.0])
-    _outputs(d, c)
-    _steps(d, c, 1, H)
-    d.set(c, ["offset[1]"], [5.0])      # beyond limit[1]: refused, the old value back
-    d.get(c, ["offset[1]", "gain[1]"])
-    d.step(c, 2 * H, H)
-    d.free(c)
-    c = d.started(parameters=[("u", 1.0)])
-    d.set(c, ["offset[2]", "gain[2]"], [0.5, 7.0])
-    _steps(d, c, 1)
-    d.free(c)
-
-
-def lag_discarded_step(d):
-    if not _lag(d):
-        return False
-    c = _initialized_with(d, [("x_max", 0.55)], [("u", 1.0)])
-    _steps(d, c, 2)                     # the second step leaves [-x_max, x_max]: discarded
-    d.step(c, H, H)
-    d.free(c)
-    c = _initialized_with(d, [("x_max", 0.55)], [("u", 1.0)])
-    _, s = d.get_state(c)
-    d.step(c, 0.0, 0.5)                 # discarded; a master goes back and takes a smaller step
-    d.set_state(c, s)
-    _steps(d, c, 1, 0.0, 0.05)
-    d.free(c)
-
-
-def lag_step_error(d):
-    if not _lag(d):
-        return False
-    c = _initialized_with(d, [("x_start", 1.7e308), ("x_max", 1.79e308), ("gain[2]", 0.0)], [("u", -1.7e308)])
-    _steps(d, c, 1)
-    d.free(c)
-
-
-def lag_evaluation_error(d):
-    if not _lag(d):
-        return False
-    c = _initialized_with(d, [], [("enable", 0), ("u", 1.0)])   # the first read fails at exit
-    _steps(d, c, 1)
-    d.free(c)
-    c = d.started()
-    d.set(c, ["enable", "u"], [0, 0], "Boolean")
-    d.set(c, ["enable"], [0])
-    d.set(c, ["u"], [2.5])
-    d.step(c, 0.0, H)
-    _outputs(d, c)
-    d.free(c)
-
-
-def lag_outputs_not_finite(d):
-    if not _lag(d):
-        return False
-    c = _initialized_with(d, [("gain[1]", 1e300)], [("u", 1e300)])
-    _outputs(d, c)
-    d.free(c)
-    c = d.started(parameters=[("gain[1]", 1e300)])
-    _outputs(d, c)
-    d.set(c, ["u"], [1e300])
-    d.step(c, 0.0, H)
-    _outputs(d, c)
-    d.free(c)
-
-
-def lag_bounded_input_and_integer(d):
-    if not _lag(d):
-        return False
-    c = d.started()
-    d.set(c, ["u_bias", "seed", "noise"], [20.0, 5, -1.0], "Real")
-    d.set(c, ["u_bias"], [-10.5])
-    d.set(c, ["seed"], [1001])
-    d.set(c, ["u_bias"], [10.0])
-    _steps(d, c, 1)
-    d.free(c)
-
-
-SCRIPTS = {name: f for name, f in list(globals().items())
-           if callable(f) and getattr(f, "__module__", None) == __name__ and not name.startswith("_")}
+SCRIPTS = _scripts()

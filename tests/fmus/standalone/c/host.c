@@ -8,18 +8,25 @@
  *   host threads FMI LIBRARY TOKEN THREADS ROUNDS
  *       THREADS threads at once each instantiate, initialize, step and free an instance ROUNDS
  *       times; "ok" if every call succeeded.
+ *   host time FMI LIBRARY TOKEN ROUNDS STEPS H
+ *       The seconds of loading the library, of the first instantiation and initialization, the
+ *       median of ROUNDS more, and of a doStep of H (the median of STEPS), on one line.
  *   host tour FMI LIBRARY TOKEN IN_VR OUT_VR
  *       A careless host's calls (wrong references, an output set, the error state, FMU states left
  *       unfreed, serialization into a fresh instance, reset, terminate, freed handles): for
  *       valgrind; "ok" if every answer was the expected one.
  *
  * Exit status 0 on success, 1 if a call did not answer as expected (the line says which). */
+#ifndef _WIN32
+#define _POSIX_C_SOURCE 200112L     /* clock_gettime */
+#endif
 #include "fmi2Functions.h"
 #include "fmi3Functions.h"
 
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #ifdef _WIN32
 #include <windows.h>
@@ -208,6 +215,63 @@ static int run(int argc, char **argv)
     return 0;
 }
 
+static double now(void)
+{
+#ifdef _WIN32
+    LARGE_INTEGER count, frequency;
+    QueryPerformanceCounter(&count);
+    QueryPerformanceFrequency(&frequency);
+    return (double)count.QuadPart / (double)frequency.QuadPart;
+#else
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+#endif
+}
+
+static int by_value(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static double median(double *x, int n)
+{
+    qsort(x, (size_t)n, sizeof *x, by_value);
+    return x[n / 2];
+}
+
+static double loaded;                       /* the seconds dlopen took */
+
+static int timing(int argc, char **argv)
+{
+    int n = atoi(argv[0]), steps = atoi(argv[1]), k;
+    double h = strtod(argv[2], NULL), first = 0.0, *times;
+    (void)argc;
+    check(n > 0 && steps > 0 && (times = malloc(sizeof *times * (size_t)(n > steps ? n : steps))) != NULL, "rounds");
+    for (k = -1; k < n; k++) {
+        double start = now();
+        void *c = instantiate("timed");
+        check(c != NULL && initialize(c, 0, NULL, NULL) == 0, "instantiate and initialize");
+        if (k < 0)
+            first = now() - start;
+        else
+            times[k] = now() - start;
+        if (k == n - 1) {
+            double instantiated = median(times, n);
+            int j;
+            for (j = 0; j < steps; j++) {
+                double t0 = now();
+                check(step(c, j * h, h) == 0, "doStep");
+                times[j] = now() - t0;
+            }
+            printf("%.9f %.9f %.9f %.9f\n", loaded, first, instantiated, median(times, steps));
+        }
+        free_instance(c);
+    }
+    return 0;
+}
+
 static int rounds;
 
 static int churn(void)
@@ -318,11 +382,15 @@ int main(int argc, char **argv)
     }
     fmi = atoi(argv[2]);
     token = argv[4];
+    loaded = now();
     check((library = OPEN(argv[3])) != NULL, "load the FMU's binary");
+    loaded = now() - loaded;
     if (!strcmp(argv[1], "run"))
         return run(argc - 5, argv + 5);
     if (!strcmp(argv[1], "threads"))
         return threads(argc - 5, argv + 5);
+    if (!strcmp(argv[1], "time") && argc >= 8)
+        return timing(argc - 5, argv + 5);
     if (!strcmp(argv[1], "tour") && argc >= 7) {
         int status = tour(argc - 5, argv + 5);
         printf("ok\n");
