@@ -15,11 +15,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import ClassVar, Sequence
 
 from plant.arm import TwoLinkArm
 from plant.parameters import PlantParameters
-from plant.validate import check_on_links, check_positive, check_vector
+from plant.validate import Rule, validate
 
 from .fuzzy import FuzzyParameters, FuzzyUnit
 from .native import NativeLibrary
@@ -60,17 +60,18 @@ class ControllerParameters:
     L_nom: tuple[float, ...] = _PLANT_DEFAULTS.L
     k_nom: tuple[float, ...] = _PLANT_DEFAULTS.k
 
+    #: The checks, in order (:mod:`plant.validate`): the law's, then the fuzzy unit's.
+    RULES: ClassVar[tuple[Rule, ...]] = (
+        *(Rule("finite", name) for name in ("lambda_smc", "Gamma_smc", "T_filter", "m_nom", "I_nom", "L_nom",
+                                            "k_nom")),
+        *(Rule("positive", name) for name in ("lambda_smc", "Gamma_smc", "T_filter", "m_nom", "I_nom", "L_nom",
+                                              "k_nom")),
+        Rule("at_most", "k_nom", "L_nom"),
+        *FuzzyParameters.RULES,
+    )
+
     def __post_init__(self) -> None:
-        object.__setattr__(self, "fuzzy", bool(self.fuzzy))
-        for name in ("lambda_smc", "Gamma_smc", "T_filter"):
-            check_positive(name, getattr(self, name))
-        for name in ("m_nom", "I_nom", "L_nom", "k_nom"):
-            object.__setattr__(self, name, check_vector(name, getattr(self, name), 4, positive=True))
-        check_on_links("k_nom", self.k_nom, "L_nom", self.L_nom)
-        # the fuzzy unit validates its own parameters (scale factors, centres)
-        object.__setattr__(self, "lambda_centers", tuple(self.lambda_centers))
-        object.__setattr__(self, "Gamma_centers", tuple(self.Gamma_centers))
-        self.fuzzy_parameters()
+        validate(self)
 
     def fuzzy_parameters(self) -> FuzzyParameters:
         return FuzzyParameters(SF_e=self.SF_e, SF_de=self.SF_de,

@@ -22,9 +22,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import ClassVar, Sequence
 
 from plant.kinematics import arm_bases, tip_position
+from plant.validate import Rule, validate
 
 from .inverse_kinematics import _TWO_PI, SINGULARITY_TOLERANCE, inverse_kinematics, inverse_velocity
 from .trajectory_native import NativeLibrary
@@ -115,45 +116,21 @@ class TrajectoryParameters:
     d2: float = 1.2
     L: tuple[float, float, float, float] = (1.2, 1.2, 1.2, 1.2)
 
+    #: The checks, in order (:mod:`plant.validate`).
+    RULES: ClassVar[tuple[Rule, ...]] = (
+        *(Rule("finite", name) for name in (
+            "tip1_start_x", "tip1_start_y", "tip2_start_x", "tip2_start_y", "tip1_final_x", "tip1_final_y",
+            "tip2_final_x", "tip2_final_y", "circle_x", "circle_y", "circle_r", "psi_start", "psi_final",
+            "t_grasp", "d1", "d2", "L")),
+        Rule("positive", "circle_r"),
+        Rule("positive", "d1"),
+        Rule("positive", "d2"),
+        Rule("non_negative", "t_grasp"),
+        Rule("positive", "L"),
+    )
+
     def __post_init__(self) -> None:
-        for name in ("tip1_start_x", "tip1_start_y", "tip2_start_x", "tip2_start_y",
-                     "tip1_final_x", "tip1_final_y", "tip2_final_x", "tip2_final_y",
-                     "circle_x", "circle_y", "circle_r", "psi_start", "psi_final",
-                     "t_grasp", "d1", "d2"):
-            object.__setattr__(self, name, _finite_float(name, getattr(self, name)))
-        for name in ("circle_r", "d1", "d2"):
-            value = getattr(self, name)
-            if not value > 0.0:
-                raise ValueError(f"TrajectoryParameters.{name} must be > 0, got {value!r}")
-        if not self.t_grasp >= 0.0:
-            raise ValueError(f"TrajectoryParameters.t_grasp must be >= 0, got {self.t_grasp!r}")
-
-        lengths = self.L
-        if isinstance(lengths, (str, bytes)) or not isinstance(lengths, Sequence):
-            raise ValueError(
-                f"TrajectoryParameters.L must be a sequence of 4 link lengths, got {lengths!r}")
-        if len(lengths) != 4:
-            raise ValueError(
-                f"TrajectoryParameters.L must have 4 link lengths, got {len(lengths)}: {lengths!r}")
-        checked = tuple(_finite_float(f"L[{i}]", v) for i, v in enumerate(lengths, start=1))
-        for i, value in enumerate(checked, start=1):
-            if not value > 0.0:
-                raise ValueError(f"TrajectoryParameters.L[{i}] must be > 0, got {value!r}")
-        object.__setattr__(self, "L", checked)
-
-
-def _finite_float(name: str, value: object) -> float:
-    """``value`` as a finite float, or a ValueError naming the field ``name``."""
-    if isinstance(value, bool):
-        raise ValueError(f"TrajectoryParameters.{name} must be a real number, got {value!r}")
-    try:
-        result = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"TrajectoryParameters.{name} must be a real number, got {value!r}") from None
-    if not math.isfinite(result):
-        raise ValueError(f"TrajectoryParameters.{name} must be finite, got {value!r}")
-    return result
+        validate(self)
 
 
 @dataclass(frozen=True, slots=True)

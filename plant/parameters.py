@@ -7,10 +7,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
-from .validate import check_finite, check_on_links, check_positive, check_vector
+from .validate import Rule, validate
 
-_FOUR = 4
+#: The Real fields, in their order (all but noise_seed).
+_REALS = ("m", "I", "L", "k", "b", "mu", "d1", "d2", "g", "load_mass_initial", "load_mass_final",
+          "load_mass_change_time", "noise_std", "noise_period", "theta_start", "omega_start", "load_start_x",
+          "load_start_y", "max_substep")
 
 
 @dataclass(frozen=True)
@@ -35,7 +39,7 @@ class PlantParameters:
         Standard deviation [N m] and hold interval [s] of the joint noise torque;
         ``noise_std = 0`` switches the noise off.
     noise_seed : int
-        Seed of ``numpy.random.default_rng`` for the noise stream.
+        Key of the noise stream (:mod:`plant.noise`).
     theta_start, omega_start : 4-tuples
         Initial joint angles [rad] and rates [rad/s].
     load_start_x, load_start_y : float
@@ -65,24 +69,21 @@ class PlantParameters:
     load_start_y: float = 1.4
     max_substep: float = 2.5e-4
 
+    #: The checks, in order (:mod:`plant.validate`): every Real finite, then the bounds.
+    RULES: ClassVar[tuple[Rule, ...]] = (
+        *(Rule("finite", name) for name in _REALS),
+        *(Rule("positive", name) for name in ("m", "I", "L", "k")),
+        Rule("at_most", "k", "L"),
+        Rule("non_negative", "b"),
+        *(Rule("positive", name) for name in ("mu", "d1", "d2", "load_mass_initial", "load_mass_final",
+                                              "noise_period", "max_substep")),
+        Rule("non_negative", "g"),
+        Rule("non_negative", "noise_std"),
+        Rule("non_negative_integer", "noise_seed"),
+    )
+
     def __post_init__(self) -> None:
-        for name in ("m", "I", "L", "k"):
-            object.__setattr__(self, name, check_vector(name, getattr(self, name), _FOUR, positive=True))
-        check_on_links("k", self.k, "L", self.L)
-        object.__setattr__(self, "b", check_vector("b", self.b, _FOUR, nonnegative=True))
-        for name in ("theta_start", "omega_start"):
-            object.__setattr__(self, name, check_vector(name, getattr(self, name), _FOUR))
-        for name in ("mu", "d1", "d2", "load_mass_initial", "load_mass_final",
-                     "noise_period", "max_substep"):
-            check_positive(name, getattr(self, name))
-        for name in ("g", "noise_std"):
-            check_positive(name, getattr(self, name), allow_zero=True)
-        for name in ("load_mass_change_time", "load_start_x", "load_start_y"):
-            check_finite(name, getattr(self, name))
-        seed = self.noise_seed
-        if isinstance(seed, bool) or not isinstance(seed, int) and not float(seed).is_integer() or seed < 0:
-            raise ValueError(f"noise_seed must be a non-negative integer, got {seed!r}")
-        object.__setattr__(self, "noise_seed", int(seed))
+        validate(self)
 
     def load_mass(self, t: float) -> float:
         """The load mass m(t) [kg] (docs/model.md, [choice] of Fig. 5a)."""

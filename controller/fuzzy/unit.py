@@ -14,12 +14,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import ClassVar, Sequence
 
-from plant.validate import check_positive
+from plant.validate import Rule, validate
 
 from .defuzz import EmptyOutputSetError
-from .membership import output_membership_functions, validate_centers
+from .membership import output_membership_functions
 from .rules import OUTPUT_TERMS, RULE_TABLE
 
 #: Number of joints handled by :meth:`FuzzyUnit.evaluate_joints` (two arms, two joints each).
@@ -52,13 +52,17 @@ class FuzzyParameters:
     lambda_centers: tuple[float, ...] = (0.5, 1.0, 2.0, 4.0, 8.0)
     Gamma_centers: tuple[float, ...] = (100.0, 150.0, 200.0, 300.0, 400.0)
 
+    #: The checks, in order (:mod:`plant.validate`).
+    RULES: ClassVar[tuple[Rule, ...]] = (
+        *(Rule("finite", name) for name in ("SF_e", "SF_de", "lambda_centers", "Gamma_centers")),
+        Rule("positive", "SF_e"),
+        Rule("positive", "SF_de"),
+        Rule("increasing", "lambda_centers"),
+        Rule("increasing", "Gamma_centers"),
+    )
+
     def __post_init__(self) -> None:
-        object.__setattr__(self, "SF_e", check_positive("SF_e", self.SF_e))
-        object.__setattr__(self, "SF_de", check_positive("SF_de", self.SF_de))
-        object.__setattr__(self, "lambda_centers",
-                           validate_centers("lambda_centers", self.lambda_centers))
-        object.__setattr__(self, "Gamma_centers",
-                           validate_centers("Gamma_centers", self.Gamma_centers))
+        validate(self)
 
 
 class _OutputSet:

@@ -279,15 +279,15 @@ def test_evaluate_rejects_bad_time(trajectory, t):
     ("tip2_final_y", True),
 ])
 def test_invalid_scalar_parameter_is_named(field, value):
-    with pytest.raises(ValueError, match=rf"TrajectoryParameters\.{field}\b") as info:
+    with pytest.raises(ValueError, match=rf"^{field} must be (positive|non-negative|finite|a number), got ") as info:
         TrajectoryParameters(**{field: value})
     assert repr(value) in str(info.value)
 
 
 @pytest.mark.parametrize("lengths, pattern", [
     ((1.2, 1.2, 1.2), r"L must have 4"),
-    ((1.2, 1.2, 0.0, 1.2), r"L\[3\] must be > 0"),
-    ((1.2, -1.0, 1.2, 1.2), r"L\[2\] must be > 0"),
+    ((1.2, 1.2, 0.0, 1.2), r"L\[3\] must be positive, got 0.0"),
+    ((1.2, -1.0, 1.2, 1.2), r"L\[2\] must be positive, got -1.0"),
     ((1.2, 1.2, 1.2, float("nan")), r"L\[4\] must be finite"),
     (1.2, r"L must be a sequence"),
 ])
