@@ -28,7 +28,7 @@ _PARAMETERS = {
     "load_mass_change_time": ("s", "time of the sudden load change"),
     "noise_std": ("N.m", "standard deviation of the joint noise torque (0 switches it off)"),
     "noise_period": ("s", "hold interval of the joint noise torque"),
-    "noise_seed": (None, "seed of numpy.random.default_rng for the noise stream"),
+    "noise_seed": (None, "key of the noise stream (Philox4x64-10, docs/model.md)"),
     "theta_start": ("rad", "initial angle of joint {i}"),
     "omega_start": ("rad/s", "initial rate of joint {i}"),
     "load_start_x": ("m", "x of the load centre before it is gripped"),
@@ -87,8 +87,6 @@ class DualArmPlant(AdapterSlave):
 
     def compute_outputs(self):
         self.values.reals[self._outputs] = self.model.output_vector(self.time, self.state)
-        if self._native is not None:
-            self._native.sync_noise()   # the rows a step in Python drew
 
     def advance(self, t, h):
         u = self.values.reals[self._u]

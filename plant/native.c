@@ -4,6 +4,8 @@
  * Compiled by fmus.packaging.native when an FMU embeds plant/native.py; loaded with ctypes. */
 #include <math.h>
 
+#include "noise.h"
+
 #define EXPORT __attribute__((visibility("default")))
 
 /* Python's x ** 2 is libm's pow(x, 2.0), which differs from x * x in the last bit for about
@@ -210,14 +212,15 @@ EXPORT int dualarm_forces(const double *c, double *io)
  * that leaves output_vector at `at` (the FMU's time after the step, not always t + h) in out and
  * keeps the new state only where every value is finite. Either
  * returns non-zero, changing nothing, where Python raises or might (a force solve that does not
- * converge, a non-finite state or value, a noise row not drawn yet, a load change on a noise
- * boundary): the caller then runs the Python path, which says what is wrong. */
+ * converge, a non-finite state or value, a time before 0 with noise, a load change on a noise
+ * boundary): the caller then runs the Python path, which says what is wrong. The noise rows are
+ * computed here (plant/noise.c), the same as plant/noise.py's. */
 
 /* PlantState in PlantState.pack's order: x[8], F[4], held (0.0 or 1.0), load_position[2] */
 enum { X = 0, F = 8, HELD = 12, LOAD_POSITION = 13, N_STATE = 15 };
 /* The parameters the step needs besides the dynamics' constants (plant/native.py, NativePlant) */
 enum { D1 = 0, BASE1_X = 1, BASE2_X = 2, MASS_INITIAL = 3, MASS_FINAL = 4, CHANGE_TIME = 5,
-       NOISE_ON = 6, NOISE_PERIOD = 7, MAX_SUBSTEP = 8, N_PARAMETERS = 9 };
+       NOISE_STD = 6, NOISE_PERIOD = 7, NOISE_SEED = 8, MAX_SUBSTEP = 9, N_PARAMETERS = 10 };
 /* output_vector: theta[4], omega[4], F[4], load_mass, Td[4], tip1[2], tip2[2], load[2], grasp_error */
 enum { OUT_F = 8, OUT_MASS = 12, OUT_TD = 13, OUT_TIP1 = 17, OUT_TIP2 = 19, OUT_LOAD = 21,
        OUT_GRASP = 23, N_OUT = 24 };
@@ -227,8 +230,6 @@ enum { OUT_F = 8, OUT_MASS = 12, OUT_TD = 13, OUT_TIP1 = 17, OUT_TIP2 = 19, OUT_
 typedef struct {
     const double *consts;             /* the dynamics' (N_CONSTS) */
     double *state;                    /* N_STATE */
-    const double *noise;              /* the noise rows drawn so far, 4 values each */
-    long noise_rows;
     double p[N_PARAMETERS];
     double io[23];                    /* dualarm_rk4_piece's */
 } Plant;
@@ -244,18 +245,16 @@ static double load_mass(const Plant *m, double t)
     return t >= m->p[CHANGE_TIME] ? m->p[MASS_FINAL] : m->p[MASS_INITIAL];
 }
 
-/* NoiseTorque.row(j) into td: 0 if that row is not drawn (or j < 0, where Python raises). */
+/* NoiseTorque.row(j) into td: 0 where Python raises (j < 0: a time before 0; j infinite). */
 static int noise_row(const Plant *m, double j, double *td)
 {
-    int i;
-    if (!m->p[NOISE_ON]) {
+    if (!(m->p[NOISE_STD] > 0.0)) {
         td[0] = td[1] = td[2] = td[3] = 0.0;
         return 1;
     }
-    if (!(j >= 0.0 && j < (double)m->noise_rows))
+    if (!(j >= 0.0 && j < INFINITY))
         return 0;
-    for (i = 0; i < 4; i++)
-        td[i] = m->noise[4 * (long)j + i];
+    plant_noise_row(m->p[NOISE_SEED], m->p[NOISE_STD], j, td);
     return 1;
 }
 
@@ -330,7 +329,7 @@ EXPORT int plant_advance(void *model, double t, double h, double at, const doubl
     tol = CHANGE_TIME_TOLERANCE * (fabs(t) > 1.0 ? fabs(t) : 1.0);
     change = m->p[CHANGE_TIME];
     change_pending = t + tol < change && change < end - tol;
-    if (m->p[NOISE_ON]) {
+    if (m->p[NOISE_STD] > 0.0) {
         double period = m->p[NOISE_PERIOD], noise_tol = INDEX_TOLERANCE * period;
         for (j = floor(t / period + INDEX_TOLERANCE) + 1.0, b = j * period; b < end - noise_tol;
              j += 1.0, b = j * period) {

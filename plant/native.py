@@ -103,9 +103,7 @@ class NativePlant:
     (an FMU's native entry point): ``library.plant_evaluate`` and ``library.plant_advance``
     called with :attr:`address` are ``output_vector`` and ``step`` followed by ``output_vector``
     on the state in ``state`` (a ctypes array of the 15 floats of ``PlantState.pack``, which they
-    read and write), the same numbers bit for bit. The C reads the noise rows drawn so far and
-    leaves a step that needs another to the Python path, which draws it: :meth:`sync_noise`
-    then shows the C the new rows.
+    read and write), the same numbers bit for bit; the C computes the noise rows itself.
 
     Parameters
     ----------
@@ -116,34 +114,23 @@ class NativePlant:
 
     class _Plant(ctypes.Structure):
         # p: native.c's parameters (D1 .. MAX_SUBSTEP), io: dualarm_rk4_piece's
-        _fields_ = [("consts", ctypes.c_void_p), ("state", ctypes.c_void_p), ("noise", ctypes.c_void_p),
-                    ("noise_rows", ctypes.c_long), ("p", ctypes.c_double * 9), ("io", ctypes.c_double * _IO)]
+        _fields_ = [("consts", ctypes.c_void_p), ("state", ctypes.c_void_p), ("p", ctypes.c_double * 10),
+                    ("io", ctypes.c_double * _IO)]
 
     def __init__(self, model, state):
         dynamics = model.native
         library = dynamics.library
         p, noise = model.params, model.noise
         parameters = (p.d1, model.bases[0], model.bases[1], p.load_mass_initial, p.load_mass_final,
-                      p.load_mass_change_time, 1.0 if noise.enabled else 0.0, noise.period, p.max_substep)
+                      p.load_mass_change_time, noise.std, noise.period, float(noise.seed), p.max_substep)
         if len(state) != library.n_state or len(parameters) != library.n_parameters:
             raise ValueError(f"{library.path}: the library keeps {library.n_state} state values and "
                              f"{library.n_parameters} parameters, this module {len(state)} and "
                              f"{len(parameters)} (a library of another version)")
-        self.library, self.dynamics, self.noise, self.state = library, dynamics, noise, state
-        self._model = self._Plant(ctypes.addressof(dynamics._consts), ctypes.addressof(state), None, 0,
+        self.library, self.dynamics, self.state = library, dynamics, state
+        self._model = self._Plant(ctypes.addressof(dynamics._consts), ctypes.addressof(state),
                                   (ctypes.c_double * len(parameters))(*parameters))
         self.address = ctypes.addressof(self._model)
-        self._rows = None
-        self.sync_noise()
-
-    def sync_noise(self) -> None:
-        """Show the C the noise rows drawn so far (cheap when none were drawn since)."""
-        if not self.noise.enabled:
-            return
-        rows = self.noise.drawn()
-        if rows is not self._rows:
-            self._rows = rows   # kept alive: the C reads it
-            self._model.noise, self._model.noise_rows = rows.ctypes.data, len(rows)
 
 
 _found: list = []

@@ -200,16 +200,21 @@ def native_libraries(embedded: Mapping[str, Path], enabled: bool = True) -> dict
 
     ``embedded`` maps each embedded module's archive name (``resources/plant/native.py``) to its
     source file; a module with a ``.c`` file beside it gets that file and its companions compiled
-    (once per process and source version). ``enabled=False`` compiles nothing (the pure-Python FMU).
+    (once per process and source version), unless another twin brings that file in (it is one of
+    that twin's units, not a twin of its own). ``enabled=False`` compiles nothing (the pure-Python
+    FMU).
     """
     if not enabled:
         return {}
+    twins = {name: Path(path).with_suffix(".c").resolve() for name, path in embedded.items()
+             if name.endswith(".py") and Path(path).with_suffix(".c").is_file()}
+    # a C file that another twin brings in (plant/noise.c, by plant/native.c) is part of that one
+    brought = {unit for source in twins.values() for unit in _sources(source)[0][1:]}
     libraries = {}
-    for name, path in sorted(embedded.items()):
-        source = Path(path).with_suffix(".c")
-        if name.endswith(".py") and source.is_file():
-            units, headers = _sources(source.resolve())
-            data = _compiled(source.resolve(), tuple(p.stat().st_mtime_ns for p in (*units, *headers)))
+    for name, source in sorted(twins.items()):
+        if source not in brought:
+            units, headers = _sources(source)
+            data = _compiled(source, tuple(p.stat().st_mtime_ns for p in (*units, *headers)))
             if data is not None:
                 libraries[library_name(name)] = data
     return libraries

@@ -193,9 +193,9 @@ def test_the_plant_outputs_after_a_step_are_those_at_the_fmus_time(fmu_dir, pure
     assert rows[0] == rows[1] and rows[0][0] == 2.0   # load_mass_final
 
 
-def test_a_plant_step_that_needs_noise_rows_not_drawn_yet_is_taken_by_python(fmu_dir, pure_fmu_dir, native_build):
-    """The C reads the rows drawn so far (4096 at a time): here 1000 rows a step, so every fourth
-    or fifth step needs a new chunk, which the Python path draws; the C then goes on with it."""
+def test_a_plant_step_over_many_noise_rows_is_taken_in_c(fmu_dir, pure_fmu_dir, native_build):
+    """1000 noise rows a step (rows 4096 and 8192 among them, where the Python memo starts a new
+    chunk): the C computes every row itself, the same as Python's, and never leaves a step to it."""
     runs, python_steps = [], []
     for folder in (fmu_dir, pure_fmu_dir):
         fmu = Instance(folder / "DualArmPlant.fmu").start({"noise_period": 1e-6})
@@ -205,7 +205,7 @@ def test_a_plant_step_that_needs_noise_rows_not_drawn_yet_is_taken_by_python(fmu
         assert fmu.log_text(at_least=1) == ""
         fmu.close()
     assert runs[0] == runs[1]
-    assert python_steps == [2, 10]   # at 4 ms and 8 ms (rows 4096 and 8192 are needed)
+    assert python_steps == [0, 10]
 
 
 def test_an_fmi3_controller_is_stepped_and_read_without_python(fmi3_fmus, native_build):

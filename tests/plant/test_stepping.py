@@ -1,4 +1,5 @@
-"""The plant's step function (what the plant FMU calls) and the noise (docs/model.md)."""
+"""The plant's step function (what the plant FMU calls) and the noise over time (docs/model.md; the
+noise rows themselves: test_noise.py)."""
 import math
 
 import numpy as np
@@ -13,33 +14,6 @@ from plant.model import DualArmModel, NonFiniteStateError, PlantState
 from plant.noise import NoiseTorque
 from plant.parameters import PlantParameters
 from plant.segments import step_segments
-
-
-def test_noise_rows_are_the_default_rng_stream_scaled():
-    noise = NoiseTorque(std=1.0, period=1e-3, seed=1)
-    stream = np.random.default_rng(1).standard_normal((10000, 4))
-    for j in (0, 1, 4095, 4096, 9999):
-        assert noise.row(j) == tuple(stream[j])
-    scaled = NoiseTorque(std=2.5, period=1e-3, seed=1)
-    assert scaled.row(7) == tuple(2.5 * stream[7])
-
-
-def test_noise_rows_do_not_depend_on_chunking():
-    rng = np.random.default_rng(1)
-    chunks = np.vstack([rng.standard_normal((n, 4)) for n in (3, 1000, 17, 5000)])
-    np.testing.assert_array_equal(chunks, np.random.default_rng(1).standard_normal((6020, 4)))
-
-
-def test_the_drawn_rows_as_one_array_are_the_rows():
-    noise = NoiseTorque(std=1.5, period=1e-3, seed=3)
-    assert noise.drawn().shape == (0, 4)
-    noise.row(5000)                       # two chunks
-    drawn = noise.drawn()
-    assert drawn.shape == (8192, 4) and drawn.flags.c_contiguous and drawn.dtype == np.float64
-    assert [tuple(r) for r in drawn.tolist()] == [noise.row(j) for j in range(8192)]
-    assert noise.drawn() is drawn         # the same object until more are drawn
-    noise.row(9000)
-    assert noise.drawn() is not drawn and len(noise.drawn()) == 3 * 4096
 
 
 def test_noise_interval_index_tolerates_rounded_communication_points():
