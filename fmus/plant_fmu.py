@@ -1,9 +1,9 @@
 """DualArmPlant: the robot arms and the load as an FMI 2.0 and 3.0 co-simulation FMU.
 
 A thin adapter over :class:`plant.model.DualArmModel` (docs/model.md). The plant's
-outputs are its state and functions of time: none depends directly on an input. The state
-lives in C memory; with the compiled plant, the FMU's entry point takes the steps itself
-(``offer_native``).
+outputs are its state and functions of time: none depends directly on an input. With the
+compiled plant (plant/native.c) the state lives in its C model, and the FMU's entry point takes
+the steps itself (``offer_native``).
 """
 from plant.dynamics import ForceSolveError
 from plant import native
@@ -62,8 +62,7 @@ class DualArmPlant(AdapterSlave):
     version = "0.1.0"
     discard_on = (ForceSolveError,)
     parameter_class = PlantParameters
-    c_model = CModel("plant/native.c", "plant", inputs=("u[1]", "u[2]", "u[3]", "u[4]", "grip"),
-                     outputs=PlantOutputs.NAMES)
+    c_model = CModel("plant/native.c", "plant", inputs=native.INPUTS.names(), outputs=native.OUTPUTS.names())
     variables = (
         *parameter_variables(PlantParameters(), _PARAMETERS),
         *vector("u", 4, REAL, INPUT, unit="N.m", start=0.0, description="torque of joint {i}"),
@@ -71,19 +70,22 @@ class DualArmPlant(AdapterSlave):
         *_OUTPUTS,
     )
 
-    state = PackedState(PlantState)   # where the compiled step keeps it
+    state = PackedState(PlantState)   # in the C model's struct, where the compiled step keeps it
 
     def setup_model(self):
-        self.model = DualArmModel(read_parameters(self, self.parameter_class), native=native.find())
+        params = read_parameters(self, self.parameter_class)
+        library = native.find()
+        self.model = DualArmModel(params, native=library)
+        self._native = None if library is None else library.plant(params)
+        if self._native is not None:
+            self._state = self._native.state
         self.state = self.model.initial_state()
         self._u = self.table.block(("u[1]", "u[2]", "u[3]", "u[4]"))
         self._grip = self.ref("grip")
         self._outputs = self.table.block(PlantOutputs.NAMES)
-        self._native = None
-        if self.model.native is not None:
-            self._native = native.NativePlant(self.model, self._state)
-            self.offer_native(self._native.library.plant_evaluate, self._native.library.plant_advance,
-                              self._native, self._native.address)
+        if self._native is not None:
+            self.offer_native(library.evaluate_address, library.shim_advance_address, self._native,
+                              self._native.address)
 
     def compute_outputs(self):
         self.values.reals[self._outputs] = self.model.output_vector(self.time, self.state)

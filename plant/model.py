@@ -17,14 +17,19 @@ from typing import Callable, NamedTuple, Sequence
 from .dynamics import ForceSolveError, accelerations, arms
 from .integrators import rk4
 from .kinematics import arm_bases, tip_position
-from .native import NativeLibrary
 from .noise import NoiseTorque
 from .parameters import PlantParameters
 from .segments import step_segments
 
-__all__ = ["DualArmModel", "NonFiniteStateError", "ForceSolveError", "PlantOutputs", "PlantState"]
+__all__ = ["DualArmModel", "NonFiniteStateError", "ForceSolveError", "PlantOutputs", "PlantState",
+           "MAX_STEP_SUBSTEPS"]
 
 _ZERO4 = (0.0, 0.0, 0.0, 0.0)
+
+#: The most RK4 substeps one step may take (its length over ``max_substep``, or over the noise
+#: period with the noise on, where each interval is a piece): a longer step is an error, not a
+#: computation of hours (nor, in C, an integer overflow).
+MAX_STEP_SUBSTEPS = 1_000_000
 
 #: ``integrate(x, tau, mass, a, b, guess) -> (x_b, guess)``: one smooth piece of a step.
 PieceIntegrator = Callable[..., tuple[Sequence[float], object]]
@@ -105,14 +110,14 @@ class DualArmModel:
     ----------
     params : PlantParameters
     native : plant.native.NativeLibrary, optional
-        The compiled hot path (:func:`plant.native.find`); without it the model runs in Python.
-        Either gives the same numbers.
+        The compiled plant (:func:`plant.native.find`), whose RK4 pieces the steps take; without
+        it the model runs in Python. Either gives the same numbers.
     """
 
-    def __init__(self, params: PlantParameters, native: NativeLibrary | None = None):
+    def __init__(self, params: PlantParameters, native=None):
         self.params = params
         self.arm1, self.arm2 = arms(params)
-        self.native = None if native is None else native.dynamics(self.arm1, self.arm2, params.mu, params.g)
+        self.native = None if native is None else native.plant(params)
         self.bases = arm_bases(params.d2)
         self.noise = NoiseTorque(params.noise_std, params.noise_period, params.noise_seed)
 
@@ -169,11 +174,21 @@ class DualArmModel:
         Raises
         ------
         ValueError
-            If h is not positive and finite.
+            If h is not positive and finite, or the step would take more than
+            :data:`MAX_STEP_SUBSTEPS` substeps.
         ForceSolveError, NonFiniteStateError
         """
         if not (h > 0.0 and math.isfinite(h)):
             raise ValueError(f"step size must be positive and finite, got {h!r} at t={t!r}")
+        p = self.params
+        substeps = h / p.max_substep
+        if self.noise.enabled:
+            substeps = max(substeps, h / self.noise.period)
+        if not substeps <= MAX_STEP_SUBSTEPS:
+            raise ValueError(f"a step of {h!r} s would take {substeps!r} RK4 substeps (of at most max_substep = "
+                             f"{p.max_substep!r} s, and at least one per noise interval of noise_period = "
+                             f"{p.noise_period!r} s while noise_std > 0), more than the {MAX_STEP_SUBSTEPS} a step may take: take "
+                             f"shorter communication steps")
         integrate = integrate or self.rk4_piece
         x, guess = state.x, None
         tau = mass = None

@@ -1,6 +1,13 @@
-"""The plant's hot path compiled: the native twin of :func:`plant.dynamics.accelerations` and of
-:func:`plant.integrators.rk4` (``native.c`` beside this module, the same operations in the same
-order: the results are the Python path's bit for bit, which the tests hold).
+"""The plant compiled: the native twin of :class:`plant.model.DualArmModel` (``native.c`` beside
+this module, the same floating point operations in the same order: the results are the Python
+path's bit for bit, and it fails exactly where the Python path raises, which the tests hold).
+
+The C model is one plain struct (fmus/c/standalone/model.h): ``plant_setup`` builds it from the
+parameter values, ``plant_evaluate`` and ``plant_advance`` are ``output_vector`` and ``step``,
+``plant_explain`` says what Python raises where they fail. The pythonfmu FMU's entry point steps
+it (:class:`NativePlant`, its state in the struct), a standalone FMU's FMI layer too, and the
+Python path takes its RK4 pieces from it. Its memory layouts are defined here (:data:`CONSTS`,
+:data:`STATE` ...) and generated into ``native_layout.h`` (:data:`HEADER`).
 
 The library is compiled when an FMU that embeds this module is built and sits beside it as
 ``libnative.so`` (see the FMU builder); :func:`find` loads it from there, once per process, and
@@ -15,122 +22,185 @@ import struct
 from pathlib import Path
 from typing import Sequence
 
-from .arm import TwoLinkArm
 from .compiled import load_once
+from .dynamics import arms
+from .kinematics import arm_bases
+from .layout import Header, Layout, enum, parameter_layout, parameter_values
+from .model import PlantOutputs, PlantState
+from .parameters import PlantParameters
 
-__all__ = ["LIBRARY", "NativeLibrary", "NativeDynamics", "NativePlant", "find"]
+__all__ = ["LIBRARY", "PARAMETERS", "ARM", "CONSTS", "STATE", "INPUTS", "OUTPUTS", "PIECE", "HEADER", "constants",
+           "NativeLibrary", "NativePlant", "find"]
 
 #: Where the compiled library is looked for: beside this module.
 LIBRARY = Path(__file__).with_name("libnative.so")
 
-_IO = 23   # x[8], tau[4], mass, a, b, max_substep, guess[2], has_guess, F[4]
-_IN, _X, _GUESS, _F = struct.Struct("19d"), struct.Struct("8d"), struct.Struct("2d"), struct.Struct("4d")
+#: The parameter values plant_setup reads: the FMU's parameter variables, in order.
+PARAMETERS = parameter_layout(PlantParameters)
+#: One arm's constants (plant.arm.TwoLinkArm).
+ARM = Layout(("K1", 1), ("K2", 1), ("K3", 1), ("la", 1), ("lb", 1), ("ba", 1), ("bb", 1))
+#: What plant_setup builds from the parameters (:func:`constants` is Python's).
+CONSTS = Layout(("arm1", ARM.size), ("arm2", ARM.size), ("mu", 1), ("g", 1), ("base1_x", 1), ("base2_x", 1))
+#: The state, PlantState.pack's order.
+STATE = Layout(*zip(PlantState._fields, (8, 4, 1, 2)))
+#: The C model's inputs (a Boolean as 0.0 or 1.0) and values: the adapter's.
+INPUTS = Layout(("u", 4), ("grip", 1))
+OUTPUTS = Layout.of_names(PlantOutputs.NAMES)
+#: An RK4 piece's in and out values (plant_rk4_piece, plant_forces): the forces at its end, if
+#: they could be computed (has_F), for the step that ends there.
+PIECE = Layout(("x", 8), ("tau", 4), ("mass", 1), ("a", 1), ("b", 1), ("max_substep", 1), ("guess", 2),
+               ("has_guess", 1), ("F", 4), ("has_F", 1))
+
+HEADER = Header("plant/native_layout.h", "The layouts of plant/native.py for plant/native.c.", lambda: [
+    enum("PLANT_P", PARAMETERS, "the parameters (PlantParameters' fields)"),
+    enum("PLANT_ARM", ARM, "one arm's constants"),
+    enum("PLANT_C", CONSTS, "the constants plant_setup builds"),
+    enum("PLANT_S", STATE, "the state (PlantState.pack)"),
+    enum("PLANT_IN", INPUTS, "the inputs"),
+    enum("PLANT_O", OUTPUTS, "the values (PlantOutputs.NAMES)"),
+    enum("PLANT_IO", PIECE, "an RK4 piece's values"),
+], checksum_name="PLANT_LAYOUT")
+
+
+def constants(params: PlantParameters) -> list[float]:
+    """The constants of :data:`CONSTS` as Python computes them (what plant_setup must build)."""
+    arm1, arm2 = arms(params)
+    values = [v for arm in (arm1, arm2) for v in (arm.K1, arm.K2, arm.K3, arm.la, arm.lb, arm.ba, arm.bb)]
+    return values + [params.mu, params.g, *arm_bases(params.d2)]
+
+
+_PIECE_IN = struct.Struct(f"{PIECE.offset('F')}d")   # x .. has_guess
+_X, _GUESS, _F = struct.Struct("8d"), struct.Struct("2d"), struct.Struct("4d")
+_DOUBLE = ctypes.sizeof(ctypes.c_double)
 
 
 class NativeLibrary:
-    """The compiled library at ``path`` (``OSError`` if it cannot be loaded)."""
+    """The compiled library at ``path`` (``OSError`` if it cannot be loaded, ``ValueError`` if it is
+    of another version: its layouts are not this module's)."""
 
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
         library = ctypes.CDLL(str(self.path))
-        self.rk4_piece = library.dualarm_rk4_piece
-        self.forces = library.dualarm_forces
+        library.plant_layout.restype = ctypes.c_uint
+        if library.plant_layout() != HEADER.checksum():
+            raise ValueError(f"{self.path}: its layouts are not those of {__name__} (a library of another version)")
+        library.plant_size.restype = ctypes.c_size_t
+        self.size = library.plant_size()
+        self.setup = library.plant_setup
+        self.setup.argtypes = (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int)
+        for name in ("plant_state", "plant_consts"):
+            getattr(library, name).restype = ctypes.c_void_p
+            getattr(library, name).argtypes = (ctypes.c_void_p,)
+        self.state_of, self.consts_of = library.plant_state, library.plant_consts
+        self.rk4_piece, self.forces = library.plant_rk4_piece, library.plant_forces
         for f in (self.rk4_piece, self.forces):
             f.argtypes = None   # ctypes arrays are passed as pointers, unchecked: the fast call
             f.restype = ctypes.c_int
-        for name in ("dualarm_n_consts", "dualarm_n_state", "dualarm_n_parameters"):
-            getattr(library, name).restype = ctypes.c_int
-        self.n_consts = library.dualarm_n_consts()
-        self.n_state = library.dualarm_n_state()
-        self.n_parameters = library.dualarm_n_parameters()
-        #: The addresses of the stepping model's evaluate and advance (see :class:`NativePlant`).
-        self.plant_evaluate = ctypes.cast(library.plant_evaluate, ctypes.c_void_p).value
-        self.plant_advance = ctypes.cast(library.plant_advance, ctypes.c_void_p).value
+        self.evaluate = library.plant_evaluate
+        self.evaluate.argtypes = (ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p)
+        self.advance = library.plant_advance
+        self.advance.argtypes = (ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_double,
+                                 ctypes.c_void_p, ctypes.c_void_p)
+        self.explain = library.plant_explain
+        self.explain.argtypes = (ctypes.c_void_p, ctypes.c_int, ctypes.c_double, ctypes.c_double, ctypes.c_void_p,
+                                 ctypes.POINTER(ctypes.c_int), ctypes.c_char_p, ctypes.c_size_t)
+        self.explain.restype = None
+        self.noise_row = library.plant_noise_row
+        self.noise_row.argtypes = (ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_void_p)
+        self.noise_row.restype = None
+        #: The addresses of the model's evaluate and of the advance for the pythonfmu shim (which
+        #: refuses non-finite outputs itself, see native.c), for :meth:`AdapterSlave.offer_native`.
+        self.evaluate_address = ctypes.cast(library.plant_evaluate, ctypes.c_void_p).value
+        self.shim_advance_address = ctypes.cast(library.plant_shim_advance, ctypes.c_void_p).value
 
-    def dynamics(self, arm1: TwoLinkArm, arm2: TwoLinkArm, mu: float, g: float) -> "NativeDynamics":
-        return NativeDynamics(self, arm1, arm2, mu, g)
+    def plant(self, params: PlantParameters) -> "NativePlant":
+        """The C model of ``params``, set up."""
+        return NativePlant(self, params)
 
 
-class NativeDynamics:
-    """The compiled right-hand side and RK4 piece of one set of plant constants.
+class NativePlant:
+    """One C model of the plant (the struct of native.c), built by plant_setup from ``params``.
 
-    :meth:`rk4_piece` and :meth:`forces` return None where the force solve did not converge;
-    the caller then runs the Python path, which raises the error with its full message.
+    Attributes
+    ----------
+    state : ctypes array of 15 double
+        The model's state in the struct (PlantState.pack's order), which evaluate and advance read
+        and write; the adapter keeps its ``PlantState`` there (``PackedState``).
+    consts : ctypes array
+        The constants plant_setup built (:data:`CONSTS`).
+    address : int
+        The struct's address, for a caller in C.
     """
 
-    def __init__(self, library: NativeLibrary, arm1: TwoLinkArm, arm2: TwoLinkArm, mu: float, g: float):
+    def __init__(self, library: NativeLibrary, params: PlantParameters):
         self.library = library
-        values = [v for arm in (arm1, arm2) for v in (arm.K1, arm.K2, arm.K3, arm.la, arm.lb, arm.ba, arm.bb)]
-        values += [mu, g]
-        if len(values) != library.n_consts:
-            raise ValueError(f"{library.path}: the library expects {library.n_consts} constants, "
-                             f"this module gives {len(values)} (a library of another version)")
-        self._consts = (ctypes.c_double * len(values))(*values)
-        self._io = (ctypes.c_double * _IO)()
+        self.memory = (ctypes.c_double * -(-library.size // _DOUBLE))()
+        self.address = ctypes.addressof(self.memory)
+        code = library.setup(self.address, (ctypes.c_double * PARAMETERS.size)(*parameter_values(params)), 0)
+        if code:
+            raise RuntimeError(f"{library.path}: plant_setup refused parameters Python took "
+                               f"({self.explain(code, 0.0, 0.0, [0.0] * INPUTS.size)[1]})")
+        self.state = self._view(library.state_of, STATE.size)
+        self.consts = self._view(library.consts_of, CONSTS.size)
+        self._io = (ctypes.c_double * PIECE.size)()
         self._end = None   # (x_b, tau, mass, guess, F) of the last piece: F is computed with it
+
+    def _view(self, address_of, n: int):
+        """The n doubles at ``address_of(struct)`` as an array that keeps the struct alive."""
+        return (ctypes.c_double * n).from_buffer(self.memory, address_of(self.address) - self.address)
+
+    # ---------------------------------------------------------------- the Python path's pieces
 
     def rk4_piece(self, x: Sequence[float], tau: Sequence[float], mass: float, a: float, b: float,
                   max_substep: float, guess=None):
-        """(x_b, guess) as :func:`plant.integrators.rk4` with the model's derivative, or None."""
+        """(x_b, guess) as :func:`plant.integrators.rk4` with the model's derivative, or None where
+        that raises (the caller runs the Python path then, which raises with its message)."""
         io = self._io
-        _IN.pack_into(io, 0, *x, *tau, mass, a, b, max_substep,
-                      *((0.0, 0.0, 0.0) if guess is None else (*guess, 1.0)))
-        if self.library.rk4_piece(self._consts, io):
+        _PIECE_IN.pack_into(io, 0, *x, *tau, mass, a, b, max_substep,
+                            *((0.0, 0.0, 0.0) if guess is None else (*guess, 1.0)))
+        if self.library.rk4_piece(self.memory, io):
             self._end = None
             return None
-        x_b, guess_b = _X.unpack_from(io, 0), (_GUESS.unpack_from(io, 16 * 8) if io[18] else None)
-        self._end = (x_b, tau, mass, guess_b, _F.unpack_from(io, 19 * 8))
+        x_b = _X.unpack_from(io, 0)
+        guess_b = _GUESS.unpack_from(io, PIECE.offset("guess") * _DOUBLE) if io[PIECE.offset("has_guess")] else None
+        self._end = None if not io[PIECE.offset("has_F")] else \
+            (x_b, tau, mass, guess_b, _F.unpack_from(io, PIECE.offset("F") * _DOUBLE))
         return x_b, guess_b
 
     def forces(self, x: Sequence[float], tau: Sequence[float], mass: float, guess=None):
         """F = (F1, Fs1y, F2, Fs2y) at ``x`` as :meth:`plant.model.DualArmModel.forces`, or None.
 
         At the end of the last :meth:`rk4_piece` (the same objects passed back, as a step does)
-        they were computed in the same call."""
+        they were computed in the same call (where they could be: else this call fails)."""
         end = self._end
         if end is not None and end[0] is x and end[1] is tau and end[2] == mass and end[3] is guess:
             return end[4]
         io = self._io
-        _IN.pack_into(io, 0, *x, *tau, mass, 0.0, 0.0, 0.0,
-                      *((0.0, 0.0, 0.0) if guess is None else (*guess, 1.0)))
-        if self.library.forces(self._consts, io):
+        _PIECE_IN.pack_into(io, 0, *x, *tau, mass, 0.0, 0.0, 0.0,
+                            *((0.0, 0.0, 0.0) if guess is None else (*guess, 1.0)))
+        if self.library.forces(self.memory, io):
             return None
-        return _F.unpack_from(io, 19 * 8)
+        return _F.unpack_from(io, PIECE.offset("F") * _DOUBLE)
 
+    # ---------------------------------------------------------------- the model, driven from Python
 
-class NativePlant:
-    """A :class:`plant.model.DualArmModel` whose step runs in C, for a caller that steps it there
-    (an FMU's native entry point): ``library.plant_evaluate`` and ``library.plant_advance``
-    called with :attr:`address` are ``output_vector`` and ``step`` followed by ``output_vector``
-    on the state in ``state`` (a ctypes array of the 15 floats of ``PlantState.pack``, which they
-    read and write), the same numbers bit for bit; the C computes the noise rows itself.
+    def evaluate(self, t: float) -> tuple[int, tuple[float, ...]]:
+        """(code, values): plant_evaluate at t (code 0: the values of ``output_vector``)."""
+        out = (ctypes.c_double * OUTPUTS.size)()
+        return self.library.evaluate(self.address, t, None, out), tuple(out)
 
-    Parameters
-    ----------
-    model : DualArmModel
-        With its compiled dynamics (``model.native``).
-    state : ctypes array of 15 double
-    """
+    def advance(self, t: float, h: float, end: float, u: Sequence[float], grip: bool) -> tuple[int, tuple[float, ...]]:
+        """(code, values at ``end``): plant_advance from t over h with u and grip held."""
+        out = (ctypes.c_double * OUTPUTS.size)()
+        inputs = (ctypes.c_double * INPUTS.size)(*u, 1.0 if grip else 0.0)
+        return self.library.advance(self.address, t, h, end, inputs, out), tuple(out)
 
-    class _Plant(ctypes.Structure):
-        # p: native.c's parameters (D1 .. MAX_SUBSTEP), io: dualarm_rk4_piece's
-        _fields_ = [("consts", ctypes.c_void_p), ("state", ctypes.c_void_p), ("p", ctypes.c_double * 10),
-                    ("io", ctypes.c_double * _IO)]
-
-    def __init__(self, model, state):
-        dynamics = model.native
-        library = dynamics.library
-        p, noise = model.params, model.noise
-        parameters = (p.d1, model.bases[0], model.bases[1], p.load_mass_initial, p.load_mass_final,
-                      p.load_mass_change_time, noise.std, noise.period, float(noise.seed), p.max_substep)
-        if len(state) != library.n_state or len(parameters) != library.n_parameters:
-            raise ValueError(f"{library.path}: the library keeps {library.n_state} state values and "
-                             f"{library.n_parameters} parameters, this module {len(state)} and "
-                             f"{len(parameters)} (a library of another version)")
-        self.library, self.dynamics, self.state = library, dynamics, state
-        self._model = self._Plant(ctypes.addressof(dynamics._consts), ctypes.addressof(state),
-                                  (ctypes.c_double * len(parameters))(*parameters))
-        self.address = ctypes.addressof(self._model)
+    def explain(self, code: int, t: float, h: float, inputs: Sequence[float]) -> tuple[int, str]:
+        """(FMI status, "ExceptionType: message") of a failure ``code`` of evaluate or advance."""
+        status, text = ctypes.c_int(), ctypes.create_string_buffer(2048)
+        self.library.explain(self.address, code, t, h, (ctypes.c_double * INPUTS.size)(*inputs),
+                             ctypes.byref(status), text, len(text))
+        return status.value, text.value.decode()
 
 
 _found: list = []

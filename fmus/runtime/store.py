@@ -138,9 +138,11 @@ class PackedState:
     """An adapter's model state kept in C memory, where its compiled step reads and writes it.
 
     ``state = PackedState(PlantState)`` in the adapter class makes ``self.state`` a value of that
-    class read from the ctypes array ``self._state`` and written into it (the array is made at
-    the first write and kept: its address stays valid for the C). The class gives the floats with
-    ``pack()`` and takes them back with ``unpack(floats)``.
+    class read from the ctypes array ``self._state`` and written into it. An adapter with a C model
+    points ``self._state`` at the state in the model's struct (``NativePlant.state``) before it
+    writes the state, so both runtimes step that memory; without one the array is made at the
+    first write. The class gives the floats with ``pack()`` and takes them back with
+    ``unpack(floats)``.
     """
 
     def __init__(self, kind: type):

@@ -343,13 +343,13 @@ def test_each_fmu_carries_exactly_what_it_runs(project_fmus):
                "runtime/store", "runtime/table", "runtime/variables", "runtime/versions"}
     fuzzy = {"fuzzy/__init__", "fuzzy/defuzz", "fuzzy/membership", "fuzzy/rules", "fuzzy/unit"}
     expected = {  # name -> (fmus, plant, controller)
-        TRAJECTORY: (runtime | {"trajectory_fmu"}, {"__init__", "compiled", "kinematics"},
+        TRAJECTORY: (runtime | {"trajectory_fmu"}, {"__init__", "compiled", "kinematics", "layout", "validate"},
                      {"__init__", "trajectory", "inverse_kinematics", "trajectory_native"}),
-        CONTROLLER: (runtime | {"controller_fmu"}, {"__init__", "arm", "compiled", "kinematics", "parameters",
-                                                    "validate"},
+        CONTROLLER: (runtime | {"controller_fmu"}, {"__init__", "arm", "compiled", "kinematics", "layout",
+                                                    "parameters", "validate"},
                      {"__init__", "native", "sampled", "sliding_mode"} | fuzzy),
-        PLANT: (runtime | {"plant_fmu"}, {"__init__", "arm", "compiled", "dynamics", "integrators", "kinematics", "model",
-                                          "native", "noise", "parameters", "segments", "validate"}, set()),
+        PLANT: (runtime | {"plant_fmu"}, {"__init__", "arm", "compiled", "dynamics", "integrators", "kinematics", "layout",
+                                          "model", "native", "noise", "parameters", "segments", "validate"}, set()),
     }
     for name, (fmus, plant, controller) in expected.items():
         assert (_embedded(project_fmus[name], "fmus"), _embedded(project_fmus[name], "plant"),

@@ -1,4 +1,5 @@
-"""The plant's compiled hot path (plant/native.c) against its Python twin: bit for bit."""
+"""The plant's compiled hot path (plant/native.c, dynamics.c) against its Python twin: bit for bit (the C
+model's contract and its failures: tests/fmus/test_plant_c.py)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -63,10 +64,12 @@ def test_a_failed_force_solve_raises_the_python_message(library):
     assert messages[0] == messages[1] and "did not converge" in messages[0]
 
 
-def test_a_library_with_other_constants_is_refused(library, monkeypatch):
-    monkeypatch.setattr(library, "n_consts", library.n_consts + 1)
-    with pytest.raises(ValueError, match="expects 17 constants, this module gives 16"):
-        DualArmModel(PlantParameters(), library)
+def test_a_library_of_other_layouts_is_refused(library, monkeypatch):
+    """The library reports the checksum of its generated header; a module with other layouts
+    (here one field more in the state) refuses it."""
+    monkeypatch.setattr(native, "STATE", native.Layout(*native.STATE.fields, ("extra", 1)))
+    with pytest.raises(ValueError, match="its layouts are not those of plant.native"):
+        native.NativeLibrary(library.path)
 
 
 def test_without_the_library_beside_it_the_plant_runs_in_python(monkeypatch, tmp_path):
