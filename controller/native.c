@@ -1,45 +1,133 @@
-/* The native twin of controller.native: SlidingModeLaw.evaluate of controller/sliding_mode.py
- * with the fuzzy unit's fast path of controller/fuzzy/unit.py (_fuzzify, _fire, _defuzzify),
- * the same floating point operations in the same order, so the results are those of the Python
- * path bit for bit. Compiled by fmus.packaging.native when an FMU embeds controller/native.py;
- * loaded with ctypes.
+/* The controller's C model, the twin of controller/sampled.py's SampledController with the law of
+ * controller/sliding_mode.py (SlidingModeLaw._evaluate_python) and the fuzzy unit's fast path of
+ * controller/fuzzy/unit.py (_fuzzify, _fire, _defuzzify): the model contract of
+ * fmus/c/standalone/model.h with the prefix "controller", on one plain struct. The same floating
+ * point operations in the same order, so the results are the Python path's bit for bit; it fails
+ * exactly where the Python path raises, and controller_explain says what Python says.
  *
- * Where the Python path raises (a non-finite e or de for the fuzzy unit, an empty output set, a
- * sigma whose square would overflow, a non-finite u) this returns a non-zero code and the caller
- * runs the Python path, which raises the error with its message. The checks are on the safe
- * side: a return of 0 means the Python path returns these very numbers. */
+ * controller_setup builds the nominal arms (plant/arm.py's TwoLinkArm.from_links), the fuzzy
+ * output sets (_OutputSet, with Python's x ** 2) and Table 1's consequents (native_layout.h) from
+ * the parameter values; keep_state 1 rebuilds them for a tunable parameter's change and keeps the
+ * filter state. controller_evaluate is output_flat (the law's values, then Vdot),
+ * controller_advance is advance_flat. The pythonfmu FMU loads it with ctypes (controller/native.py):
+ * its entry point evaluates and steps it, and the Python law takes its values from controller_law. */
 #include <math.h>
+#include <stddef.h>
 
-#define EXPORT __attribute__((visibility("default")))
+#include "../fmus/c/common/platform.h"
+#include "../fmus/c/common/status.h"
+#include "../plant/message.h"
+#include "native_layout.h"
 
-/* consts: see controller/native.py (NativeLaw): the flag, the SMC gains, the scale factors, the
- * nominal K1, K2, K3 of each arm, the rule consequents (as doubles) and two output sets. */
+/* What Python raises */
 enum {
-    FUZZY = 0, LAMBDA_SMC = 1, GAMMA_SMC = 2, SF_E = 3, SF_DE = 4,
-    ARM1 = 5, ARM2 = 8,                       /* K1, K2, K3 */
-    LAMBDA_RULE = 11, GAMMA_RULE = 36,        /* 25 each, [5 * i_e + i_de] */
-    LAMBDA_SET = 61, GAMMA_SET = 89,          /* SET_SIZE each */
-    N_CONSTS = 117
+    CONTROLLER_OK = 0,
+    CONTROLLER_E_NOT_FINITE = 1,        /* ValueError: e[k] must be finite (FuzzyUnit.evaluate_joints) */
+    CONTROLLER_DE_NOT_FINITE = 2,       /* ValueError: de[k] must be finite */
+    CONTROLLER_EMPTY_SET = 3,           /* EmptyOutputSetError */
+    CONTROLLER_MATH_DOMAIN = 4,         /* ValueError: math domain error (math.cos of an infinity) */
+    CONTROLLER_OVERFLOW = 5,            /* OverflowError: x ** 2 */
+    CONTROLLER_NON_FINITE_U = 6,        /* ValueError: non-finite control torque */
+    CONTROLLER_BAD_STEP = 7             /* ValueError: step size must be positive and finite */
 };
-/* One _OutputSet: width[5], p[5], hl2[5], hr2[5], gap[4], gap_mid[4]. */
-enum { WIDTH = 0, P = 5, HL2 = 10, HR2 = 15, GAP = 20, GAP_MID = 24, SET_SIZE = 28 };
-/* io: in theta_ref[4], omega_ref[4], theta[4], omega[4], u_eq_hat[4]; out (from OUT) u[4],
- * u_eq[4], sigma[4], lambda[4], Gamma[4], e[4], de[4], V[2]. */
-enum { OUT = 20, N_IO = 50 };
 
-enum { OK = 0, NON_FINITE_INPUT = 1, EMPTY_OUTPUT_SET = 2, OUT_OF_RANGE = 3, BAD_RULE = 4 };
+typedef struct {
+    double parameters[CONTROLLER_P_SIZE];
+    double consts[CONTROLLER_C_SIZE];
+    double state[CONTROLLER_S_SIZE];
+    double io[CONTROLLER_LAW_SIZE];     /* the law's inputs and values */
+    struct {                            /* what the last failure was, for controller_explain */
+        int joint;
+        double value, levels[5];
+    } failure;
+} Controller;
 
-/* |sigma| above this may square to infinity, where Python's ** raises OverflowError. */
-#define SIGMA_LIMIT 1e150
-/* |u| or |sum(u)| above this: left to Python (its sum of the torques decides whether it raises). */
-#define TORQUE_LIMIT 1e300
+FMUS_MODEL_EXPORT size_t controller_size(void) { return sizeof(Controller); }
+FMUS_MODEL_EXPORT unsigned controller_layout(void) { return CONTROLLER_LAYOUT; }
+FMUS_MODEL_EXPORT double *controller_state(void *model) { return ((Controller *)model)->state; }
+FMUS_MODEL_EXPORT double *controller_consts(void *model) { return ((Controller *)model)->consts; }
 
 /* Python's x ** 2 is libm's pow(x, 2.0), which differs from x * x in the last bit for about
  * one x in a thousand; the compiler folds pow(x, 2.0) into x * x, so the exponent is hidden
- * from it (a volatile read). */
+ * from it (a volatile read). A finite x whose square is an infinity raises OverflowError. */
 static volatile double TWO = 2.0;
 
-_Static_assert(LAMBDA_SET + SET_SIZE == GAMMA_SET && GAMMA_SET + SET_SIZE == N_CONSTS, "layout");
+static int square(double x, double *x2)
+{
+    *x2 = pow(x, TWO);
+    return isinf(*x2) && isfinite(x) ? CONTROLLER_OVERFLOW : CONTROLLER_OK;
+}
+
+/* ---------------------------------------------------------------- set-up */
+
+/* TwoLinkArm.from_links of nominal links i, i + 1: K1, K2, K3 */
+static int arm(const double *p, int i, double *c)
+{
+    const double *m = p + CONTROLLER_P_M_NOM, *I = p + CONTROLLER_P_I_NOM, *L = p + CONTROLLER_P_L_NOM;
+    const double *k = p + CONTROLLER_P_K_NOM;
+    double ka2, la2, kb2;
+    if (square(k[i], &ka2) || square(L[i], &la2) || square(k[i + 1], &kb2))
+        return CONTROLLER_OVERFLOW;
+    c[CONTROLLER_ARM_K1] = m[i] * ka2 + m[i + 1] * la2 + I[i];
+    c[CONTROLLER_ARM_K2] = m[i + 1] * kb2 + I[i + 1];
+    c[CONTROLLER_ARM_K3] = m[i + 1] * L[i] * k[i + 1];
+    return CONTROLLER_OK;
+}
+
+/* _OutputSet of five centres (output_membership_functions: feet at the neighbouring centres, the
+ * outer ones mirrored) */
+static int output_set(const double *centers, double *s)
+{
+    double feet[7];
+    int k;
+    feet[0] = centers[0] - (centers[1] - centers[0]);
+    for (k = 0; k < 5; k++)
+        feet[k + 1] = centers[k];
+    feet[6] = centers[4] + (centers[4] - centers[3]);
+    for (k = 0; k < 5; k++) {
+        double a = feet[k], b = feet[k + 1], c = feet[k + 2];
+        s[CONTROLLER_SET_WIDTH + k] = c - a;
+        s[CONTROLLER_SET_P + k] = (b - a) * a + (c - b) * b;
+        if (square(b - a, s + CONTROLLER_SET_HL2 + k) || square(c - b, s + CONTROLLER_SET_HR2 + k))
+            return CONTROLLER_OVERFLOW;
+    }
+    for (k = 0; k < 4; k++) {
+        s[CONTROLLER_SET_GAP + k] = centers[k + 1] - centers[k];
+        s[CONTROLLER_SET_GAP_MID + k] = 0.5 * (centers[k] + centers[k + 1]);
+    }
+    return CONTROLLER_OK;
+}
+
+/* SlidingModeLaw(params) (and ControllerState() with keep_state 0); the parameters are checked. */
+FMUS_MODEL_EXPORT int controller_setup(void *model, const double *parameters, int keep_state)
+{
+    Controller *m = model;
+    double c[CONTROLLER_C_SIZE];
+    int i;
+    for (i = 0; i < CONTROLLER_C_SIZE; i++)
+        c[i] = 0.0;
+    if (arm(parameters, 0, c + CONTROLLER_C_ARM1) || arm(parameters, 2, c + CONTROLLER_C_ARM2))
+        return CONTROLLER_OVERFLOW;
+    if (parameters[CONTROLLER_P_FUZZY] != 0.0) {          /* FuzzyUnit(params.fuzzy_parameters()) */
+        for (i = 0; i < 25; i++) {
+            c[CONTROLLER_C_LAMBDA_RULE + i] = CONTROLLER_LAMBDA_RULE[i];
+            c[CONTROLLER_C_GAMMA_RULE + i] = CONTROLLER_GAMMA_RULE[i];
+        }
+        if (output_set(parameters + CONTROLLER_P_LAMBDA_CENTERS, c + CONTROLLER_C_LAMBDA_SET)
+            || output_set(parameters + CONTROLLER_P_GAMMA_CENTERS, c + CONTROLLER_C_GAMMA_SET))
+            return CONTROLLER_OVERFLOW;
+    }
+    for (i = 0; i < CONTROLLER_P_SIZE; i++)
+        m->parameters[i] = parameters[i];
+    for (i = 0; i < CONTROLLER_C_SIZE; i++)
+        m->consts[i] = c[i];
+    if (!keep_state)
+        for (i = 0; i < CONTROLLER_S_SIZE; i++)
+            m->state[i] = 0.0;
+    return CONTROLLER_OK;
+}
+
+/* ---------------------------------------------------------------- the fuzzy unit */
 
 /* FuzzyUnit._fuzzify: (i, mu_i, mu_i+1) */
 static int fuzzify(double x, double *g0, double *g1)
@@ -64,12 +152,14 @@ static int fuzzify(double x, double *g0, double *g1)
     return i;
 }
 
-/* FuzzyUnit._fire: the clip levels of the five terms of each output. */
-static int fire(const double *c, double e, double de, double *lam, double *gam)
+/* FuzzyUnit._fire: the clip levels of the five terms of each output (the (up to) four rules with
+ * non-zero antecedents, (ie|ie+1) x (jd|jd+1)). */
+static void fire(const Controller *m, double e, double de, double *lam, double *gam)
 {
+    const double *c = m->consts;
     double a0, a1, b0, b1, w[4];
-    int ie = fuzzify(c[SF_E] * e, &a0, &a1);
-    int jd = fuzzify(c[SF_DE] * de, &b0, &b1);
+    int ie = fuzzify(m->parameters[CONTROLLER_P_SF_E] * e, &a0, &a1);
+    int jd = fuzzify(m->parameters[CONTROLLER_P_SF_DE] * de, &b0, &b1);
     int base = 5 * ie + jd, r[4], n, k;
     for (k = 0; k < 5; k++)
         lam[k] = gam[k] = 0.0;
@@ -79,21 +169,18 @@ static int fire(const double *c, double e, double de, double *lam, double *gam)
     r[3] = base + 6; w[3] = a1 < b1 ? a1 : b1;
     for (n = 0; n < 4; n++) {
         if (w[n] > 0.0) {
-            if (r[n] < 0 || r[n] >= 25)
-                return BAD_RULE;   /* never (a rule fires only inside the table): Python's IndexError */
-            k = (int)c[LAMBDA_RULE + r[n]];
+            k = (int)c[CONTROLLER_C_LAMBDA_RULE + r[n]];
             if (w[n] > lam[k])
                 lam[k] = w[n];
-            k = (int)c[GAMMA_RULE + r[n]];
+            k = (int)c[CONTROLLER_C_GAMMA_RULE + r[n]];
             if (w[n] > gam[k])
                 gam[k] = w[n];
         }
     }
-    return OK;
 }
 
 /* FuzzyUnit._defuzzify: the exact centroid of the clipped-and-joined output set. */
-static int defuzzify(const double *s, const double *levels, double *out)
+static int defuzzify(Controller *m, const double *s, const double *levels, double *out)
 {
     double area = 0.0, moment = 0.0, prev = 0.0;
     int k;
@@ -103,141 +190,205 @@ static int defuzzify(const double *s, const double *levels, double *out)
             double w2 = w * w;
             double q = w - 0.5 * w2;
             double w3 = w2 * w / 6.0;
-            area += s[WIDTH + k] * q;
-            moment += q * s[P + k] + s[HL2 + k] * (0.5 * w - w3) + s[HR2 + k] * (0.5 * w - 0.5 * w2 + w3);
+            area += s[CONTROLLER_SET_WIDTH + k] * q;
+            moment += q * s[CONTROLLER_SET_P + k] + s[CONTROLLER_SET_HL2 + k] * (0.5 * w - w3)
+                      + s[CONTROLLER_SET_HR2 + k] * (0.5 * w - 0.5 * w2 + w3);
             if (prev > 0.0) {
-                double m = w < prev ? w : prev, ov;
-                if (m > 0.5)
-                    m = 0.5;
-                ov = s[GAP + k - 1] * (m - m * m);
+                double mm = w < prev ? w : prev, ov;
+                if (mm > 0.5)
+                    mm = 0.5;
+                ov = s[CONTROLLER_SET_GAP + k - 1] * (mm - mm * mm);
                 area -= ov;
-                moment -= ov * s[GAP_MID + k - 1];
+                moment -= ov * s[CONTROLLER_SET_GAP_MID + k - 1];
             }
         }
         prev = w;
     }
-    if (!(area > 0.0))
-        return EMPTY_OUTPUT_SET;
+    if (!(area > 0.0)) {
+        for (k = 0; k < 5; k++)
+            m->failure.levels[k] = levels[k];
+        return CONTROLLER_EMPTY_SET;
+    }
     *out = moment / area;
-    return OK;
+    return CONTROLLER_OK;
 }
 
-/* SlidingModeLaw.evaluate: io as above. 0 on success, non-zero where Python raises (or might). */
-EXPORT int controller_evaluate(const double *c, double *io)
+/* ---------------------------------------------------------------- the law */
+
+/* CPython's math.cos calls libm's; here through a pointer gcc cannot see through, as the
+ * plant's. */
+static double (*volatile COS)(double) = cos;
+
+/* SlidingModeLaw._evaluate_python on io (CONTROLLER_LAW_*): the law's values from the inputs. */
+FMUS_MODEL_EXPORT int controller_law(void *model, double *io)
 {
-    const double *theta_ref = io, *omega_ref = io + 4, *theta = io + 8, *omega = io + 12;
-    const double *u_eq_hat = io + 16;
-    double *u = io + OUT, *u_eq = u + 4, *sigma = u + 8, *lam = u + 12, *gam = u + 16;
-    double *e = u + 20, *de = u + 24, *V = u + 28;
-    double s[4], total, two;
+    Controller *m = model;
+    const double *p = m->parameters;
+    const double *theta_ref = io + CONTROLLER_LAW_THETA_REF, *omega_ref = io + CONTROLLER_LAW_OMEGA_REF;
+    const double *theta = io + CONTROLLER_LAW_THETA, *omega = io + CONTROLLER_LAW_OMEGA;
+    const double *u_eq_hat = io + CONTROLLER_LAW_U_EQ_HAT;
+    double *u = io + CONTROLLER_LAW_U, *u_eq = io + CONTROLLER_LAW_U_EQ, *sigma = io + CONTROLLER_LAW_SIGMA;
+    double *lam = io + CONTROLLER_LAW_LAMBDA, *gam = io + CONTROLLER_LAW_GAMMA, *e = io + CONTROLLER_LAW_E;
+    double *de = io + CONTROLLER_LAW_DE, *V = io + CONTROLLER_LAW_V;
+    double s[4], sq[4];
     int i, code;
     for (i = 0; i < 4; i++) {
         e[i] = theta_ref[i] - theta[i];
         de[i] = omega_ref[i] - omega[i];
     }
-    if (c[FUZZY] != 0.0) {                         /* FuzzyUnit.evaluate_joints */
-        for (i = 0; i < 4; i++)
-            if (!(isfinite(e[i]) && isfinite(de[i])))
-                return NON_FINITE_INPUT;
+    if (p[CONTROLLER_P_FUZZY] != 0.0) {                   /* FuzzyUnit.evaluate_joints */
+        for (i = 0; i < 4; i++) {
+            int bad = !isfinite(e[i]) ? CONTROLLER_E_NOT_FINITE : !isfinite(de[i]) ? CONTROLLER_DE_NOT_FINITE : 0;
+            if (bad) {
+                m->failure.joint = i;
+                m->failure.value = bad == CONTROLLER_E_NOT_FINITE ? e[i] : de[i];
+                return bad;
+            }
+        }
         for (i = 0; i < 4; i++) {
             double ll[5], gl[5];
-            if ((code = fire(c, e[i], de[i], ll, gl)) != OK)
-                return code;
-            if ((code = defuzzify(c + LAMBDA_SET, ll, lam + i)) != OK)
-                return code;
-            if ((code = defuzzify(c + GAMMA_SET, gl, gam + i)) != OK)
+            fire(m, e[i], de[i], ll, gl);
+            if ((code = defuzzify(m, m->consts + CONTROLLER_C_LAMBDA_SET, ll, lam + i))
+                || (code = defuzzify(m, m->consts + CONTROLLER_C_GAMMA_SET, gl, gam + i)))
                 return code;
         }
     } else {
         for (i = 0; i < 4; i++) {
-            lam[i] = c[LAMBDA_SMC];
-            gam[i] = c[GAMMA_SMC];
+            lam[i] = p[CONTROLLER_P_LAMBDA_SMC];
+            gam[i] = p[CONTROLLER_P_GAMMA_SMC];
         }
     }
-    for (i = 0; i < 4; i++) {
-        sigma[i] = lam[i] * e[i] + de[i];          /* Eq. 17 */
-        if (!(fabs(sigma[i]) <= SIGMA_LIMIT))      /* also NaN */
-            return OUT_OF_RANGE;
-    }
     for (i = 0; i < 4; i++)
-        s[i] = gam[i] * sigma[i];                  /* diag(Gamma) sigma */
+        sigma[i] = lam[i] * e[i] + de[i];                 /* Eq. 17 */
+    for (i = 0; i < 4; i++)
+        s[i] = gam[i] * sigma[i];                         /* diag(Gamma) sigma */
     for (i = 0; i < 4; i++)
         u[i] = u_eq[i] = u_eq_hat[i];
-    for (i = 0; i < 4; i += 2) {                   /* Eq. 27, M_nom block by block (TwoLinkArm.inertia) */
-        const double *K = c + (i == 0 ? ARM1 : ARM2);
-        double k3c = K[2] * cos(theta[i + 1]);
-        double m11 = K[0] + K[1] + 2.0 * k3c, m12 = K[1] + k3c, m22 = K[1];
+    for (i = 0; i < 4; i += 2) {                          /* Eq. 27, M_nom block by block (TwoLinkArm.inertia) */
+        const double *K = m->consts + (i == 0 ? CONTROLLER_C_ARM1 : CONTROLLER_C_ARM2);
+        double k3c, m11, m12, m22;
+        if (isinf(theta[i + 1]))                          /* math.cos raises on an infinity */
+            return CONTROLLER_MATH_DOMAIN;
+        k3c = K[CONTROLLER_ARM_K3] * COS(theta[i + 1]);
+        m11 = K[CONTROLLER_ARM_K1] + K[CONTROLLER_ARM_K2] + 2.0 * k3c;
+        m12 = K[CONTROLLER_ARM_K2] + k3c;
+        m22 = K[CONTROLLER_ARM_K2];
         u[i] += m11 * s[i] + m12 * s[i + 1];
         u[i + 1] += m12 * s[i] + m22 * s[i + 1];
     }
-    two = TWO;
-    V[0] = 0.5 * (pow(sigma[0], two) + pow(sigma[1], two));   /* Eq. 18 per arm */
-    V[1] = 0.5 * (pow(sigma[2], two) + pow(sigma[3], two));
-    total = 0.0 + u[0] + u[1] + u[2] + u[3];
-    if (total - total != 0.0)
-        return OUT_OF_RANGE;
-    if (!(fabs(total) <= TORQUE_LIMIT))
-        return OUT_OF_RANGE;
+    for (i = 0; i < 4; i++)                               /* Eq. 18 per arm */
+        if (square(sigma[i], sq + i))
+            return CONTROLLER_OVERFLOW;
+    V[0] = 0.5 * (sq[0] + sq[1]);
+    V[1] = 0.5 * (sq[2] + sq[3]);
     for (i = 0; i < 4; i++)
-        if (!(fabs(u[i]) <= TORQUE_LIMIT))
-            return OUT_OF_RANGE;
-    return OK;
+        if (!isfinite(u[i]))
+            return CONTROLLER_NON_FINITE_U;
+    return CONTROLLER_OK;
 }
 
-/* The sampled controller of controller/sampled.py for a caller that evaluates and steps it in C
- * (an FMU's native entry point, fmus/c/shim/shim_core.h): evaluate(model, t, in, out) is
- * SampledController.output_flat (in: theta_ref[4], omega_ref[4], theta[4], omega[4]; out: the
- * law's N_FLAT values, then Vdot[2]), advance(model, t, h, end, in, out) is advance_flat from
- * those values (h positive and finite), on the state in ControllerState.pack's order. */
-enum { U_EQ_HAT = 0, PREVIOUS_V = 4, PREVIOUS_TIME = 6, HAS_PREVIOUS = 7, N_STATE = 8 };
-enum { N_FLAT = N_IO - OUT, VDOT = N_FLAT, N_SAMPLED_OUT = N_FLAT + 2 };
-typedef struct {
-    const double *consts;
-    double *state;
-    double T_filter;
-    double io[N_IO];
-} Sampled;
+/* ---------------------------------------------------------------- the sampled controller */
 
-EXPORT int sampled_evaluate(void *model, double t, const double *in, double *out)
+/* SampledController.output_flat at t: the law's values (in: theta_ref[4], omega_ref[4], theta[4],
+ * omega[4]; the filter state from the struct), then Vdot. */
+FMUS_MODEL_EXPORT int controller_evaluate(void *model, double t, const double *in, double *out)
 {
-    Sampled *s = model;
-    const double *state = s->state;
+    Controller *m = model;
+    const double *state = m->state;
     int code, i;
-    for (i = 0; i < 16; i++)
-        s->io[i] = in[i];
+    for (i = 0; i < CONTROLLER_IN_SIZE; i++)
+        m->io[i] = in[i];
     for (i = 0; i < 4; i++)
-        s->io[16 + i] = state[U_EQ_HAT + i];
-    if ((code = controller_evaluate(s->consts, s->io)) != OK)
+        m->io[CONTROLLER_LAW_U_EQ_HAT + i] = state[CONTROLLER_S_U_EQ_HAT + i];
+    if ((code = controller_law(m, m->io)))
         return code;
-    for (i = 0; i < N_FLAT; i++)
-        out[i] = s->io[OUT + i];
-    if (!state[HAS_PREVIOUS] || t <= state[PREVIOUS_TIME]) {
-        out[VDOT] = out[VDOT + 1] = 0.0;
+    for (i = 0; i < CONTROLLER_O_VDOT; i++)
+        out[i] = m->io[CONTROLLER_LAW_U + i];
+    if (!state[CONTROLLER_S_HAS_PREVIOUS] || t <= state[CONTROLLER_S_PREVIOUS_TIME]) {
+        out[CONTROLLER_O_VDOT] = out[CONTROLLER_O_VDOT + 1] = 0.0;
     } else {
-        double dt = t - state[PREVIOUS_TIME];
-        out[VDOT] = (out[28] - state[PREVIOUS_V]) / dt;
-        out[VDOT + 1] = (out[29] - state[PREVIOUS_V + 1]) / dt;
+        double dt = t - state[CONTROLLER_S_PREVIOUS_TIME];
+        out[CONTROLLER_O_VDOT] = (out[CONTROLLER_O_V] - state[CONTROLLER_S_PREVIOUS_V]) / dt;
+        out[CONTROLLER_O_VDOT + 1] = (out[CONTROLLER_O_V + 1] - state[CONTROLLER_S_PREVIOUS_V + 1]) / dt;
     }
-    return OK;
+    return CONTROLLER_OK;
 }
 
-EXPORT int sampled_advance(void *model, double t, double h, double end, const double *in, double *out)
+/* SampledController.advance_flat from the values at t in out (controller_evaluate's): the filter
+ * moved over [t, t + h] with u held (Eq. 26, sliding_mode.filter_step), V and t remembered. */
+FMUS_MODEL_EXPORT int controller_advance(void *model, double t, double h, double end, const double *in, double *out)
 {
-    Sampled *s = model;
-    double *state = s->state;
-    double decay = exp(-h / s->T_filter);          /* sliding_mode.filter_step */
+    Controller *m = model;
+    double *state = m->state, decay;
     int i;
     (void)end;
     (void)in;
+    if (!(h > 0.0 && h < INFINITY))
+        return CONTROLLER_BAD_STEP;
+    decay = exp(-h / m->parameters[CONTROLLER_P_T_FILTER]);
     for (i = 0; i < 4; i++)
-        state[U_EQ_HAT + i] = out[i] + (state[U_EQ_HAT + i] - out[i]) * decay;
-    state[PREVIOUS_V] = out[28];
-    state[PREVIOUS_V + 1] = out[29];
-    state[PREVIOUS_TIME] = t;
-    state[HAS_PREVIOUS] = 1.0;
-    return OK;
+        state[CONTROLLER_S_U_EQ_HAT + i] = out[CONTROLLER_O_U + i]
+                                           + (state[CONTROLLER_S_U_EQ_HAT + i] - out[CONTROLLER_O_U + i]) * decay;
+    state[CONTROLLER_S_PREVIOUS_V] = out[CONTROLLER_O_V];
+    state[CONTROLLER_S_PREVIOUS_V + 1] = out[CONTROLLER_O_V + 1];
+    state[CONTROLLER_S_PREVIOUS_TIME] = t;
+    state[CONTROLLER_S_HAS_PREVIOUS] = 1.0;
+    return CONTROLLER_OK;
 }
 
-EXPORT int controller_n_state(void) { return N_STATE; }
-EXPORT int controller_n_consts(void) { return N_CONSTS; }
-EXPORT int controller_n_io(void) { return N_IO; }
+/* ---------------------------------------------------------------- what Python says */
+
+FMUS_MODEL_EXPORT void controller_explain(const void *model, int code, double t, double h, const double *in,
+                                          int *status, char *text, size_t size)
+{
+    const Controller *m = model;
+    const double *io = m->io;
+    Message s;
+    message_start(&s, text, size);
+    *status = FMUS_ERROR;
+    switch (code) {
+    case CONTROLLER_E_NOT_FINITE:
+    case CONTROLLER_DE_NOT_FINITE:
+        message_str(&s, code == CONTROLLER_E_NOT_FINITE ? "ValueError: e[" : "ValueError: de[");
+        message_int(&s, m->failure.joint);
+        message_str(&s, "] must be finite, got ");
+        message_float(&s, m->failure.value);
+        break;
+    case CONTROLLER_EMPTY_SET:
+        message_str(&s, "EmptyOutputSetError: aggregated output set has zero area (levels ");
+        message_list(&s, m->failure.levels, 5);
+        message_str(&s, ")");
+        break;
+    case CONTROLLER_MATH_DOMAIN:
+        message_str(&s, "ValueError: math domain error");
+        break;
+    case CONTROLLER_OVERFLOW:
+        message_str(&s, "OverflowError: (34, 'Numerical result out of range')");
+        break;
+    case CONTROLLER_NON_FINITE_U:
+        message_str(&s, "ValueError: non-finite control torque u=");
+        message_tuple(&s, io + CONTROLLER_LAW_U, 4);
+        message_str(&s, " from theta_ref=");
+        message_tuple(&s, io + CONTROLLER_LAW_THETA_REF, 4);
+        message_str(&s, ", omega_ref=");
+        message_tuple(&s, io + CONTROLLER_LAW_OMEGA_REF, 4);
+        message_str(&s, ", theta=");
+        message_tuple(&s, io + CONTROLLER_LAW_THETA, 4);
+        message_str(&s, ", omega=");
+        message_tuple(&s, io + CONTROLLER_LAW_OMEGA, 4);
+        message_str(&s, ", u_eq_hat=");
+        message_tuple(&s, io + CONTROLLER_LAW_U_EQ_HAT, 4);
+        break;
+    case CONTROLLER_BAD_STEP:
+        message_str(&s, "ValueError: step size must be positive and finite, got ");
+        message_float(&s, h);
+        message_str(&s, " at t=");
+        message_float(&s, t);
+        break;
+    default:
+        message_str(&s, "RuntimeError: the compiled controller failed with code ");
+        message_int(&s, code);
+        break;
+    }
+    (void)in;
+}

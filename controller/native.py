@@ -1,6 +1,14 @@
-"""The control law compiled: the native twin of :meth:`controller.sliding_mode.SlidingModeLaw.evaluate`
-with the fuzzy unit's fast path (``native.c`` beside this module, the same operations in the same
-order: the results are the Python path's bit for bit, which the tests hold).
+"""The controller compiled: the native twin of :class:`controller.sampled.SampledController` with the
+law of :meth:`controller.sliding_mode.SlidingModeLaw.evaluate` and the fuzzy unit's fast path
+(``native.c`` beside this module, the same operations in the same order: the results are the
+Python path's bit for bit, and it fails exactly where the Python path raises, which the tests hold).
+
+The C model is one plain struct (fmus/c/standalone/model.h): ``controller_setup`` builds the law
+from the parameter values (the nominal arms, the fuzzy output sets, Table 1's consequents), and
+rebuilds it keeping the state when a tunable parameter changes; ``controller_evaluate`` is
+``output_flat``, ``controller_advance`` is ``advance_flat``, ``controller_explain`` says what
+Python raises where they fail. The Python law takes its values from ``controller_law``. The memory
+layouts are defined here and generated into ``native_layout.h`` (:data:`HEADER`).
 
 The library is compiled when an FMU that embeds this module is built and sits beside it as
 ``libnative.so`` (see the FMU builder); :func:`find` loads it from there, once per process, and
@@ -15,141 +23,196 @@ import struct
 from pathlib import Path
 from typing import Sequence
 
-from plant.arm import TwoLinkArm
 from plant.compiled import load_once
+from plant.layout import Header, Layout, array, enum, parameter_layout, parameter_values
 
+from .fuzzy.rules import OUTPUT_TERMS, RULE_TABLE
 from .fuzzy.unit import FuzzyUnit
+from .sliding_mode import FLAT_ORDER, ControllerParameters, SlidingModeLaw
 
-__all__ = ["LIBRARY", "N_FLAT", "NativeLaw", "NativeLibrary", "NativeSampled", "find"]
+__all__ = ["LIBRARY", "N_FLAT", "PARAMETERS", "ARM", "OUTPUT_SET", "CONSTS", "STATE", "INPUTS", "FLAT", "LAW",
+           "VALUES", "HEADER", "constants", "NativeLibrary", "NativeController", "find"]
 
 #: Where the compiled library is looked for: beside this module.
 LIBRARY = Path(__file__).with_name("libnative.so")
 
-#: The values of one evaluation: u[4], u_eq[4], sigma[4], lambda[4], Gamma[4], e[4], de[4], V[2].
-N_FLAT = 30
-_IN = 20    # theta_ref[4], omega_ref[4], theta[4], omega[4], u_eq_hat[4]
-_IO = _IN + N_FLAT
+#: The parameter values controller_setup reads: the FMU's parameter variables, in order.
+PARAMETERS = parameter_layout(ControllerParameters)
+#: One nominal arm's constants (plant.arm.TwoLinkArm: only K1..K3 enter M_nom).
+ARM = Layout(("K1", 1), ("K2", 1), ("K3", 1))
+#: One output's closed-form centroid terms (controller.fuzzy.unit._OutputSet).
+OUTPUT_SET = Layout(("width", 5), ("p", 5), ("hl2", 5), ("hr2", 5), ("gap", 4), ("gap_mid", 4))
+#: What controller_setup builds (:func:`constants` is Python's): Table 1's consequents as indices
+#: into OUTPUT_TERMS ([5 i_e + i_de]) and the output sets, for the fuzzy law (zero for SMC).
+CONSTS = Layout(("arm1", ARM.size), ("arm2", ARM.size), ("lambda_rule", 25), ("gamma_rule", 25),
+                ("lambda_set", OUTPUT_SET.size), ("gamma_set", OUTPUT_SET.size))
+#: The state, ControllerState.pack's order.
+STATE = Layout(("u_eq_hat", 4), ("previous_V", 2), ("previous_time", 1), ("has_previous", 1))
+#: The C model's inputs, and the law's values (SlidingModeLaw.evaluate_flat, FLAT_ORDER).
+INPUTS = Layout(("theta_ref", 4), ("omega_ref", 4), ("theta", 4), ("omega", 4))
+FLAT = Layout(*((name, 2 if name == "V" else 4) for name in FLAT_ORDER))
+#: The law's in and out values (controller_law), and the C model's values (the law's, then Vdot).
+LAW = Layout(*INPUTS.fields, ("u_eq_hat", 4), *FLAT.fields)
+VALUES = Layout(*FLAT.fields, ("Vdot", 2))
+#: The values of one evaluation of the law.
+N_FLAT = FLAT.size
+
+
+def _table(column: int) -> list[int]:
+    term = {t: k for k, t in enumerate(OUTPUT_TERMS)}
+    return [term[cell[column]] for row in RULE_TABLE for cell in row]
+
+
+HEADER = Header("controller/native_layout.h", "The layouts of controller/native.py for controller/native.c.", lambda: [
+    enum("CONTROLLER_P", PARAMETERS, "the parameters (ControllerParameters' fields)"),
+    enum("CONTROLLER_ARM", ARM, "one nominal arm's constants"),
+    enum("CONTROLLER_SET", OUTPUT_SET, "one output set's centroid terms"),
+    enum("CONTROLLER_C", CONSTS, "the constants controller_setup builds"),
+    enum("CONTROLLER_S", STATE, "the state (ControllerState.pack)"),
+    enum("CONTROLLER_IN", INPUTS, "the inputs"),
+    enum("CONTROLLER_LAW", LAW, "the law's values (controller_law)"),
+    enum("CONTROLLER_O", VALUES, "the values (the law's, then Vdot)"),
+    array("unsigned char", "CONTROLLER_LAMBDA_RULE", _table(0), "Table 1: lambda's term of rule [5 i_e + i_de]"),
+    array("unsigned char", "CONTROLLER_GAMMA_RULE", _table(1), "Table 1: Gamma's term"),
+], checksum_name="CONTROLLER_LAYOUT")
+
+
+def _output_set_terms(out) -> list[float]:
+    return [*out.width, *out.p, *out.hl2, *out.hr2, *out.gap, *out.gap_mid]
+
+
+def constants(params: ControllerParameters) -> list[float]:
+    """The constants of :data:`CONSTS` as Python computes them (what controller_setup must build)."""
+    law = SlidingModeLaw(params)
+    values = [v for arm in law._arms for v in (arm.K1, arm.K2, arm.K3)]
+    unit: FuzzyUnit | None = law._fuzzy
+    if unit is None:
+        return values + [0.0] * (CONSTS.size - len(values))
+    return (values + [float(k) for k in (*unit._lambda_rule, *unit._gamma_rule)]
+            + _output_set_terms(unit._lambda_set) + _output_set_terms(unit._gamma_set))
+
+
+_DOUBLE = ctypes.sizeof(ctypes.c_double)
 
 
 class NativeLibrary:
-    """The compiled library at ``path`` (``OSError`` if it cannot be loaded)."""
+    """The compiled library at ``path`` (``OSError`` if it cannot be loaded, ``ValueError`` if it is
+    of another version: its layouts are not this module's)."""
 
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
         library = ctypes.CDLL(str(self.path))
+        library.controller_layout.restype = ctypes.c_uint
+        if library.controller_layout() != HEADER.checksum():
+            raise ValueError(f"{self.path}: its layouts are not those of {__name__} (a library of another version)")
+        library.controller_size.restype = ctypes.c_size_t
+        self.size = library.controller_size()
+        self.setup = library.controller_setup
+        self.setup.argtypes = (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int)
+        for name in ("controller_state", "controller_consts"):
+            getattr(library, name).restype = ctypes.c_void_p
+            getattr(library, name).argtypes = (ctypes.c_void_p,)
+        self.state_of, self.consts_of = library.controller_state, library.controller_consts
+        self.law = library.controller_law
+        self.law.argtypes = None   # ctypes arrays are passed as pointers, unchecked: the fast call
+        self.law.restype = ctypes.c_int
         self.evaluate = library.controller_evaluate
-        self.evaluate.argtypes = None   # ctypes arrays are passed as pointers, unchecked: the fast call
-        self.evaluate.restype = ctypes.c_int
-        for name in ("controller_n_consts", "controller_n_io"):
-            getattr(library, name).restype = ctypes.c_int
-        self.n_consts = library.controller_n_consts()
-        self.n_io = library.controller_n_io()
-        library.controller_n_state.restype = ctypes.c_int
-        self.n_state = library.controller_n_state()
-        #: The addresses of the sampled controller's evaluate and advance (see :class:`NativeSampled`).
-        self.sampled_evaluate = ctypes.cast(library.sampled_evaluate, ctypes.c_void_p).value
-        self.sampled_advance = ctypes.cast(library.sampled_advance, ctypes.c_void_p).value
+        self.evaluate.argtypes = (ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p)
+        self.advance = library.controller_advance
+        self.advance.argtypes = (ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_double,
+                                 ctypes.c_void_p, ctypes.c_void_p)
+        self.explain = library.controller_explain
+        self.explain.argtypes = (ctypes.c_void_p, ctypes.c_int, ctypes.c_double, ctypes.c_double, ctypes.c_void_p,
+                                 ctypes.POINTER(ctypes.c_int), ctypes.c_char_p, ctypes.c_size_t)
+        self.explain.restype = None
+        #: The addresses of the model's evaluate and advance (see :meth:`AdapterSlave.offer_native`).
+        self.evaluate_address = ctypes.cast(library.controller_evaluate, ctypes.c_void_p).value
+        self.advance_address = ctypes.cast(library.controller_advance, ctypes.c_void_p).value
 
-    def law(self, arms: Sequence[TwoLinkArm], fuzzy: FuzzyUnit | None, lambda_smc: float,
-            Gamma_smc: float) -> "NativeLaw":
-        return NativeLaw(self, arms, fuzzy, lambda_smc, Gamma_smc)
-
-
-def _output_set_terms(out) -> list[float]:
-    """A fuzzy unit's ``_OutputSet`` as native.c reads it."""
-    return [*out.width, *out.p, *out.hl2, *out.hr2, *out.gap, *out.gap_mid]
+    def controller(self, params: ControllerParameters) -> "NativeController":
+        """The C model of ``params``, set up."""
+        return NativeController(self, params)
 
 
-class NativeLaw:
-    """The compiled law of one set of controller constants.
+class NativeController:
+    """One C model of the controller (the struct of native.c), built by controller_setup.
 
-    Parameters
+    Attributes
     ----------
-    library : NativeLibrary
-    arms : two TwoLinkArm
-        The nominal arms of M_nom (only K1, K2, K3 enter).
-    fuzzy : FuzzyUnit or None
-        The fuzzy unit whose gains the law uses (MIMO-FSMC), or None for the fixed SMC gains.
-    lambda_smc, Gamma_smc : float
-        The fixed gains of classical SMC.
-
-    :meth:`evaluate` returns None where the Python path raises (or where the C code leaves the
-    decision to it); the caller then runs the Python path, which raises with its full message.
+    state : ctypes array of 8 double
+        The model's state in the struct (ControllerState.pack's order), which evaluate and advance
+        read and write; the adapter keeps its ``ControllerState`` there (``PackedState``).
+    consts : ctypes array
+        The constants controller_setup built (:data:`CONSTS`).
+    address : int
+        The struct's address, for a caller in C.
     """
 
-    def __init__(self, library: NativeLibrary, arms: Sequence[TwoLinkArm], fuzzy: FuzzyUnit | None,
-                 lambda_smc: float, Gamma_smc: float):
+    def __init__(self, library: NativeLibrary, params: ControllerParameters):
         self.library = library
-        values = [1.0 if fuzzy is not None else 0.0, float(lambda_smc), float(Gamma_smc)]
-        if fuzzy is not None:
-            values += [fuzzy._sf_e, fuzzy._sf_de]
-        else:
-            values += [0.0, 0.0]
-        for arm in arms:
-            values += [arm.K1, arm.K2, arm.K3]
-        if fuzzy is not None:
-            values += [float(k) for k in fuzzy._lambda_rule]
-            values += [float(k) for k in fuzzy._gamma_rule]
-            values += _output_set_terms(fuzzy._lambda_set) + _output_set_terms(fuzzy._gamma_set)
-        else:
-            values += [0.0] * (2 * 25 + 2 * 28)
-        if len(values) != library.n_consts or library.n_io != _IO:
-            raise ValueError(f"{library.path}: the library expects {library.n_consts} constants and "
-                             f"{library.n_io} values, this module gives {len(values)} and {_IO} "
-                             f"(a library of another version)")
-        self._consts = (ctypes.c_double * len(values))(*values)
-        self._io = (ctypes.c_double * _IO)()
-        self.evaluate = self._evaluator()
+        self.memory = (ctypes.c_double * -(-library.size // _DOUBLE))()
+        self.address = ctypes.addressof(self.memory)
+        self.setup(params, keep_state=False)
+        self.state = self._view(library.state_of, STATE.size)
+        self.consts = self._view(library.consts_of, CONSTS.size)
+        self._io = (ctypes.c_double * LAW.size)()
+        #: The law's hot path: ``law(theta_ref, omega_ref, theta, omega, u_eq_hat)`` gives the 30
+        #: values of :meth:`SlidingModeLaw.evaluate_flat`, or None where Python raises.
+        self.law = self._law()
 
-    def _evaluator(self):
-        """The hot path as a closure over its few objects (no attribute look-ups per call):
-        one pack of the inputs, the C call, one unpack of the outputs as a tuple."""
-        io, consts, call = self._io, self._consts, self.library.evaluate
-        pack = struct.Struct(f"={_IN}d").pack_into       # twice as fast as io[0:20] = ...
-        unpack = struct.Struct(f"={N_FLAT}d").unpack_from   # and io[20:50] gives a list
-        offset = _IN * ctypes.sizeof(ctypes.c_double)
+    def setup(self, params: ControllerParameters, keep_state: bool) -> None:
+        """controller_setup: the law of ``params``; with ``keep_state`` the state stays (a
+        tunable parameter changed between steps)."""
+        values = (ctypes.c_double * PARAMETERS.size)(*parameter_values(params))
+        code = self.library.setup(self.address, values, int(keep_state))
+        if code:
+            raise RuntimeError(f"{self.library.path}: controller_setup refused parameters Python took "
+                               f"({self.explain(code, 0.0, 0.0, [0.0] * INPUTS.size)[1]})")
+
+    def _view(self, address_of, n: int):
+        """The n doubles at ``address_of(struct)`` as an array that keeps the struct alive."""
+        return (ctypes.c_double * n).from_buffer(self.memory, address_of(self.address) - self.address)
+
+    def _law(self):
+        """The law's hot path as a closure over its few objects (no attribute look-ups per call):
+        one pack of the inputs, the C call, one unpack of the values as a tuple."""
+        io, model, call = self._io, self.memory, self.library.law
+        pack = struct.Struct(f"={LAW.offset('u')}d").pack_into     # twice as fast as io[0:20] = ...
+        unpack = struct.Struct(f"={N_FLAT}d").unpack_from           # and io[20:50] gives a list
+        offset = LAW.offset("u") * _DOUBLE
         rejected = (struct.error, TypeError, ValueError, OverflowError)
 
         def evaluate(theta_ref, omega_ref, theta, omega, u_eq_hat):
-            """The 30 values of :meth:`SlidingModeLaw.evaluate_flat`, or None (then run Python)."""
+            """The 30 values of :meth:`SlidingModeLaw.evaluate_flat`, or None where Python raises
+            (then the Python path raises with its message)."""
             try:
                 pack(io, 0, *theta_ref, *omega_ref, *theta, *omega, *u_eq_hat)
             except rejected:
                 return None   # not 4 numbers each: the Python path says what is wrong
-            if call(consts, io):
+            if call(model, io):
                 return None
             return unpack(io, offset)
 
         return evaluate
 
+    # ---------------------------------------------------------------- the model, driven from Python
 
-class NativeSampled:
-    """A :class:`controller.sampled.SampledController` in C, for a caller that evaluates and
-    advances it there (an FMU's native entry point): ``library.sampled_evaluate`` and
-    ``library.sampled_advance`` called with :attr:`address` are ``output_flat`` and
-    ``advance_flat`` on the state in ``state`` (a ctypes array of the 8 floats of
-    ``ControllerState.pack``, which they read and write), the same numbers bit for bit.
+    def evaluate(self, t: float, inputs: Sequence[float]) -> tuple[int, tuple[float, ...]]:
+        """(code, values): controller_evaluate at t (code 0: output_flat's values, then Vdot)."""
+        out = (ctypes.c_double * VALUES.size)()
+        return self.library.evaluate(self.address, t, (ctypes.c_double * INPUTS.size)(*inputs), out), tuple(out)
 
-    Parameters
-    ----------
-    law : NativeLaw
-        The compiled law (kept alive with this object).
-    T_filter : float
-        The time constant of the u_eq filter.
-    state : ctypes array of 8 double
-    """
+    def advance(self, t: float, h: float, values: Sequence[float]) -> int:
+        """controller_advance from t over h from the values of :meth:`evaluate` at t."""
+        out = (ctypes.c_double * VALUES.size)(*values)
+        return self.library.advance(self.address, t, h, t + h, None, out)
 
-    class _Sampled(ctypes.Structure):
-        _fields_ = [("consts", ctypes.c_void_p), ("state", ctypes.c_void_p), ("T_filter", ctypes.c_double),
-                    ("io", ctypes.c_double * _IO)]
-
-    def __init__(self, law: NativeLaw, T_filter: float, state):
-        if len(state) != law.library.n_state:
-            raise ValueError(f"{law.library.path}: the library keeps {law.library.n_state} state values, "
-                             f"this state has {len(state)} (a library of another version)")
-        self.library, self.law, self.state = law.library, law, state
-        self._model = self._Sampled(ctypes.addressof(law._consts), ctypes.addressof(state), float(T_filter))
-        self.address = ctypes.addressof(self._model)
+    def explain(self, code: int, t: float, h: float, inputs: Sequence[float]) -> tuple[int, str]:
+        """(FMI status, "ExceptionType: message") of a failure ``code`` of evaluate or advance."""
+        status, text = ctypes.c_int(), ctypes.create_string_buffer(2048)
+        self.library.explain(self.address, code, t, h, (ctypes.c_double * INPUTS.size)(*inputs),
+                             ctypes.byref(status), text, len(text))
+        return status.value, text.value.decode()
 
 
 _found: list = []
@@ -159,3 +222,4 @@ def find() -> NativeLibrary | None:
     """The library beside this module, loaded once per process; None if it is not there or does
     not load (then the law runs in Python)."""
     return load_once(LIBRARY, NativeLibrary, _found)
+

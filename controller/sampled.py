@@ -14,7 +14,6 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from .native import NativeLibrary
 from .sliding_mode import ControllerParameters, ControlOutput, SlidingModeLaw, filter_step
 
 __all__ = ["ControllerState", "SampledController"]
@@ -62,7 +61,7 @@ class SampledController:
     passed on to the law: the same numbers either way.
     """
 
-    def __init__(self, params: ControllerParameters, native: NativeLibrary | None = None):
+    def __init__(self, params: ControllerParameters, native=None):
         self.params = params
         self.law = SlidingModeLaw(params, native)
         self._evaluate_flat = self.law.evaluate_flat

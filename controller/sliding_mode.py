@@ -22,7 +22,6 @@ from plant.parameters import PlantParameters
 from plant.validate import Rule, validate
 
 from .fuzzy import FuzzyParameters, FuzzyUnit
-from .native import NativeLibrary
 
 _FUZZY_DEFAULTS = FuzzyParameters()
 _PLANT_DEFAULTS = PlantParameters()
@@ -115,14 +114,14 @@ class SlidingModeLaw:
         Either gives the same numbers (bit for bit) and raises the same errors.
     """
 
-    def __init__(self, params: ControllerParameters, native: NativeLibrary | None = None):
+    def __init__(self, params: ControllerParameters, native=None):
         self.params = params
         p = params
         self._arms = tuple(TwoLinkArm.from_links(p.m_nom[j:j + 2], p.I_nom[j:j + 2], p.L_nom[j:j + 2],
                                                  p.k_nom[j:j + 2]) for j in (0, 2))
         self._fuzzy = FuzzyUnit(params.fuzzy_parameters()) if params.fuzzy else None
-        self.native = None if native is None else native.law(self._arms, self._fuzzy, p.lambda_smc, p.Gamma_smc)
-        self._native_evaluate = None if self.native is None else self.native.evaluate
+        self.native = None if native is None else native.controller(params)
+        self._native_evaluate = None if self.native is None else self.native.law
 
     def gains(self, e: Sequence[float], de: Sequence[float]):
         """(lambda, Gamma) per joint: from the fuzzy unit, or the fixed SMC values."""
@@ -166,8 +165,7 @@ class SlidingModeLaw:
             u[i] += m11 * s[i] + m12 * s[i + 1]
             u[i + 1] += m12 * s[i] + m22 * s[i + 1]
         V = (0.5 * (sigma[0] ** 2 + sigma[1] ** 2), 0.5 * (sigma[2] ** 2 + sigma[3] ** 2))  # Eq. 18 per arm
-        total = sum(u)
-        if total - total != 0.0:   # a NaN or infinity anywhere in u: name the inputs, never return it
+        if not all(map(math.isfinite, u)):   # a NaN or an infinity: name the inputs, never return it
             raise ValueError(f"non-finite control torque u={tuple(u)!r} from theta_ref={tuple(theta_ref)!r}, "
                              f"omega_ref={tuple(omega_ref)!r}, theta={tuple(theta)!r}, omega={tuple(omega)!r}, "
                              f"u_eq_hat={tuple(u_eq_hat)!r}")

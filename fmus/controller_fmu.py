@@ -2,9 +2,9 @@
 
 A thin adapter over :class:`controller.sampled.SampledController` (docs/model.md).
 ``u`` has direct feedthrough: at a communication point it is computed from the inputs set at
-that point; doStep then advances the u_eq filter over the step with that u held. The state
-lives in C memory; with the compiled law, the FMU's entry point computes the outputs and takes
-the steps itself (``offer_native``).
+that point; doStep then advances the u_eq filter over the step with that u held. With the
+compiled controller (controller/native.c) the state lives in its C model, and the FMU's entry
+point computes the outputs and takes the steps itself (``offer_native``).
 """
 from controller import native
 from controller.sampled import ControllerState, SampledController
@@ -43,10 +43,9 @@ def _joint_inputs(i: int) -> tuple[str, ...]:
 
 
 #: The inputs in the order of SampledController.output_flat (and of the C model).
-_INPUTS = tuple(f"{v}[{i}]" for v in ("theta_ref", "omega_ref", "theta", "omega") for i in range(1, 5))
+_INPUTS = native.INPUTS.names()
 #: The C model's values: the law's (SlidingModeLaw.evaluate_flat: de is no output), then Vdot.
-_VALUES = (*(f"{v}[{i}]" for v in ("u", "u_eq", "sigma", "lambda", "Gamma", "e") for i in range(1, 5)),
-           None, None, None, None, "V[1]", "V[2]", "Vdot[1]", "Vdot[2]")
+_VALUES = tuple(None if name.startswith("de[") else name for name in native.VALUES.names())
 
 
 class MimoFsmcController(AdapterSlave):
@@ -59,7 +58,7 @@ class MimoFsmcController(AdapterSlave):
     # evaluated the law (and so failed on anything non-finite) with the current inputs.
     outputs_after_step = False
     parameter_class = ControllerParameters
-    c_model = CModel("controller/native.c", "sampled", inputs=_INPUTS, outputs=_VALUES)
+    c_model = CModel("controller/native.c", "controller", inputs=_INPUTS, outputs=_VALUES)
     variables = (
         *parameter_variables(ControllerParameters(), _PARAMETERS, _VARIABILITY),
         *vector("theta_ref", 4, REAL, INPUT, unit="rad", start=0.0, description="reference angle of joint {i}"),
@@ -84,23 +83,31 @@ class MimoFsmcController(AdapterSlave):
                 description="rate of V of arm {i}, backward difference over the last step"),
     )
 
-    state = PackedState(ControllerState)   # the filter state, where the compiled step keeps it
+    state = PackedState(ControllerState)   # in the C model's struct, where the compiled step keeps it
 
     def setup_model(self):
-        self.state = ControllerState()
         self._inputs = self.table.block(_INPUTS)
         self._outputs = self.table.block([f"{v}[{i}]" for v in ("u", "u_eq", "sigma", "lambda", "Gamma", "e")
                                           for i in range(1, 5)] + ["V[1]", "V[2]", "Vdot[1]", "Vdot[2]"])
+        self._model = None
         self._build_law()
+        self.state = ControllerState()
 
     def _build_law(self):
-        """The law from the parameter values, offered to the entry point if it is compiled."""
+        """The law from the parameter values; the compiled model (built, or rebuilt keeping its
+        state) offered to the entry point."""
         self._last = None   # (time, inputs, the law's values, Vdot) of the last evaluation
-        self.ctl = SampledController(read_parameters(self, self.parameter_class), native=native.find())
-        law = self.ctl.law.native
-        if law is not None:
-            sampled = native.NativeSampled(law, self.ctl.params.T_filter, self._state)
-            self.offer_native(law.library.sampled_evaluate, law.library.sampled_advance, sampled, sampled.address)
+        params = read_parameters(self, self.parameter_class)
+        library = native.find()
+        self.ctl = SampledController(params, native=library)
+        if library is None:
+            return
+        if self._model is None:
+            self._model = library.controller(params)
+            self._state = self._model.state
+        else:
+            self._model.setup(params, keep_state=True)
+        self.offer_native(library.evaluate_address, library.advance_address, self._model, self._model.address)
 
     def _law(self):
         """The law's values (:meth:`SampledController.output_flat`) for the inputs at the current

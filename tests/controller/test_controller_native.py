@@ -7,6 +7,7 @@ counts), and where Python raises, the same exception type with the same message.
 """
 from __future__ import annotations
 
+import ctypes
 import math
 import random
 import struct
@@ -16,7 +17,7 @@ import pytest
 
 from controller import native as native_module
 from controller.fuzzy.defuzz import EmptyOutputSetError
-from controller.native import N_FLAT, NativeLaw, NativeLibrary
+from controller.native import CONSTS, N_FLAT, OUTPUT_SET, NativeLibrary
 from controller.sampled import ControllerState, SampledController
 from controller.sliding_mode import ControllerParameters, SlidingModeLaw
 from fmus.packaging.native import compile_library
@@ -69,7 +70,7 @@ def laws(params, library):
 
 def assert_same(python: SlidingModeLaw, native: SlidingModeLaw, args) -> None:
     """The compiled law returns the Python law's values (and does not leave them to Python)."""
-    flat = native.native.evaluate(*args)
+    flat = native.native.law(*args)
     assert flat is not None, f"the compiled law declined ordinary inputs {args!r}"
     expected = python.evaluate(*args)
     assert bits(flat) == bits(flatten(expected)), args
@@ -180,13 +181,13 @@ def test_non_finite_inputs_raise_the_python_error_with_its_message(library, name
         expected = outcome(python.evaluate, *args)
         assert expected[0] != "ok", args
         assert issubclass(expected[0], ValueError)
-        assert native.native.evaluate(*args) is None
+        assert native.native.law(*args) is None
         assert outcome(native.evaluate, *args) == expected
         assert outcome(native.evaluate_flat, *args) == outcome(python.evaluate_flat, *args)
 
 
 @pytest.mark.parametrize("name", ["fsmc", "smc"])
-def test_range_errors_fall_back_to_python(library, name):
+def test_range_errors_are_decided_as_python_decides_them(library, name):
     """Huge inputs: sigma**2 overflowing (OverflowError), u overflowing (the non-finite torque),
     theta overflowing e, an elbow of infinity (math domain error for SMC); wrong lengths and
     types. Each time the same outcome as Python's, whatever it is."""
@@ -219,21 +220,23 @@ def test_range_errors_fall_back_to_python(library, name):
 
 
 def test_an_empty_output_set_raises_as_the_python_unit(library):
-    """Not reachable with valid parameters (some rule always fires with strength >= 1/2); a unit
-    whose lambda triangles have no width shows the compiled code hands it to Python."""
+    """Not reachable with valid parameters (some rule always fires with strength >= 1/2, and a set
+    wide enough to overflow is refused at set-up); lambda triangles of no width, in the Python unit
+    and in the C model's constants, show that both decide it alike and say the same."""
     params = PARAMETERS["fsmc"]
     python, native = laws(params, library)
     empty = types.SimpleNamespace(width=(0.0,) * 5, p=(0.0,) * 5, hl2=(0.0,) * 5, hr2=(0.0,) * 5,
                                   gap=(0.0,) * 4, gap_mid=(0.0,) * 4)
-    for law in (python, native):
-        law._fuzzy._lambda_set = empty
-    native.native = NativeLaw(library, native._arms, native._fuzzy, params.lambda_smc, params.Gamma_smc)
-    native._native_evaluate = native.native.evaluate
+    python._fuzzy._lambda_set = empty
+    start = CONSTS.offset("lambda_set")
+    native.native.consts[start:start + OUTPUT_SET.size] = [0.0] * OUTPUT_SET.size
     args = ((0.01,) * 4, (0.0,) * 4, (0.0,) * 4, (0.0,) * 4, (0.0,) * 4)
     expected = outcome(python.evaluate, *args)
     assert expected[0] is EmptyOutputSetError
-    assert native.native.evaluate(*args) is None
-    assert outcome(native.evaluate, *args) == expected
+    assert native.native.law(*args) is None
+    io = (ctypes.c_double * 50)(*args[0], *args[1], *args[2], *args[3], *args[4])
+    code = library.law(native.native.memory, io)
+    assert native.native.explain(code, 0.0, 0.0, [0.0] * 16) == (3, f"EmptyOutputSetError: {expected[1]}")
 
 
 def _double_integrator_loop(ctl: SampledController, steps: int, flat: bool):
