@@ -81,7 +81,8 @@ def _ik_error(base_x: float, la: float, lb: float, x: float, y: float, cos_b: fl
     """The message for a target the inverse kinematics cannot serve."""
     where = "" if arm is None else f"arm {arm} "
     when = "" if t is None else f" at t = {t!r} s"
-    distance = math.hypot(x - base_x, y)
+    dx = x - base_x
+    distance = math.sqrt(dx * dx + y * y)   # not hypot: CPython's own algorithm, which C cannot repeat
     low, high = abs(la - lb), la + lb
     target = f"target ({x!r}, {y!r}) m"
     if math.isnan(cos_b):

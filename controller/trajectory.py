@@ -28,7 +28,6 @@ from plant.kinematics import arm_bases, tip_position
 from plant.validate import Rule, validate
 
 from .inverse_kinematics import _TWO_PI, SINGULARITY_TOLERANCE, inverse_kinematics, inverse_velocity
-from .trajectory_native import NativeLibrary
 
 __all__ = [
     "GRIP_TIME_TOLERANCE",
@@ -216,7 +215,7 @@ class Trajectory:
     psi_start)``.
     """
 
-    def __init__(self, params: TrajectoryParameters, native: NativeLibrary | None = None) -> None:
+    def __init__(self, params: TrajectoryParameters, native=None) -> None:
         if not isinstance(params, TrajectoryParameters):
             raise ValueError(f"params must be a TrajectoryParameters, got {type(params).__name__}")
         self._params = params
@@ -228,11 +227,12 @@ class Trajectory:
         # Waiting position of the load = start of the transport arc.
         self._load_wait = (p.circle_x + p.circle_r * math.cos(p.psi_start),
                            p.circle_y + p.circle_r * math.sin(p.psi_start))
-        self.native = None if native is None else native.trajectory(self._native_constants())
-        self._native_evaluate = None if self.native is None else self.native.evaluate
+        self.native = None if native is None else native.trajectory(params)
+        self._native_evaluate = None if self.native is None else self.native.reference
 
     def _native_constants(self) -> list[float]:
-        """The constants of the compiled reference, in the order of ``trajectory_native.c``."""
+        """The constants of the compiled reference as Python computes them (what trajectory_setup
+        must build), in the order of ``trajectory_native.CONSTS``."""
         p = self._params
         return [_RATE, p.t_grasp, self._t_switch,
                 p.tip1_start_x, p.tip1_start_y, p.tip2_start_x, p.tip2_start_y,

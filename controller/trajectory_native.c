@@ -1,42 +1,99 @@
-/* The native twin of controller.trajectory_native: Trajectory.evaluate of controller/trajectory.py
+/* The reference trajectory's C model, the twin of controller/trajectory.py's Trajectory.evaluate
  * (the approach _tips_approach, the transport _tips_transport) with the inverse kinematics of
  * controller/inverse_kinematics.py (inverse_kinematics, inverse_velocity, plant/kinematics.py's
- * tip_jacobian), the same floating point operations in the same order and the same libm
- * functions CPython's math module calls, so the results are those of the Python path bit for bit.
- * Compiled by fmus.packaging.native when an FMU embeds controller/trajectory_native.py; loaded with
- * ctypes.
+ * tip_jacobian): the model contract of fmus/c/standalone/model.h with the prefix "trajectory", on
+ * one plain struct without state. The same floating point operations in the same order and the
+ * same libm functions CPython's math module calls, so the results are the Python path's bit for
+ * bit; it fails exactly where the Python path raises (a time that is negative or not finite, the
+ * cosine of an infinite angle, a target outside the workspace, not a number or at a singular
+ * pose), and trajectory_explain says what Python says.
  *
- * Where the Python path raises (t negative or not finite, a target outside the workspace or at a
- * singular pose, a singular Jacobian) this returns a non-zero code and the caller runs the Python
- * path, which raises the error with its message. The checks are on the safe side: a return of 0
- * means the Python path returns these very numbers. */
+ * The pythonfmu FMU loads it with ctypes (controller/trajectory_native.py): its entry point
+ * evaluates it, and the Python trajectory takes its values from trajectory_reference. */
 #include <math.h>
+#include <stddef.h>
 
-#define EXPORT __attribute__((visibility("default")))
+#include "../fmus/c/common/platform.h"
+#include "../fmus/c/common/status.h"
+#include "../plant/message.h"
+#include "trajectory_layout.h"
 
-/* consts: see controller/trajectory_native.py (NativeTrajectory), all doubles. */
+/* What Python raises */
 enum {
-    RATE = 0, T_GRASP = 1, T_SWITCH = 2,
-    TIP1_START_X = 3, TIP1_START_Y = 4, TIP2_START_X = 5, TIP2_START_Y = 6,
-    TIP1_FINAL_X = 7, TIP1_FINAL_Y = 8, TIP2_FINAL_X = 9, TIP2_FINAL_Y = 10,
-    CIRCLE_X = 11, CIRCLE_Y = 12, CIRCLE_R = 13, PSI_START = 14, PSI_FINAL = 15,
-    HALF_D1 = 16, LOAD_WAIT_X = 17, LOAD_WAIT_Y = 18,
-    BASE1 = 19, BASE2 = 20, L1 = 21, L2 = 22, L3 = 23, L4 = 24,
-    ELBOW1 = 25, ELBOW2 = 26, CENTRE1 = 27, CENTRE2 = 28,
-    SINGULARITY = 29, TWO_PI = 30,
-    N_CONSTS = 31
+    TRAJECTORY_OK = 0,
+    TRAJECTORY_BAD_TIME = 1,            /* ValueError: t must be finite and >= 0 */
+    TRAJECTORY_MATH_DOMAIN = 2,         /* ValueError: math domain error (math.cos of an infinity) */
+    TRAJECTORY_NOT_A_NUMBER = 3,        /* ValueError: inverse kinematics ... is not a number */
+    TRAJECTORY_UNREACHABLE = 4,         /* ValueError: cannot reach target ... */
+    TRAJECTORY_SINGULAR_TARGET = 5,     /* ValueError: target ... gives a singular pose */
+    TRAJECTORY_SINGULAR_POSE = 6        /* ValueError: pose ... is singular (inverse_velocity) */
 };
-/* io: in t; out (from OUT) theta[4], omega[4], load[2], tip1[2], tip2[2] and the grip flag as one
- * byte (0 or 1) in the first byte of io[GRIP] (Python reads it with struct's "?"). */
-enum { OUT = 1, GRIP = 15, N_IO = 16 };
 
-enum { OK = 0, BAD_TIME = 1, NON_FINITE = 2, UNREACHABLE = 3, SINGULAR = 4 };
+/* TRAJECTORY_FIXED's order (trajectory_native.FIXED) */
+enum { RATE, GRIP_TIME_TOLERANCE, ELBOW1, ELBOW2, CENTRE1, CENTRE2, SINGULARITY, TWO_PI, WORKSPACE };
+
+/* The double nearest pi (CPython's Py_MATH_PI), for m_atan2's special cases */
+static const double PI = 3.141592653589793;
+
+typedef struct {
+    double consts[TRAJECTORY_C_SIZE];
+    double io[TRAJECTORY_REF_SIZE];     /* trajectory_reference's */
+    struct {                            /* what the last failure was, for trajectory_explain */
+        int arm;
+        double x, y, cos_b, base_x, la, lb;       /* a target the inverse kinematics cannot serve */
+        double qa, qb, det;                       /* a singular pose */
+    } failure;
+} Trajectory;
+
+FMUS_MODEL_EXPORT size_t trajectory_size(void) { return sizeof(Trajectory); }
+FMUS_MODEL_EXPORT unsigned trajectory_layout(void) { return TRAJECTORY_LAYOUT; }
+FMUS_MODEL_EXPORT double *trajectory_consts(void *model) { return ((Trajectory *)model)->consts; }
 
 /* CPython's math.sin and math.cos call libm's sin and cos one at a time; gcc would merge a sin
  * and a cos of the same argument into one sincos call, so they are called through pointers it
  * cannot see through (a volatile read). */
 static double (*volatile SIN)(double) = sin;
 static double (*volatile COS)(double) = cos;
+
+/* Trajectory(params) and its _native_constants; the parameters are checked. */
+FMUS_MODEL_EXPORT int trajectory_setup(void *model, const double *p, int keep_state)
+{
+    Trajectory *m = model;
+    double *c = m->consts;
+    int i;
+    (void)keep_state;                   /* no state */
+    c[TRAJECTORY_C_RATE] = TRAJECTORY_FIXED[RATE];
+    c[TRAJECTORY_C_T_GRASP] = p[TRAJECTORY_P_T_GRASP];
+    c[TRAJECTORY_C_T_SWITCH] = p[TRAJECTORY_P_T_GRASP] - TRAJECTORY_FIXED[GRIP_TIME_TOLERANCE];
+    c[TRAJECTORY_C_TIP1_START] = p[TRAJECTORY_P_TIP1_START_X];
+    c[TRAJECTORY_C_TIP1_START + 1] = p[TRAJECTORY_P_TIP1_START_Y];
+    c[TRAJECTORY_C_TIP2_START] = p[TRAJECTORY_P_TIP2_START_X];
+    c[TRAJECTORY_C_TIP2_START + 1] = p[TRAJECTORY_P_TIP2_START_Y];
+    c[TRAJECTORY_C_TIP1_FINAL] = p[TRAJECTORY_P_TIP1_FINAL_X];
+    c[TRAJECTORY_C_TIP1_FINAL + 1] = p[TRAJECTORY_P_TIP1_FINAL_Y];
+    c[TRAJECTORY_C_TIP2_FINAL] = p[TRAJECTORY_P_TIP2_FINAL_X];
+    c[TRAJECTORY_C_TIP2_FINAL + 1] = p[TRAJECTORY_P_TIP2_FINAL_Y];
+    c[TRAJECTORY_C_CIRCLE] = p[TRAJECTORY_P_CIRCLE_X];
+    c[TRAJECTORY_C_CIRCLE + 1] = p[TRAJECTORY_P_CIRCLE_Y];
+    c[TRAJECTORY_C_CIRCLE_R] = p[TRAJECTORY_P_CIRCLE_R];
+    c[TRAJECTORY_C_PSI_START] = p[TRAJECTORY_P_PSI_START];
+    c[TRAJECTORY_C_PSI_FINAL] = p[TRAJECTORY_P_PSI_FINAL];
+    c[TRAJECTORY_C_HALF_D1] = 0.5 * p[TRAJECTORY_P_D1];
+    /* the load waits at the start of the transport arc */
+    c[TRAJECTORY_C_LOAD_WAIT] = p[TRAJECTORY_P_CIRCLE_X] + p[TRAJECTORY_P_CIRCLE_R] * COS(p[TRAJECTORY_P_PSI_START]);
+    c[TRAJECTORY_C_LOAD_WAIT + 1] = p[TRAJECTORY_P_CIRCLE_Y] + p[TRAJECTORY_P_CIRCLE_R] * SIN(p[TRAJECTORY_P_PSI_START]);
+    c[TRAJECTORY_C_BASE] = 0.5 * p[TRAJECTORY_P_D2];             /* arm_bases */
+    c[TRAJECTORY_C_BASE + 1] = -0.5 * p[TRAJECTORY_P_D2];
+    for (i = 0; i < 4; i++)
+        c[TRAJECTORY_C_L + i] = p[TRAJECTORY_P_L + i];
+    c[TRAJECTORY_C_ELBOW] = TRAJECTORY_FIXED[ELBOW1];
+    c[TRAJECTORY_C_ELBOW + 1] = TRAJECTORY_FIXED[ELBOW2];
+    c[TRAJECTORY_C_CENTRE] = TRAJECTORY_FIXED[CENTRE1];
+    c[TRAJECTORY_C_CENTRE + 1] = TRAJECTORY_FIXED[CENTRE2];
+    c[TRAJECTORY_C_SINGULARITY] = TRAJECTORY_FIXED[SINGULARITY];
+    c[TRAJECTORY_C_TWO_PI] = TRAJECTORY_FIXED[TWO_PI];
+    return TRAJECTORY_OK;
+}
 
 /* CPython's m_atan2 (Modules/mathmodule.c): its special cases, else libm's atan2. */
 static double py_atan2(double y, double x)
@@ -45,11 +102,11 @@ static double py_atan2(double y, double x)
         return NAN;
     if (isinf(y)) {
         if (isinf(x))
-            return copysign(copysign(1.0, x) == 1.0 ? 0.25 * M_PI : 0.75 * M_PI, y);
-        return copysign(0.5 * M_PI, y);
+            return copysign(copysign(1.0, x) == 1.0 ? 0.25 * PI : 0.75 * PI, y);
+        return copysign(0.5 * PI, y);
     }
     if (isinf(x) || y == 0.0)
-        return copysign(1.0, x) == 1.0 ? copysign(0.0, y) : copysign(M_PI, y);
+        return copysign(1.0, x) == 1.0 ? copysign(0.0, y) : copysign(PI, y);
     return atan2(y, x);
 }
 
@@ -68,126 +125,234 @@ static double py_remainder(double x, double y)
     return copysign(1.0, x) * r;
 }
 
-/* inverse_kinematics: (qa, qb), or UNREACHABLE where Python raises (outside the workspace,
- * singular, not a number). */
-static int inverse_kinematics(const double *c, double base_x, double la, double lb, double x,
-                              double y, double elbow_sign, double qa_centre, double *qa, double *qb)
+/* inverse_kinematics of arm `arm` (0, 1) to (x, y): (qa, qb); where Python raises, its case
+ * (_ik_error) with what its message needs. */
+static int inverse_kinematics(Trajectory *m, int arm, double x, double y, double *qa, double *qb)
 {
-    double tol = c[SINGULARITY];
+    const double *c = m->consts;
+    double base_x = c[TRAJECTORY_C_BASE + arm], la = c[TRAJECTORY_C_L + 2 * arm], lb = c[TRAJECTORY_C_L + 2 * arm + 1];
+    double tol = c[TRAJECTORY_C_SINGULARITY], centre = c[TRAJECTORY_C_CENTRE + arm];
     double dx = x - base_x;
     double cos_b = (dx * dx + y * y - la * la - lb * lb) / (2.0 * la * lb);
     double sin_b_sq = 1.0 - cos_b * cos_b;
     double sin_b, a;
-    if (!(sin_b_sq >= tol * tol))
-        return UNREACHABLE;
-    sin_b = elbow_sign > 0.0 ? sqrt(sin_b_sq) : -sqrt(sin_b_sq);
+    if (!(sin_b_sq >= tol * tol)) {
+        m->failure.arm = arm + 1;
+        m->failure.x = x;
+        m->failure.y = y;
+        m->failure.cos_b = cos_b;
+        m->failure.base_x = base_x;
+        m->failure.la = la;
+        m->failure.lb = lb;
+        if (isnan(cos_b))
+            return TRAJECTORY_NOT_A_NUMBER;
+        return fabs(cos_b) > 1.0 + TRAJECTORY_FIXED[WORKSPACE] ? TRAJECTORY_UNREACHABLE : TRAJECTORY_SINGULAR_TARGET;
+    }
+    sin_b = c[TRAJECTORY_C_ELBOW + arm] > 0.0 ? sqrt(sin_b_sq) : -sqrt(sin_b_sq);
     *qb = py_atan2(sin_b, cos_b);
     a = py_atan2(y, dx) - py_atan2(lb * sin_b, la + lb * cos_b);
-    if (!isfinite(a))
-        return NON_FINITE;   /* never (finite targets pass the check above): left to Python */
-    *qa = qa_centre + py_remainder(a - qa_centre, c[TWO_PI]);
-    return OK;
+    *qa = centre + py_remainder(a - centre, c[TRAJECTORY_C_TWO_PI]);
+    return TRAJECTORY_OK;
 }
 
-/* inverse_velocity with tip_jacobian: (wa, wb), or SINGULAR where Python raises. */
-static int inverse_velocity(const double *c, double la, double lb, double qa, double qb,
-                            double vx, double vy, double *wa, double *wb)
+/* inverse_velocity with tip_jacobian: (wa, wb), or where Python raises, the pose. */
+static int inverse_velocity(Trajectory *m, int arm, double qa, double qb, double vx, double vy, double *wa, double *wb)
 {
+    const double *c = m->consts;
+    double la = c[TRAJECTORY_C_L + 2 * arm], lb = c[TRAJECTORY_C_L + 2 * arm + 1];
     double sa = SIN(qa), ca = COS(qa);
     double sab = SIN(qa + qb), cab = COS(qa + qb);
     double j11 = (-la) * sa - lb * sab, j12 = (-lb) * sab;
     double j21 = la * ca + lb * cab, j22 = lb * cab;
     double det = j11 * j22 - j12 * j21;
-    if (!(fabs(det) >= c[SINGULARITY] * la * lb))
-        return SINGULAR;
+    if (!(fabs(det) >= c[TRAJECTORY_C_SINGULARITY] * la * lb)) {
+        m->failure.arm = arm + 1;
+        m->failure.qa = qa;
+        m->failure.qb = qb;
+        m->failure.det = det;
+        return TRAJECTORY_SINGULAR_POSE;
+    }
     *wa = (j22 * vx - j12 * vy) / det;
     *wb = (j11 * vy - j21 * vx) / det;
-    return OK;
+    return TRAJECTORY_OK;
 }
 
-/* Trajectory.evaluate: io as above. 0 on success, non-zero where Python raises (or might). */
-EXPORT int trajectory_evaluate(const double *c, double *io)
+/* Trajectory._evaluate_python at t into v (TRAJECTORY_O_*, grip as *grip). */
+static int reference(Trajectory *m, double t, double *v, int *grip)
 {
-    double t = io[0];
-    double *theta = io + OUT, *omega = theta + 4, *load = theta + 8, *tip1 = theta + 10;
-    double *tip2 = theta + 12;
+    const double *c = m->consts;
+    double *theta = v + TRAJECTORY_O_THETA, *omega = v + TRAJECTORY_O_OMEGA;
     double x1, y1, vx1, vy1, x2, y2, vx2, vy2;
-    int grip, code;
+    int code;
     if (!(0.0 <= t && t < INFINITY))
-        return BAD_TIME;
-    grip = t >= c[T_SWITCH];
-    if (grip) {                                    /* _tips_transport */
-        double s = t - c[T_GRASP];
-        double decay = exp(-c[RATE] * s * s);
-        double dpsi = c[PSI_START] - c[PSI_FINAL];
-        double psi = c[PSI_FINAL] + dpsi * decay;
-        double psi_rate = -2.0 * c[RATE] * s * decay * dpsi;
-        double cp, sp, cx, cy, vx, vy, h = c[HALF_D1];
-        if (!isfinite(psi))
-            return NON_FINITE;                     /* math.cos raises (inf) or the IK does (nan) */
+        return TRAJECTORY_BAD_TIME;
+    *grip = t >= c[TRAJECTORY_C_T_SWITCH];
+    if (*grip) {                                   /* _tips_transport */
+        double s = t - c[TRAJECTORY_C_T_GRASP];
+        double decay = exp(-c[TRAJECTORY_C_RATE] * s * s);
+        double dpsi = c[TRAJECTORY_C_PSI_START] - c[TRAJECTORY_C_PSI_FINAL];
+        double psi = c[TRAJECTORY_C_PSI_FINAL] + dpsi * decay;
+        double psi_rate = -2.0 * c[TRAJECTORY_C_RATE] * s * decay * dpsi;
+        double cp, sp, cx, cy, vx, vy, h = c[TRAJECTORY_C_HALF_D1], r = c[TRAJECTORY_C_CIRCLE_R];
+        if (isinf(psi))
+            return TRAJECTORY_MATH_DOMAIN;            /* math.cos raises on an infinity */
         cp = COS(psi);
         sp = SIN(psi);
-        cx = c[CIRCLE_X] + c[CIRCLE_R] * cp;
-        cy = c[CIRCLE_Y] + c[CIRCLE_R] * sp;
-        vx = (-c[CIRCLE_R]) * sp * psi_rate;
-        vy = c[CIRCLE_R] * cp * psi_rate;
+        cx = c[TRAJECTORY_C_CIRCLE] + r * cp;
+        cy = c[TRAJECTORY_C_CIRCLE + 1] + r * sp;
+        vx = (-r) * sp * psi_rate;
+        vy = r * cp * psi_rate;
         x1 = cx + h; y1 = cy; vx1 = vx; vy1 = vy;
         x2 = cx - h; y2 = cy; vx2 = vx; vy2 = vy;
-        load[0] = cx;
-        load[1] = cy;
+        v[TRAJECTORY_O_LOAD] = cx;
+        v[TRAJECTORY_O_LOAD + 1] = cy;
     } else {                                       /* _tips_approach */
-        double decay = exp(-c[RATE] * t * t);
-        double ddecay = -2.0 * c[RATE] * t * decay;
-        double a1x = c[TIP1_START_X] - c[TIP1_FINAL_X], a1y = c[TIP1_START_Y] - c[TIP1_FINAL_Y];
-        double a2x = c[TIP2_START_X] - c[TIP2_FINAL_X], a2y = c[TIP2_START_Y] - c[TIP2_FINAL_Y];
-        x1 = c[TIP1_FINAL_X] + a1x * decay;
-        y1 = c[TIP1_FINAL_Y] + a1y * decay;
+        double decay = exp(-c[TRAJECTORY_C_RATE] * t * t);
+        double ddecay = -2.0 * c[TRAJECTORY_C_RATE] * t * decay;
+        double a1x = c[TRAJECTORY_C_TIP1_START] - c[TRAJECTORY_C_TIP1_FINAL];
+        double a1y = c[TRAJECTORY_C_TIP1_START + 1] - c[TRAJECTORY_C_TIP1_FINAL + 1];
+        double a2x = c[TRAJECTORY_C_TIP2_START] - c[TRAJECTORY_C_TIP2_FINAL];
+        double a2y = c[TRAJECTORY_C_TIP2_START + 1] - c[TRAJECTORY_C_TIP2_FINAL + 1];
+        x1 = c[TRAJECTORY_C_TIP1_FINAL] + a1x * decay;
+        y1 = c[TRAJECTORY_C_TIP1_FINAL + 1] + a1y * decay;
         vx1 = a1x * ddecay;
         vy1 = a1y * ddecay;
-        x2 = c[TIP2_FINAL_X] + a2x * decay;
-        y2 = c[TIP2_FINAL_Y] + a2y * decay;
+        x2 = c[TRAJECTORY_C_TIP2_FINAL] + a2x * decay;
+        y2 = c[TRAJECTORY_C_TIP2_FINAL + 1] + a2y * decay;
         vx2 = a2x * ddecay;
         vy2 = a2y * ddecay;
-        load[0] = c[LOAD_WAIT_X];
-        load[1] = c[LOAD_WAIT_Y];
+        v[TRAJECTORY_O_LOAD] = c[TRAJECTORY_C_LOAD_WAIT];
+        v[TRAJECTORY_O_LOAD + 1] = c[TRAJECTORY_C_LOAD_WAIT + 1];
     }
-    if ((code = inverse_kinematics(c, c[BASE1], c[L1], c[L2], x1, y1, c[ELBOW1], c[CENTRE1],
-                                   theta, theta + 1)) != OK)
+    if ((code = inverse_kinematics(m, 0, x1, y1, theta, theta + 1))
+        || (code = inverse_kinematics(m, 1, x2, y2, theta + 2, theta + 3))
+        || (code = inverse_velocity(m, 0, theta[0], theta[1], vx1, vy1, omega, omega + 1))
+        || (code = inverse_velocity(m, 1, theta[2], theta[3], vx2, vy2, omega + 2, omega + 3)))
         return code;
-    if ((code = inverse_kinematics(c, c[BASE2], c[L3], c[L4], x2, y2, c[ELBOW2], c[CENTRE2],
-                                   theta + 2, theta + 3)) != OK)
-        return code;
-    if ((code = inverse_velocity(c, c[L1], c[L2], theta[0], theta[1], vx1, vy1, omega, omega + 1)) != OK)
-        return code;
-    if ((code = inverse_velocity(c, c[L3], c[L4], theta[2], theta[3], vx2, vy2, omega + 2, omega + 3)) != OK)
-        return code;
-    tip1[0] = x1; tip1[1] = y1;
-    tip2[0] = x2; tip2[1] = y2;
-    *(unsigned char *)(io + GRIP) = (unsigned char)grip;
-    return OK;
+    v[TRAJECTORY_O_TIP1] = x1;
+    v[TRAJECTORY_O_TIP1 + 1] = y1;
+    v[TRAJECTORY_O_TIP2] = x2;
+    v[TRAJECTORY_O_TIP2 + 1] = y2;
+    return TRAJECTORY_OK;
 }
 
-/* The trajectory as a sampled model for a caller that evaluates it in C (an FMU's native entry
- * point, fmus/c/shim/shim_core.h): evaluate(model, t, in, out) with no inputs and out the 14 reals
- * and the grip flag (0.0 or 1.0) of trajectory_evaluate; no state. */
-typedef struct {
-    const double *consts;
-    double io[N_IO];
-} Model;
-
-EXPORT int trajectory_model_evaluate(void *model, double t, const double *in, double *out)
+/* Trajectory.evaluate_flat on io (TRAJECTORY_REF_*): t in, the values out with the grip flag as
+ * one byte (0 or 1) in the first byte of its double (Python reads it with struct's "?"). */
+FMUS_MODEL_EXPORT int trajectory_reference(void *model, double *io)
 {
-    Model *m = model;
-    int code, i;
-    (void)in;
-    m->io[0] = t;
-    if ((code = trajectory_evaluate(m->consts, m->io)) != OK)
-        return code;
-    for (i = 0; i < GRIP - OUT; i++)
-        out[i] = m->io[OUT + i];
-    out[GRIP - OUT] = *(const unsigned char *)(m->io + GRIP);
-    return OK;
+    int grip = 0, code = reference(model, io[TRAJECTORY_REF_T], io + TRAJECTORY_REF_THETA, &grip);
+    if (!code)
+        *(unsigned char *)(io + TRAJECTORY_REF_GRIP) = (unsigned char)grip;
+    return code;
 }
 
-EXPORT int trajectory_n_consts(void) { return N_CONSTS; }
-EXPORT int trajectory_n_io(void) { return N_IO; }
+/* The values at t (grip as 0.0 or 1.0); no inputs, no state. */
+FMUS_MODEL_EXPORT int trajectory_evaluate(void *model, double t, const double *in, double *out)
+{
+    int grip = 0, code = reference(model, t, out, &grip);
+    (void)in;
+    if (!code)
+        out[TRAJECTORY_O_GRIP] = grip;
+    return code;
+}
+
+/* ---------------------------------------------------------------- what Python says */
+
+static void where(Message *s, int arm)
+{
+    message_str(s, "ValueError: arm ");
+    message_int(s, arm);
+    message_str(s, " ");
+}
+
+static void target(Message *s, double x, double y)
+{
+    message_str(s, "target (");
+    message_float(s, x);
+    message_str(s, ", ");
+    message_float(s, y);
+    message_str(s, ") m");
+}
+
+static void when(Message *s, double t)
+{
+    message_str(s, " at t = ");
+    message_float(s, t);
+    message_str(s, " s");
+}
+
+/* _ik_error's distance from the base and workspace */
+static void workspace(Message *s, const Trajectory *m, const char *between)
+{
+    double dx = m->failure.x - m->failure.base_x, dy = m->failure.y, la = m->failure.la, lb = m->failure.lb;
+    message_float(s, sqrt(dx * dx + dy * dy));
+    message_str(s, " m from the base (");
+    message_float(s, m->failure.base_x);
+    message_str(s, between);
+    message_float(s, fabs(la - lb));
+    message_str(s, ", ");
+    message_float(s, la + lb);
+}
+
+FMUS_MODEL_EXPORT void trajectory_explain(const void *model, int code, double t, double h, const double *in,
+                                          int *status, char *text, size_t size)
+{
+    const Trajectory *m = model;
+    Message s;
+    message_start(&s, text, size);
+    *status = FMUS_ERROR;
+    (void)h;
+    (void)in;
+    switch (code) {
+    case TRAJECTORY_BAD_TIME:
+        message_str(&s, "ValueError: t must be finite and >= 0, got ");
+        message_float(&s, t);
+        break;
+    case TRAJECTORY_MATH_DOMAIN:
+        message_str(&s, "ValueError: math domain error");
+        break;
+    case TRAJECTORY_NOT_A_NUMBER:
+        where(&s, m->failure.arm);
+        message_str(&s, "inverse kinematics");
+        when(&s, t);
+        message_str(&s, ": ");
+        target(&s, m->failure.x, m->failure.y);
+        message_str(&s, " is not a number");
+        break;
+    case TRAJECTORY_UNREACHABLE:
+        where(&s, m->failure.arm);
+        message_str(&s, "cannot reach ");
+        target(&s, m->failure.x, m->failure.y);
+        when(&s, t);
+        message_str(&s, ": its distance ");
+        workspace(&s, m, ", 0) is outside the workspace [");
+        message_str(&s, "] m");
+        break;
+    case TRAJECTORY_SINGULAR_TARGET:
+        where(&s, m->failure.arm);
+        target(&s, m->failure.x, m->failure.y);
+        when(&s, t);
+        message_str(&s, " gives a singular pose (distance ");
+        workspace(&s, m, ", 0), workspace [");
+        message_str(&s, "] m; |sin elbow| < ");
+        message_float(&s, TRAJECTORY_FIXED[SINGULARITY]);
+        message_str(&s, "): the joint rates are undefined");
+        break;
+    case TRAJECTORY_SINGULAR_POSE:
+        where(&s, m->failure.arm);
+        message_str(&s, "pose (qa, qb) = (");
+        message_float(&s, m->failure.qa);
+        message_str(&s, ", ");
+        message_float(&s, m->failure.qb);
+        message_str(&s, ") rad");
+        when(&s, t);
+        message_str(&s, " is singular (det J = ");
+        message_float(&s, m->failure.det);
+        message_str(&s, "): the joint rates are undefined");
+        break;
+    default:
+        message_str(&s, "RuntimeError: the compiled trajectory failed with code ");
+        message_int(&s, code);
+        break;
+    }
+}

@@ -1,7 +1,13 @@
 """The reference trajectory compiled: the native twin of :meth:`controller.trajectory.Trajectory.evaluate`
 with the inverse kinematics of :mod:`controller.inverse_kinematics` (``trajectory_native.c`` beside
 this module, the same operations in the same order: the results are the Python path's bit for
-bit, which the tests hold).
+bit, and it fails exactly where the Python path raises, which the tests hold).
+
+The C model is one plain struct without state (fmus/c/standalone/model.h): ``trajectory_setup``
+builds the constants from the parameter values as :class:`~controller.trajectory.Trajectory` does,
+``trajectory_evaluate`` is ``evaluate_flat``, ``trajectory_explain`` says what Python raises where
+it fails. The Python trajectory takes its values from ``trajectory_reference``. The memory
+layouts are defined here and generated into ``trajectory_layout.h`` (:data:`HEADER`).
 
 The library is compiled when an FMU that embeds this module is built and sits beside it as
 ``libtrajectory_native.so`` (see the FMU builder); :func:`find` loads it from there, once per
@@ -15,89 +21,136 @@ import ctypes
 import os
 import struct
 from pathlib import Path
-from typing import Sequence
 
 from plant.compiled import load_once
+from plant.layout import Header, Layout, array, enum, parameter_layout, parameter_values
 
-__all__ = ["LIBRARY", "N_FLAT", "NativeLibrary", "NativeTrajectory", "find"]
+from . import trajectory
+from .inverse_kinematics import _TWO_PI, SINGULARITY_TOLERANCE, WORKSPACE_TOLERANCE
+from .trajectory import FLAT_ORDER, TrajectoryParameters
+
+__all__ = ["LIBRARY", "N_FLAT", "PARAMETERS", "CONSTS", "VALUES", "REFERENCE", "HEADER", "NativeLibrary",
+           "NativeTrajectory", "find"]
 
 #: Where the compiled library is looked for: beside this module.
 LIBRARY = Path(__file__).with_name("libtrajectory_native.so")
 
-#: The values of one evaluation: theta[4], omega[4], load[2], tip1[2], tip2[2], grip.
-N_FLAT = 15
-_IO = 16   # t, the 14 reals, the grip flag (one byte of the last double)
+#: The parameter values trajectory_setup reads: the FMU's parameter variables, in order.
+PARAMETERS = parameter_layout(TrajectoryParameters)
+#: What trajectory_setup builds, Trajectory._native_constants' order (Python's values).
+CONSTS = Layout(("rate", 1), ("t_grasp", 1), ("t_switch", 1), ("tip1_start", 2), ("tip2_start", 2),
+                ("tip1_final", 2), ("tip2_final", 2), ("circle", 2), ("circle_r", 1), ("psi_start", 1),
+                ("psi_final", 1), ("half_d1", 1), ("load_wait", 2), ("base", 2), ("L", 4), ("elbow", 2),
+                ("centre", 2), ("singularity", 1), ("two_pi", 1))
+#: The values (Trajectory.evaluate_flat: FLAT_ORDER), grip as 0.0 or 1.0.
+VALUES = Layout(*((name, {"theta": 4, "omega": 4, "grip": 1}.get(name, 2)) for name in FLAT_ORDER))
+#: trajectory_reference's in and out values: t, the values (grip as one byte, read as a bool).
+REFERENCE = Layout(("t", 1), *VALUES.fields)
+#: The values of one evaluation.
+N_FLAT = VALUES.size
+#: The constants of the trajectory's definition that trajectory_setup needs (trajectory.py's,
+#: inverse_kinematics.py's): no value is written twice.
+FIXED = (trajectory._RATE, trajectory.GRIP_TIME_TOLERANCE, *trajectory._ELBOW_SIGN, *trajectory._SHOULDER_CENTRE,
+         SINGULARITY_TOLERANCE, _TWO_PI, WORKSPACE_TOLERANCE)
+
+HEADER = Header("controller/trajectory_layout.h",
+                "The layouts of controller/trajectory_native.py for controller/trajectory_native.c.", lambda: [
+    enum("TRAJECTORY_P", PARAMETERS, "the parameters (TrajectoryParameters' fields)"),
+    enum("TRAJECTORY_C", CONSTS, "the constants trajectory_setup builds"),
+    enum("TRAJECTORY_O", VALUES, "the values (Trajectory.evaluate_flat)"),
+    enum("TRAJECTORY_REF", REFERENCE, "trajectory_reference's values"),
+    array("double", "TRAJECTORY_FIXED", FIXED, "rate, grip time tolerance, elbow signs, shoulder centres, "
+                                               "singularity tolerance, 2 pi, workspace tolerance"),
+], checksum_name="TRAJECTORY_LAYOUT")
+
+_DOUBLE = ctypes.sizeof(ctypes.c_double)
 
 
 class NativeLibrary:
-    """The compiled library at ``path`` (``OSError`` if it cannot be loaded)."""
+    """The compiled library at ``path`` (``OSError`` if it cannot be loaded, ``ValueError`` if it is
+    of another version: its layouts are not this module's)."""
 
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
         library = ctypes.CDLL(str(self.path))
+        library.trajectory_layout.restype = ctypes.c_uint
+        if library.trajectory_layout() != HEADER.checksum():
+            raise ValueError(f"{self.path}: its layouts are not those of {__name__} (a library of another version)")
+        library.trajectory_size.restype = ctypes.c_size_t
+        self.size = library.trajectory_size()
+        self.setup = library.trajectory_setup
+        self.setup.argtypes = (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int)
+        library.trajectory_consts.restype = ctypes.c_void_p
+        library.trajectory_consts.argtypes = (ctypes.c_void_p,)
+        self.consts_of = library.trajectory_consts
+        self.reference = library.trajectory_reference
+        self.reference.argtypes = None   # ctypes arrays are passed as pointers, unchecked: the fast call
+        self.reference.restype = ctypes.c_int
         self.evaluate = library.trajectory_evaluate
-        self.evaluate.argtypes = None   # ctypes arrays are passed as pointers, unchecked: the fast call
-        self.evaluate.restype = ctypes.c_int
-        for name in ("trajectory_n_consts", "trajectory_n_io"):
-            getattr(library, name).restype = ctypes.c_int
-        self.n_consts = library.trajectory_n_consts()
-        self.n_io = library.trajectory_n_io()
-        #: The address of the trajectory's evaluate for a caller in C (see :class:`NativeTrajectory`).
-        self.model_evaluate = ctypes.cast(library.trajectory_model_evaluate, ctypes.c_void_p).value
+        self.evaluate.argtypes = (ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p)
+        self.explain = library.trajectory_explain
+        self.explain.argtypes = (ctypes.c_void_p, ctypes.c_int, ctypes.c_double, ctypes.c_double, ctypes.c_void_p,
+                                 ctypes.POINTER(ctypes.c_int), ctypes.c_char_p, ctypes.c_size_t)
+        self.explain.restype = None
+        #: The address of the model's evaluate (see :meth:`AdapterSlave.offer_native`).
+        self.evaluate_address = ctypes.cast(library.trajectory_evaluate, ctypes.c_void_p).value
 
-    def trajectory(self, constants: Sequence[float]) -> "NativeTrajectory":
-        return NativeTrajectory(self, constants)
+    def trajectory(self, params: TrajectoryParameters) -> "NativeTrajectory":
+        """The C model of ``params``, set up."""
+        return NativeTrajectory(self, params)
 
 
 class NativeTrajectory:
-    """The compiled reference of one set of trajectory constants.
+    """One C model of the reference (the struct of trajectory_native.c), built by trajectory_setup.
 
-    Parameters
+    Attributes
     ----------
-    library : NativeLibrary
-    constants : sequence of float
-        The constants in the order of ``trajectory_native.c`` (built by
-        :class:`controller.trajectory.Trajectory`, which owns their meaning).
-
-    :meth:`evaluate` returns None where the Python path raises (or where the C code leaves the
-    decision to it); the caller then runs the Python path, which raises with its full message.
-    A caller in C (an FMU's native entry point) calls ``library.model_evaluate`` with
-    :attr:`address`: the 14 reals and the grip flag as 0.0 or 1.0 at a time, the same numbers.
+    consts : ctypes array
+        The constants trajectory_setup built (:data:`CONSTS`).
+    address : int
+        The struct's address, for a caller in C.
     """
 
-    class _Model(ctypes.Structure):
-        _fields_ = [("consts", ctypes.c_void_p), ("io", ctypes.c_double * _IO)]
-
-    def __init__(self, library: NativeLibrary, constants: Sequence[float]):
+    def __init__(self, library: NativeLibrary, params: TrajectoryParameters):
         self.library = library
-        values = [float(v) for v in constants]
-        if len(values) != library.n_consts or library.n_io != _IO:
-            raise ValueError(f"{library.path}: the library expects {library.n_consts} constants and "
-                             f"{library.n_io} values, this module gives {len(values)} and {_IO} "
-                             f"(a library of another version)")
-        self._consts = (ctypes.c_double * len(values))(*values)
-        self._io = (ctypes.c_double * _IO)()
-        self.evaluate = self._evaluator()
-        self._model = self._Model(ctypes.addressof(self._consts))
-        self.address = ctypes.addressof(self._model)
+        self.memory = (ctypes.c_double * -(-library.size // _DOUBLE))()
+        self.address = ctypes.addressof(self.memory)
+        values = (ctypes.c_double * PARAMETERS.size)(*parameter_values(params))
+        if library.setup(self.address, values, 0):
+            raise RuntimeError(f"{library.path}: trajectory_setup refused parameters Python took")
+        self.consts = (ctypes.c_double * CONSTS.size).from_buffer(self.memory,
+                                                                  library.consts_of(self.address) - self.address)
+        self._io = (ctypes.c_double * REFERENCE.size)()
+        #: The hot path: ``reference(t)`` gives the 15 values of :meth:`Trajectory.evaluate_flat` at
+        #: the float t (grip a bool), or None where Python raises.
+        self.reference = self._reference()
 
-    def _evaluator(self):
-        """The hot path as a closure over its few objects (no attribute look-ups per call):
-        one pack of t, the C call, one unpack of the 14 reals and the grip byte as a tuple."""
-        io, consts, call = self._io, self._consts, self.library.evaluate
+    def _reference(self):
+        """The hot path as a closure over its few objects (no attribute look-ups per call): one
+        pack of t, the C call, one unpack of the 14 reals and the grip byte as a tuple."""
+        io, model, call = self._io, self.memory, self.library.reference
         pack = struct.Struct("=d").pack_into
-        unpack = struct.Struct("=14d?").unpack_from   # the grip flag comes out as a bool
-        offset = ctypes.sizeof(ctypes.c_double)
+        unpack = struct.Struct(f"={N_FLAT - 1}d?").unpack_from   # the grip flag comes out as a bool
+        offset = REFERENCE.offset("theta") * _DOUBLE
 
-        def evaluate(t):
-            """The 15 values of :meth:`Trajectory.evaluate_flat` at the float ``t``, or None (then
-            run Python)."""
+        def reference(t):
             pack(io, 0, t)
-            if call(consts, io):
+            if call(model, io):
                 return None
             return unpack(io, offset)
 
-        return evaluate
+        return reference
+
+    def evaluate(self, t: float) -> tuple[int, tuple[float, ...]]:
+        """(code, values): trajectory_evaluate at t (code 0: evaluate_flat's values, grip 0.0 or 1.0)."""
+        out = (ctypes.c_double * VALUES.size)()
+        return self.library.evaluate(self.address, t, None, out), tuple(out)
+
+    def explain(self, code: int, t: float) -> tuple[int, str]:
+        """(FMI status, "ExceptionType: message") of a failure ``code`` of evaluate at t."""
+        status, text = ctypes.c_int(), ctypes.create_string_buffer(2048)
+        self.library.explain(self.address, code, t, 0.0, None, ctypes.byref(status), text, len(text))
+        return status.value, text.value.decode()
 
 
 _found: list = []

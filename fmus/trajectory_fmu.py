@@ -2,7 +2,8 @@
 
 A thin adapter over :mod:`controller.trajectory` (docs/model.md). Its outputs are
 functions of time: after a doStep they are the values at the new time. With the compiled
-trajectory, the FMU's entry point takes the steps itself (``offer_native``).
+trajectory (controller/trajectory_native.c), the FMU's entry point takes the steps itself
+(``offer_native``).
 """
 from controller import trajectory_native
 from controller.trajectory import Trajectory, TrajectoryParameters
@@ -31,8 +32,12 @@ _PARAMETERS = {
 _M_OUTPUTS = [(f"{name}_{axis}_ref", f"reference {axis} of {what}")
               for name, what in (("load", "the load centre"), ("tip1", "tip 1"), ("tip2", "tip 2"))
               for axis in ("x", "y")]
-#: The Real outputs in the order of Trajectory.evaluate_flat (and of the C model's values, grip last).
-_REALS = (*(f"{v}_ref[{i}]" for v in ("theta", "omega") for i in range(1, 5)), *(name for name, _ in _M_OUTPUTS))
+#: The FMU's names of the values of Trajectory.evaluate_flat (and of the C model, trajectory_native.VALUES).
+_NAMES = {"theta": "theta_ref[{i}]", "omega": "omega_ref[{i}]", "load": "load_{axis}_ref", "tip1": "tip1_{axis}_ref",
+          "tip2": "tip2_{axis}_ref", "grip": "grip"}
+_VALUES = tuple(_NAMES[name].format(i=i, axis="xy"[i - 1] if count == 2 else "")
+                for name, count in trajectory_native.VALUES.fields for i in range(1, count + 1))
+_REALS = _VALUES[:-1]
 
 
 class LoadTrajectory(AdapterSlave):
@@ -42,7 +47,7 @@ class LoadTrajectory(AdapterSlave):
     author = "dualarm-fsmc"
     version = "0.1.0"
     parameter_class = TrajectoryParameters
-    c_model = CModel("controller/trajectory_native.c", "trajectory_model", outputs=(*_REALS, "grip"), has_state=False)
+    c_model = CModel("controller/trajectory_native.c", "trajectory", outputs=_VALUES, has_state=False)
     variables = (
         *parameter_variables(TrajectoryParameters(), _PARAMETERS),
         *vector("theta_ref", 4, REAL, OUTPUT, unit="rad", depends_on=(), description="reference angle of joint {i}"),
@@ -52,12 +57,14 @@ class LoadTrajectory(AdapterSlave):
     )
 
     def setup_model(self):
-        self.trajectory = Trajectory(read_parameters(self, self.parameter_class), native=trajectory_native.find())
+        params = read_parameters(self, self.parameter_class)
+        library = trajectory_native.find()
+        self.trajectory = Trajectory(params, native=library)
         self._reals = self.table.block(_REALS)
         self._grip = self.ref("grip")
-        native = self.trajectory.native
-        if native is not None:   # its entry point evaluates it without Python
-            self.offer_native(native.library.model_evaluate, None, native, native.address)
+        if library is not None:   # its entry point evaluates its own C model without Python
+            model = library.trajectory(params)
+            self.offer_native(library.evaluate_address, None, model, model.address)
 
     def compute_outputs(self):
         flat = self.trajectory.evaluate_flat(self.time)   # theta, omega, load, tip1, tip2, grip

@@ -18,7 +18,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # the tree this script is in
 
 #: The modules that declare a generated header (``HEADER``), in the order they are written.
-MODULES = ("plant.noise", "plant.native", "controller.native")
+MODULES = ("plant.noise", "plant.native", "controller.native", "controller.trajectory_native")
 
 
 def headers() -> list:

@@ -18,7 +18,7 @@ import pytest
 
 from controller import trajectory_native as native_module
 from controller.trajectory import FLAT_ORDER, GRIP_TIME_TOLERANCE, Trajectory, TrajectoryParameters
-from controller.trajectory_native import N_FLAT, NativeLibrary, NativeTrajectory
+from controller.trajectory_native import N_FLAT, NativeLibrary
 from fmus.packaging.native import compile_library
 
 _FLAT = struct.Struct("=14d?")
@@ -53,7 +53,7 @@ def pair(params, library):
 def assert_same(python: Trajectory, native: Trajectory, t: float) -> None:
     """The compiled trajectory returns the Python trajectory's values at ``t`` (and does not
     leave them to Python): the same bytes, and equal (==) where no value is a NaN."""
-    flat = native.native.evaluate(t)
+    flat = native.native.reference(t)
     assert flat is not None, f"the compiled trajectory declined t = {t!r}"
     expected = python.evaluate(t)
     assert bits(flat) == bits(flatten(expected)), t
@@ -195,7 +195,7 @@ def test_integer_like_parameters_and_lengths(library):
 @pytest.mark.parametrize("t", [math.nan, -math.nan, math.inf, -math.inf, -1.0, -5e-324, -1e300])
 def test_bad_times_raise_the_python_error(library, t):
     python, native = pair(DEFAULTS, library)
-    assert native.native.evaluate(t) is None
+    assert native.native.reference(t) is None
     expected = assert_same_outcome(python, native, t)
     assert expected[0] is ValueError and expected[1].startswith("t must be finite and >= 0")
 
@@ -221,7 +221,7 @@ UNREACHABLE = {   # modified parameters -> (t, a fragment of the message)
 def test_unreachable_targets_raise_the_python_error(library, name):
     changes, t, fragment = UNREACHABLE[name]
     python, native = pair(dataclasses.replace(DEFAULTS, **changes), library)
-    assert native.native.evaluate(t) is None
+    assert native.native.reference(t) is None
     expected = assert_same_outcome(python, native, t)
     assert expected[0] is ValueError and fragment in expected[1], expected
     with pytest.raises(ValueError) as raised:
@@ -250,9 +250,10 @@ def test_without_a_library_the_trajectory_is_the_python_trajectory():
         assert flat == flatten(trajectory.evaluate(t)) and type(flat[14]) is bool
 
 
-def test_a_library_of_another_version_is_refused(library):
+def test_a_library_of_another_version_is_refused(library, monkeypatch):
+    monkeypatch.setattr(native_module, "CONSTS", native_module.Layout(*native_module.CONSTS.fields, ("more", 1)))
     with pytest.raises(ValueError, match="another version"):
-        NativeTrajectory(library, [0.0] * (library.n_consts - 1))
+        NativeLibrary(library.path)
 
 
 def test_find_loads_the_library_beside_the_module_once(library, tmp_path, monkeypatch):
