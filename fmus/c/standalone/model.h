@@ -20,7 +20,8 @@
  *       Build the model from the parameter values (the table's first n_parameters variables, in
  *       order, Integer and Boolean ones as doubles), which the layer has checked against the
  *       rules. keep_state 0: the model's initial state (before the first step); 1: a tunable
- *       parameter changed between steps, the state is kept. 0 on success.
+ *       parameter changed between steps, the state is kept. 0 on success, else a code for
+ *       <p>_explain where Python's set-up raises (values the rules pass whose x ** 2 overflows).
  *   int <p>_evaluate(void *model, double t, const double *in, double *out)
  *       The n_out values at time t from the n_in inputs (Real, or Boolean as 0.0 or 1.0).
  *   int <p>_advance(void *model, double t, double h, double end, const double *in, double *out)
@@ -30,10 +31,11 @@
  *       the evaluate at t that the layer made just before (the law that is held).
  *   void <p>_explain(const void *model, int code, double t, double h, const double *in,
  *                    int *status, char *text, size_t size)
- *       After evaluate or advance returned the non-zero code (h is 0 after an evaluate): what
- *       Python raises in the same case, as "<exception type>: <message>" in text, and the status
- *       of the FMI call, FMUS_DISCARD where the adapter's discard_on names that type, else
- *       FMUS_ERROR. The layer logs "<call> failed at t=<t>: <text>", as the adapter base does.
+ *       After setup, evaluate or advance returned the non-zero code (h is 0 after an evaluate
+ *       or a setup, and in may be NULL after a setup): what Python raises in the same case, as
+ *       "<exception type>: <message>" in text, and the status of the FMI call, FMUS_DISCARD where
+ *       the adapter's discard_on names that type, else FMUS_ERROR. The layer logs "<call> failed
+ *       at t=<t>: <text>", as the adapter base does.
  *
  * evaluate and advance return non-zero exactly where the Python path raises, and then change
  * nothing but scratch memory the model keeps to explain the failure.
