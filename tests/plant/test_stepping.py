@@ -10,7 +10,7 @@ from controller.sliding_mode import ControllerParameters
 from controller.trajectory import TrajectoryParameters
 from orchestration.dualarm import monolithic
 from plant.integrators import rk4
-from plant.model import DualArmModel, NonFiniteStateError, PlantState
+from plant.model import MAX_STEP_SUBSTEPS, DualArmModel, NonFiniteStateError, PlantState
 from plant.noise import NoiseTorque
 from plant.parameters import PlantParameters
 from plant.segments import step_segments
@@ -110,6 +110,21 @@ def test_bad_step_size_and_non_finite_input_raise():
             model.step(0.0, state, (0.0,) * 4, False, h)
     with pytest.raises(NonFiniteStateError, match="non-finite at t="):
         model.step(0.0, state, (float("nan"), 0.0, 0.0, 0.0), False, 1e-3)
+
+
+def test_a_step_takes_at_most_a_million_substeps():
+    """The limit counts the longer of the step over max_substep and over the noise period (each
+    noise interval is a piece of its own): a step of one ulp more than a million is refused."""
+    model = DualArmModel(PlantParameters(noise_std=0.0, max_substep=1e-9))
+    state = model.initial_state()
+    with pytest.raises(ValueError, match=r"^a step of 0.0010000000000000002 s would take 1000000.0000000002 RK4 "
+                                         r"substeps \(of at most max_substep = 1e-09 s, .*more than the 1000000"):
+        model.step(0.0, state, (0.0,) * 4, False, math.nextafter(1e-3, 1.0))
+    noisy = DualArmModel(PlantParameters(noise_period=1e-9, max_substep=1.0))
+    with pytest.raises(ValueError, match="noise_period = 1e-09 s while noise_std > 0"):
+        noisy.step(0.0, state, (0.0,) * 4, False, 2e-3)
+    assert DualArmModel(PlantParameters(noise_std=0.0, noise_period=1e-9)).step(0.0, state, (0.0,) * 4, False, 2e-3)
+    assert MAX_STEP_SUBSTEPS == 1_000_000
 
 
 def test_outputs_forces_left_limit_and_load_position():

@@ -148,7 +148,7 @@ def test_no_memory_error_in_the_fmu_binaries_up_to_the_exit_of_the_process(fmu_d
 
 def test_no_memory_error_in_the_closed_loop_stepped_in_c(fmu_dir, tmp_path):
     """The three FMUs' models stepped and read by their entry points (the compiled steps, their
-    state in C memory, noise chunks drawn in Python on the way), and a plant's FMU state taken
+    state in their C models, the noise rows computed there), and a plant's FMU state taken
     and restored between steps of several sizes."""
     ours = _valgrind(Path(fmu_dir), tmp_path / "valgrind.log", CLOSED_LOOP)
     assert ours == [], "\n\n".join(ours)
