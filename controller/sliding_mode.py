@@ -15,14 +15,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import ClassVar, Sequence
 
 from plant.arm import TwoLinkArm
 from plant.parameters import PlantParameters
-from plant.validate import check_on_links, check_positive, check_vector
+from plant.validate import Rule, validate
 
 from .fuzzy import FuzzyParameters, FuzzyUnit
-from .native import NativeLibrary
 
 _FUZZY_DEFAULTS = FuzzyParameters()
 _PLANT_DEFAULTS = PlantParameters()
@@ -60,17 +59,18 @@ class ControllerParameters:
     L_nom: tuple[float, ...] = _PLANT_DEFAULTS.L
     k_nom: tuple[float, ...] = _PLANT_DEFAULTS.k
 
+    #: The checks, in order (:mod:`plant.validate`): the law's, then the fuzzy unit's.
+    RULES: ClassVar[tuple[Rule, ...]] = (
+        *(Rule("finite", name) for name in ("lambda_smc", "Gamma_smc", "T_filter", "m_nom", "I_nom", "L_nom",
+                                            "k_nom")),
+        *(Rule("positive", name) for name in ("lambda_smc", "Gamma_smc", "T_filter", "m_nom", "I_nom", "L_nom",
+                                              "k_nom")),
+        Rule("at_most", "k_nom", "L_nom"),
+        *FuzzyParameters.RULES,
+    )
+
     def __post_init__(self) -> None:
-        object.__setattr__(self, "fuzzy", bool(self.fuzzy))
-        for name in ("lambda_smc", "Gamma_smc", "T_filter"):
-            check_positive(name, getattr(self, name))
-        for name in ("m_nom", "I_nom", "L_nom", "k_nom"):
-            object.__setattr__(self, name, check_vector(name, getattr(self, name), 4, positive=True))
-        check_on_links("k_nom", self.k_nom, "L_nom", self.L_nom)
-        # the fuzzy unit validates its own parameters (scale factors, centres)
-        object.__setattr__(self, "lambda_centers", tuple(self.lambda_centers))
-        object.__setattr__(self, "Gamma_centers", tuple(self.Gamma_centers))
-        self.fuzzy_parameters()
+        validate(self)
 
     def fuzzy_parameters(self) -> FuzzyParameters:
         return FuzzyParameters(SF_e=self.SF_e, SF_de=self.SF_de,
@@ -114,14 +114,14 @@ class SlidingModeLaw:
         Either gives the same numbers (bit for bit) and raises the same errors.
     """
 
-    def __init__(self, params: ControllerParameters, native: NativeLibrary | None = None):
+    def __init__(self, params: ControllerParameters, native=None):
         self.params = params
         p = params
         self._arms = tuple(TwoLinkArm.from_links(p.m_nom[j:j + 2], p.I_nom[j:j + 2], p.L_nom[j:j + 2],
                                                  p.k_nom[j:j + 2]) for j in (0, 2))
         self._fuzzy = FuzzyUnit(params.fuzzy_parameters()) if params.fuzzy else None
-        self.native = None if native is None else native.law(self._arms, self._fuzzy, p.lambda_smc, p.Gamma_smc)
-        self._native_evaluate = None if self.native is None else self.native.evaluate
+        self.native = None if native is None else native.controller(params)
+        self._native_evaluate = None if self.native is None else self.native.law
 
     def gains(self, e: Sequence[float], de: Sequence[float]):
         """(lambda, Gamma) per joint: from the fuzzy unit, or the fixed SMC values."""
@@ -165,8 +165,7 @@ class SlidingModeLaw:
             u[i] += m11 * s[i] + m12 * s[i + 1]
             u[i + 1] += m12 * s[i] + m22 * s[i + 1]
         V = (0.5 * (sigma[0] ** 2 + sigma[1] ** 2), 0.5 * (sigma[2] ** 2 + sigma[3] ** 2))  # Eq. 18 per arm
-        total = sum(u)
-        if total - total != 0.0:   # a NaN or infinity anywhere in u: name the inputs, never return it
+        if not all(map(math.isfinite, u)):   # a NaN or an infinity: name the inputs, never return it
             raise ValueError(f"non-finite control torque u={tuple(u)!r} from theta_ref={tuple(theta_ref)!r}, "
                              f"omega_ref={tuple(omega_ref)!r}, theta={tuple(theta)!r}, omega={tuple(omega)!r}, "
                              f"u_eq_hat={tuple(u_eq_hat)!r}")

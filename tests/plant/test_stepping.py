@@ -1,4 +1,5 @@
-"""The plant's step function (what the plant FMU calls) and the noise (docs/model.md)."""
+"""The plant's step function (what the plant FMU calls) and the noise over time (docs/model.md; the
+noise rows themselves: test_noise.py)."""
 import math
 
 import numpy as np
@@ -9,37 +10,10 @@ from controller.sliding_mode import ControllerParameters
 from controller.trajectory import TrajectoryParameters
 from orchestration.dualarm import monolithic
 from plant.integrators import rk4
-from plant.model import DualArmModel, NonFiniteStateError, PlantState
+from plant.model import MAX_STEP_SUBSTEPS, DualArmModel, NonFiniteStateError, PlantState
 from plant.noise import NoiseTorque
 from plant.parameters import PlantParameters
 from plant.segments import step_segments
-
-
-def test_noise_rows_are_the_default_rng_stream_scaled():
-    noise = NoiseTorque(std=1.0, period=1e-3, seed=1)
-    stream = np.random.default_rng(1).standard_normal((10000, 4))
-    for j in (0, 1, 4095, 4096, 9999):
-        assert noise.row(j) == tuple(stream[j])
-    scaled = NoiseTorque(std=2.5, period=1e-3, seed=1)
-    assert scaled.row(7) == tuple(2.5 * stream[7])
-
-
-def test_noise_rows_do_not_depend_on_chunking():
-    rng = np.random.default_rng(1)
-    chunks = np.vstack([rng.standard_normal((n, 4)) for n in (3, 1000, 17, 5000)])
-    np.testing.assert_array_equal(chunks, np.random.default_rng(1).standard_normal((6020, 4)))
-
-
-def test_the_drawn_rows_as_one_array_are_the_rows():
-    noise = NoiseTorque(std=1.5, period=1e-3, seed=3)
-    assert noise.drawn().shape == (0, 4)
-    noise.row(5000)                       # two chunks
-    drawn = noise.drawn()
-    assert drawn.shape == (8192, 4) and drawn.flags.c_contiguous and drawn.dtype == np.float64
-    assert [tuple(r) for r in drawn.tolist()] == [noise.row(j) for j in range(8192)]
-    assert noise.drawn() is drawn         # the same object until more are drawn
-    noise.row(9000)
-    assert noise.drawn() is not drawn and len(noise.drawn()) == 3 * 4096
 
 
 def test_noise_interval_index_tolerates_rounded_communication_points():
@@ -136,6 +110,21 @@ def test_bad_step_size_and_non_finite_input_raise():
             model.step(0.0, state, (0.0,) * 4, False, h)
     with pytest.raises(NonFiniteStateError, match="non-finite at t="):
         model.step(0.0, state, (float("nan"), 0.0, 0.0, 0.0), False, 1e-3)
+
+
+def test_a_step_takes_at_most_a_million_substeps():
+    """The limit counts the longer of the step over max_substep and over the noise period (each
+    noise interval is a piece of its own): a step of one ulp more than a million is refused."""
+    model = DualArmModel(PlantParameters(noise_std=0.0, max_substep=1e-9))
+    state = model.initial_state()
+    with pytest.raises(ValueError, match=r"^a step of 0.0010000000000000002 s would take 1000000.0000000002 RK4 "
+                                         r"substeps \(of at most max_substep = 1e-09 s, .*more than the 1000000"):
+        model.step(0.0, state, (0.0,) * 4, False, math.nextafter(1e-3, 1.0))
+    noisy = DualArmModel(PlantParameters(noise_period=1e-9, max_substep=1.0))
+    with pytest.raises(ValueError, match="noise_period = 1e-09 s while noise_std > 0"):
+        noisy.step(0.0, state, (0.0,) * 4, False, 2e-3)
+    assert DualArmModel(PlantParameters(noise_std=0.0, noise_period=1e-9)).step(0.0, state, (0.0,) * 4, False, 2e-3)
+    assert MAX_STEP_SUBSTEPS == 1_000_000
 
 
 def test_outputs_forces_left_limit_and_load_position():
