@@ -56,6 +56,16 @@ def fmi3_fmus(fmu_dir):
 
 
 @pytest.fixture(scope="session")
+def standalone_fmus(fmu_dir):
+    """The three FMUs as standalone FMUs (runtime c, ``NAME-c.fmu``, ``NAME-c-fmi3.fmu``), both FMI
+    versions, built once for the session beside the pythonfmu ones in ``fmu_dir`` (the four kinds
+    of a model sit in one folder): (name, fmi) -> .fmu."""
+    from fmus.packaging import build_all
+
+    return {(name, fmi): path for fmi in (2, 3) for name, path in build_all(fmu_dir, fmi=fmi, runtime="c").items()}
+
+
+@pytest.fixture(scope="session")
 def cosimulation(fmu_dir):
     """``run(controller, noise_std=1.0, stop=6.0, step=1e-3, algorithm="gauss-seidel")``: the
     closed loop of the FMUs co-simulated by the master, every output recorded (the recorder's

@@ -4,7 +4,7 @@ Each case of ``raw_host.py`` runs on an FMU of each runtime (the plant's pythonf
 standalone FMU, C only), extracted into a folder whose path has a space (so every URI is
 percent-encoded), in a process of its own: a crash is a failed case, not a crashed test run. A
 row gives what the case must observe, the message the FMU must log (through the host's logger;
-``{input}``, ``{integer}``... (conftest.ROLE) name the variables raw_host.Host uses, of the FMU at
+``{input}``, ``{integer}``... (careless_roles.ROLE) name the variables raw_host.Host uses, of the FMU at
 hand), and what
 the FMU must print on stderr when there is no instance to log through. Where the standalone FMU
 answers otherwise by design, the row's ``c`` says how: it reads nothing from resources/ (any
@@ -23,7 +23,7 @@ from typing import NamedTuple
 import fmpy
 import pytest
 
-from conftest import ROLE, RUNTIMES, fill, roles
+from careless_roles import ROLE, RUNTIMES, fill, roles
 
 HOST = Path(__file__).with_name("raw_host.py")
 OK, ERROR = 0, 3

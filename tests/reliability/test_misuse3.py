@@ -4,7 +4,7 @@ test_foreign_host.py for FMI 3.0: each case of ``raw_host3.py`` (raw_host.py's c
 3.0 API, and FMI 3.0's own) runs on an FMI 3.0 FMU of each runtime (the plant's pythonfmu FMU, a
 standalone FMU), extracted into a folder whose path has a space, in a process of its own: a crash
 is a failed case, not a crashed test run. A row gives what the case must observe, the message
-the FMU must log (through the host's logMessage; conftest.ROLE names the variables of the FMU at
+the FMU must log (through the host's logMessage; careless_roles.ROLE names the variables of the FMU at
 hand), and what the FMU must print on stderr when there is no instance to log through. Where FMI
 3.0's answer differs from FMI 2.0's (a plain resource path is FMI 3.0's form; logMessage may be
 NULL), the row says so; where the standalone FMU's does (it reads nothing from resources/, it can
@@ -24,7 +24,7 @@ import fmpy
 import pytest
 
 import raw_host3
-from conftest import ROLE, RUNTIMES, fill, roles
+from careless_roles import ROLE, RUNTIMES, fill, roles
 
 HOST = Path(__file__).with_name("raw_host3.py")
 OK, ERROR = 0, 3

@@ -1,5 +1,5 @@
-"""Fixtures of the standalone runtime's tests: the test lag's FMUs of both runtimes and both FMI
-versions, built once per session, and wine with a prefix of its own."""
+"""Fixtures of the standalone runtime's tests: the FMUs of both runtimes and both FMI versions (the
+test lag's and the project's), built once per session, and wine with a prefix of its own."""
 from __future__ import annotations
 
 import sys
@@ -9,9 +9,8 @@ from pathlib import Path
 import pytest
 
 from ctools import HERE, Wine
+from standalone_cases import ADAPTERS
 
-#: The test adapters (lag_fmu.py) and the FMI versions their FMUs are built for.
-ADAPTERS = {"TinyLag": (2, 3), "TinyHeld": (2, 3), "TinySource": (2, 3)}
 
 
 @pytest.fixture(scope="session")
@@ -41,3 +40,18 @@ def lag_fmus(tmp_path_factory) -> dict[tuple[str, str, int], Path]:
     built.update({(name, "python", fmi): build_fmu(getattr(lag_fmu, name), out, packages=[HERE / "lagmodel"], fmi=fmi)
                   for name, fmi in jobs})
     return built
+
+
+@pytest.fixture(scope="session")
+def fmus_of_both_runtimes(request):
+    """``pair(name, fmi)``: (the pythonfmu FMU, the standalone FMU) of a test adapter or a project FMU."""
+
+    def pair(name: str, fmi: int) -> tuple[Path, Path]:
+        if name in ADAPTERS:
+            built = request.getfixturevalue("lag_fmus")
+            return built[name, "python", fmi], built[name, "c", fmi]
+        python = (Path(request.getfixturevalue("fmu_dir")) / f"{name}.fmu" if fmi == 2 else
+                  request.getfixturevalue("fmi3_fmus")[name])
+        return python, request.getfixturevalue("standalone_fmus")[name, fmi]
+
+    return pair

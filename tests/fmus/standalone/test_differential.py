@@ -1,10 +1,14 @@
 """The standalone FMU against the pythonfmu FMU of the same adapter: the same calls, the same answers.
 
-Every script of differential_scripts.py (careless sequences included) runs on both FMUs of each
-test adapter in both FMI versions, each FMU in a process of its own (differential.py); every
-call's status, every value it returned (bit for bit) and every message it logged must be the
-same. What the runtimes answer differently by design is not called here (serialization, the
-resource location: test_standalone_fmus.py and the careless-host catalogue).
+Every script of differential_scripts.py and differential_model_scripts.py (careless sequences
+included) runs on both FMUs of each test adapter and of each project FMU, in both FMI versions,
+each FMU in a process of its own (differential.py); every call's status, every value it returned
+(bit for bit) and every message it logged must be the same. What the runtimes answer differently
+by design is not called here (serialization, the resource location: test_serialization.py and
+the careless-host catalogue), but for one answer of the Python runtime's: where its shim takes a
+step in C (the project FMUs offer their models), pythonfmu does not see the step, and its
+fmi2LastSuccessfulTime stays where it was; the standalone FMU's is the end of the last step (the
+test lag's pythonfmu FMUs, which offer nothing, agree with it).
 """
 from __future__ import annotations
 
@@ -15,10 +19,8 @@ import sys
 import fmpy
 import pytest
 
-from conftest import ADAPTERS
+from standalone_cases import ADAPTERS, CASES, PROJECT
 from ctools import HERE
-
-CASES = [(name, fmi) for name, versions in ADAPTERS.items() for fmi in versions]
 
 
 def _records(fmu, fmi: int, folder) -> dict:
@@ -30,43 +32,65 @@ def _records(fmu, fmi: int, folder) -> dict:
 
 
 @pytest.fixture(scope="module")
-def runs(lag_fmus, tmp_path_factory):
+def runs(fmus_of_both_runtimes, tmp_path_factory):
     """(adapter, fmi) -> (the pythonfmu FMU's records, the standalone FMU's)."""
     cache = {}
 
     def run(name: str, fmi: int):
         if (name, fmi) not in cache:
             folder = tmp_path_factory.mktemp(f"{name}{fmi}")
-            cache[name, fmi] = tuple(_records(lag_fmus[name, runtime, fmi], fmi, folder / runtime)
-                                     for runtime in ("python", "c"))
+            cache[name, fmi] = tuple(_records(fmu, fmi, folder / runtime)
+                                     for fmu, runtime in zip(fmus_of_both_runtimes(name, fmi), ("python", "c")))
         return cache[name, fmi]
 
     return run
+
+
+def _as_compared(record: dict, name: str) -> dict:
+    """A record as the runtimes must agree on it (see the module docstring: fmi2LastSuccessfulTime
+    of an FMU whose shim steps its model in C)."""
+    if name in PROJECT and record["call"] == "GetRealStatus":
+        return {**record, "value": "the last successful time (not compared)"}
+    return record
 
 
 @pytest.mark.parametrize("name,fmi", CASES, ids=[f"{n}-fmi{v}" for n, v in CASES])
 def test_the_standalone_fmu_answers_every_call_as_the_pythonfmu_fmu(runs, name, fmi):
     python, c = runs(name, fmi)
     assert sorted(python) == sorted(c)
-    assert len(python) >= 25          # the scripts ran (each returns False only without its variables)
+    assert len(python) >= 20          # the scripts ran (each returns False only without its variables)
     for script in python:
         for i, (expected, got) in enumerate(zip(python[script], c[script])):
-            assert got == expected, f"{script}, call {i}: {expected['call']}"
+            assert _as_compared(got, name) == _as_compared(expected, name), f"{script}, call {i}: {expected['call']}"
         assert len(c[script]) == len(python[script]), script
 
 
 @pytest.mark.parametrize("name,fmi", CASES, ids=[f"{n}-fmi{v}" for n, v in CASES])
 def test_the_scripts_reach_the_cases_they_are_for(runs, name, fmi):
     """The comparison would hold for two FMUs that fail alike at the start: the scripts must
-    reach steps, discards, errors and the messages of each kind."""
+    reach steps, errors and the messages of each kind."""
     python, _ = runs(name, fmi)
     statuses = {r["status"] for records in python.values() for r in records}
     assert {0, 3} <= statuses
     texts = "\n".join(m[2] for records in python.values() for r in records for m in r["log"])
-    for expected in ("is not the FMU's time", "parameters_changed(offset[1]) failed at t=",
-                     "k must be positive, got -1.0", "breakpoints must increase strictly, got (0.1, 0.1, 0.3)",
-                     "ValueError: delay = 6 is more than", "is not a finite number",
-                     "the instance is in the error state", "\"it's 100%"):
-        assert expected in texts, expected
+    expected = ["is not the FMU's time", "the instance is in the error state", "\"it's 100%",
+                "must be positive and finite", "cannot be set (value"]
+    if name != "LoadTrajectory":      # an FMU with inputs
+        expected += ["rejected: not a finite number"]
+    if name in ADAPTERS:
+        assert len(python) >= 30
+        expected += ["is not a finite number", "parameters_changed(offset[1]) failed at t=",
+                     "k must be positive, got -1.0",
+                     "breakpoints must increase strictly, got (0.1, 0.1, 0.3)", "ValueError: delay = 6 is more than"]
+    else:
+        assert len(python) >= 20
+        expected += {"DualArmPlant": ["k[1] = 1.3 m lies beyond the end of link 1", "ForceSolveError: "],
+                     "MimoFsmcController": ["parameters_changed(lambda_smc) failed at t=0.005: ValueError: lambda_smc "
+                                            "must be positive, got -1.0"],
+                     "LoadTrajectory": ["t_grasp must be non-negative, got -1.0"]}[name]
+    for text in expected:
+        assert text in texts, text
+    if name in ("TinyLag", "DualArmPlant"):
+        assert 2 in statuses          # a discarded step
     if name == "TinyLag":
-        assert 2 in statuses and "LagDiverged: x = " in texts and "LagStateError: x = inf" in texts
+        assert "LagDiverged: x = " in texts and "LagStateError: x = inf" in texts

@@ -1,6 +1,7 @@
-"""The standalone FMUs' serialized FMU states (canSerializeFMUstate="true"): the bytes restore the
-state exactly, in the same instance, in a fresh one and in another process; bytes that are not a
-state of this FMU are refused with a message saying why, and nothing is restored."""
+"""The standalone FMUs' serialized FMU states (canSerializeFMUstate="true"), the test lag's and the
+project's: the bytes restore the state exactly, in the same instance, in a fresh one and in
+another process; bytes that are not a state of this FMU are refused with a message saying why,
+and nothing is restored."""
 from __future__ import annotations
 
 import json
@@ -11,22 +12,24 @@ import sys
 import fmpy
 import pytest
 
-from conftest import ADAPTERS
+from standalone_cases import ADAPTERS, CASES
 from ctools import HERE
 from differential import Driver
 
-CASES = [(name, fmi) for name, versions in ADAPTERS.items() for fmi in versions]
 H = 0.05
 
 
 @pytest.fixture(scope="module")
-def folders(lag_fmus, tmp_path_factory):
-    out = {}
-    for (name, runtime, fmi), fmu in lag_fmus.items():
-        if runtime == "c":
-            out[name, fmi] = tmp_path_factory.mktemp(f"{name}{fmi}")
-            fmpy.extract(str(fmu), unzipdir=str(out[name, fmi]))
-    return out
+def folders(fmus_of_both_runtimes, tmp_path_factory):
+    """(name, fmi) -> the standalone FMU, extracted once."""
+
+    class Folders(dict):
+        def __missing__(self, key):
+            folder = self[key] = tmp_path_factory.mktemp(f"{key[0]}{key[1]}")
+            fmpy.extract(str(fmus_of_both_runtimes(*key)[1]), unzipdir=str(folder))
+            return folder
+
+    return Folders()
 
 
 def _run(d: Driver, c, t: float, n: int) -> list:
@@ -39,10 +42,14 @@ def _run(d: Driver, c, t: float, n: int) -> list:
     return rows
 
 
-def _started(d: Driver, parameters=(("u", 1.0), ("u_bias", 0.5))):
+def _started(d: Driver, values=None):
+    """An instance in Step Mode with ``values`` ((name, value) pairs; default: its first input 1.0
+    and the lag's u_bias 0.5) set in Initialization Mode."""
+    if values is None:
+        values = [(name, value) for name, value in ((d.role("input"), 1.0), ("u_bias", 0.5)) if name in d.variables]
     c = d.instantiate()
     d.enter(c)
-    for name, value in parameters:
+    for name, value in values:
         d.set(c, [name], [value])
     d.simple(c, "ExitInitializationMode")
     return c
@@ -62,7 +69,8 @@ def test_the_bytes_restore_the_state_exactly_here_in_a_fresh_instance_and_in_ano
     _, restored = d.deserialize(c, data)
     assert d.set_state(c, restored) == 0
     assert _run(d, c, 5 * H, 10) == expected
-    fresh = _started(d, [("u", 3.0), ("k", 7.0)])               # other inputs, another fixed parameter
+    other = [(d.role("input"), 3.0)] if d.role("input") else []
+    fresh = _started(d, other + ([("k", 7.0)] if name in ADAPTERS else []))   # other inputs (and parameters)
     _, there = d.deserialize(fresh, data)
     assert d.set_state(fresh, there) == 0
     assert _run(d, fresh, 5 * H, 10) == expected
