@@ -50,9 +50,17 @@ void fmus_get(Instance *instance, int type, const unsigned vr[], size_t n, doubl
     size_t i, wrong = 0;
     if (now->dirty)
         fmus_refresh(instance);
-    for (i = 0; i < n; i++)
-        wrong += !of_type(table, vr[i], type);
-    if (wrong) {
+    for (i = 0; i < n; i++) {       /* one pass: the values (the type's default for a wrong reference) */
+        int good = of_type(table, vr[i], type) != NULL;
+        wrong += !good;
+        if (i >= n_values)
+            continue;
+        if (type == FMUS_REAL)
+            reals[i] = good ? now->reals[vr[i]] : 0.0;
+        else
+            ints[i] = good ? (type == FMUS_BOOLEAN ? now->ints[vr[i]] != 0 : now->ints[vr[i]]) : 0;
+    }
+    if (wrong) {                    /* one message naming every wrong reference */
         char message[FMUS_TEXT_SIZE];
         Text t;
         text_init(&t, message, sizeof message);
@@ -66,13 +74,6 @@ void fmus_get(Instance *instance, int type, const unsigned vr[], size_t n, doubl
                 describe_wrong_ref(&t, table, vr[i], type);
             }
         fmus_fail(instance, FMUS_ERROR, message);
-    }
-    for (i = 0; i < n_values && i < n; i++) {
-        int good = of_type(table, vr[i], type) != NULL;
-        if (type == FMUS_REAL)
-            reals[i] = good ? now->reals[vr[i]] : 0.0;
-        else
-            ints[i] = good ? (type == FMUS_BOOLEAN ? now->ints[vr[i]] != 0 : now->ints[vr[i]]) : 0;
     }
 }
 
@@ -90,38 +91,54 @@ static void put_bound(Text *t, const FmuVariable *v, int has, double bound)
         text_put(t, "None");
 }
 
-/* Why x cannot be set to variable vr (a problem of VariableTable.check_values), or 0 if it can. */
-static int problem(Text *t, const Instance *instance, unsigned vr, int type, double x)
+/* What keeps x from being set to variable vr (VariableTable.check_values), or NONE. */
+enum { NONE, WRONG_REFERENCE, AN_OUTPUT, FIXED_NOW, NOT_FINITE, OUT_OF_BOUNDS };
+
+static int problem(const Instance *instance, const FmuVariable *v, int type, double x)
 {
-    const FmuVariable *v = of_type(instance->table, vr, type);
-    static const char *const causalities[] = {"parameter", "input", "output"};
     int initialized = instance->phase == FMUS_STEP || instance->phase == FMUS_TERMINATED;
-    if (!v) {
+    if (!v)
+        return WRONG_REFERENCE;
+    if (v->causality == FMUS_OUTPUT)
+        return AN_OUTPUT;
+    if (v->causality == FMUS_PARAMETER && v->variability == FMUS_FIXED && initialized)
+        return FIXED_NOW;
+    if (type == FMUS_REAL && !isfinite(x))
+        return NOT_FINITE;
+    if ((v->has_min && !(x >= v->min)) || (v->has_max && !(x <= v->max)))
+        return OUT_OF_BOUNDS;
+    return NONE;
+}
+
+/* The message of a problem (the text of VariableTable.check_values). */
+static void describe(Text *t, const Instance *instance, unsigned vr, const FmuVariable *v, int type, double x,
+                     int kind)
+{
+    static const char *const causalities[] = {"parameter", "input", "output"};
+    switch (kind) {
+    case WRONG_REFERENCE:
         describe_wrong_ref(t, instance->table, vr, type);
-    } else if (v->causality == FMUS_OUTPUT) {
-        text_printf(t, "output %s cannot be set (value ", v->name);
+        return;
+    case AN_OUTPUT:
+    case FIXED_NOW:
+        text_printf(t, kind == AN_OUTPUT ? "output %s cannot be set (value " :
+                    "fixed parameter %s cannot be changed after initialization (value ", v->name);
         text_value(t, type, x);
         text_put(t, " rejected)");
-    } else if (v->causality == FMUS_PARAMETER && v->variability == FMUS_FIXED && initialized) {
-        text_printf(t, "fixed parameter %s cannot be changed after initialization (value ", v->name);
-        text_value(t, type, x);
-        text_put(t, " rejected)");
-    } else if (type == FMUS_REAL && !isfinite(x)) {
+        return;
+    default:
         text_printf(t, "%s %s = ", causalities[v->causality], v->name);
         text_value(t, type, x);
-        text_put(t, " rejected: not a finite number");
-    } else if ((v->has_min && !(x >= v->min)) || (v->has_max && !(x <= v->max))) {
-        text_printf(t, "%s %s = ", causalities[v->causality], v->name);
-        text_value(t, type, x);
+        if (kind == NOT_FINITE) {
+            text_put(t, " rejected: not a finite number");
+            return;
+        }
         text_put(t, " rejected: outside [");
         put_bound(t, v, v->has_min, v->min);
         text_put(t, ", ");
         put_bound(t, v, v->has_max, v->max);
         text_put(t, "]");
-    } else {
-        return 0;
     }
-    return 1;
 }
 
 static void store(Snapshot *now, int type, unsigned vr, double x)
@@ -201,15 +218,19 @@ void fmus_set(Instance *instance, int type, const unsigned vr[], size_t n, const
         fmus_fail(instance, FMUS_ERROR, message);
         return;
     }
-    for (i = 0; i < n; i++) {
+    for (i = 0; i < n; i++) {   /* the messages formatted only for a problem: the good path is the hot one */
+        const FmuVariable *v = of_type(table, vr[i], type);
+        double x = set_value(type, reals, ints, i);
+        int kind = problem(instance, v, type, x);
+        if (kind == NONE)
+            continue;
         text_init(&t, message, sizeof message);
         text_printf(&t, "%s at t=", call);
         text_real(&t, instance->now.clock.time);
         text_put(&t, ": ");
-        if (problem(&t, instance, vr[i], type, set_value(type, reals, ints, i))) {
-            fmus_fail(instance, FMUS_ERROR, message);
-            problems++;
-        }
+        describe(&t, instance, vr[i], v, type, x, kind);
+        fmus_fail(instance, FMUS_ERROR, message);
+        problems++;
     }
     if (!problems)
         apply(instance, type, vr, n, reals, ints);

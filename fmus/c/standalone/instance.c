@@ -210,36 +210,44 @@ void fmus_gather(Instance *instance)
     }
 }
 
-int fmus_publish(Instance *instance, const char *call, double t)
+long fmus_publish(Instance *instance)
 {
     const FmuTable *table = instance->table;
     Snapshot *now = &instance->now;
     size_t i;
+    int finite = 1;
     for (i = 0; i < table->n_out; i++) {
         unsigned vr = table->out_vr[i];
         if (vr == FMUS_NO_OUTPUT)
             continue;
-        if (table->variables[vr].type == FMUS_REAL)
+        if (table->variables[vr].type == FMUS_REAL) {
             now->reals[vr] = instance->out[i];
-        else
+            finite &= isfinite(instance->out[i]) != 0;
+        } else {
             now->ints[vr] = instance->out[i] != 0.0;
-    }
-    for (i = 0; i < table->n_variables; i++) {     /* the first Real output that is not finite */
-        const FmuVariable *v = &table->variables[i];
-        if (v->causality == FMUS_OUTPUT && v->type == FMUS_REAL && !isfinite(now->reals[i])) {
-            char message[FMUS_TEXT_SIZE];
-            Text text;
-            text_init(&text, message, sizeof message);
-            text_printf(&text, "%s: output %s = ", call, v->name);
-            text_real(&text, now->reals[i]);
-            text_put(&text, " at t=");
-            text_real(&text, t);
-            text_put(&text, " is not a finite number");
-            fmus_fail(instance, FMUS_ERROR, message);
-            return 0;
         }
     }
-    return 1;
+    if (finite)   /* every output is among the model's values (CModel.check): all are finite */
+        return -1;
+    for (i = 0; i < table->n_variables; i++) {     /* the first Real output that is not, as the base finds it */
+        const FmuVariable *v = &table->variables[i];
+        if (v->causality == FMUS_OUTPUT && v->type == FMUS_REAL && !isfinite(now->reals[i]))
+            return (long)i;
+    }
+    return -1;
+}
+
+void fmus_fail_output(Instance *instance, const char *call, long vr, double t)
+{
+    char message[FMUS_TEXT_SIZE];
+    Text text;
+    text_init(&text, message, sizeof message);
+    text_printf(&text, "%s: output %s = ", call, instance->table->variables[vr].name);
+    text_real(&text, instance->now.reals[vr]);
+    text_put(&text, " at t=");
+    text_real(&text, t);
+    text_put(&text, " is not a finite number");
+    fmus_fail(instance, FMUS_ERROR, message);
 }
 
 int fmus_setup_model(Instance *instance, int keep_state, char *why, size_t size)
@@ -269,6 +277,7 @@ void fmus_refresh(Instance *instance)
 {
     Snapshot *now = &instance->now;
     char why[FMUS_TEXT_SIZE];
+    long bad;
     int code;
     if (instance->phase == FMUS_INSTANTIATED || now->has_error)
         return;
@@ -288,6 +297,8 @@ void fmus_refresh(Instance *instance)
         fmus_fail_hook(instance, FMUS_ERROR, "setup_model/compute_outputs", now->clock.time, why);
         return;
     }
-    if (fmus_publish(instance, "compute_outputs", now->clock.time))
+    if ((bad = fmus_publish(instance)) >= 0)
+        fmus_fail_output(instance, "compute_outputs", bad, now->clock.time);
+    else
         now->dirty = 0;
 }

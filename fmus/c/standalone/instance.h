@@ -103,9 +103,11 @@ void fmus_refresh(Instance *instance);
 int fmus_setup_model(Instance *instance, int keep_state, char *why, size_t size);
 /* The model's inputs from the values into instance->in. */
 void fmus_gather(Instance *instance);
-/* instance->out into the outputs; 1 if every Real output is finite, else 0 and the first that is
- * not reported for `call` at time t (AdapterSlave._check_outputs). */
-int fmus_publish(Instance *instance, const char *call, double t);
+/* instance->out into the outputs: -1 if every Real output is finite, else the value reference of
+ * the first that is not (AdapterSlave._check_outputs), which fmus_fail_output reports for `call`
+ * at time t. */
+long fmus_publish(Instance *instance);
+void fmus_fail_output(Instance *instance, const char *call, long vr, double t);
 /* The exception text of the model's failure `code` at t (h: 0 after evaluate or setup); its
  * status, FMUS_DISCARD or FMUS_ERROR. */
 int fmus_explain(Instance *instance, int code, double t, double h, char *text, size_t size);

@@ -61,6 +61,7 @@ int fmus_do_step(Instance *instance, double point, double h)
     char why[FMUS_TEXT_SIZE], call[512];
     Clock next;
     Text text;
+    long bad;
     int code;
     if (now->has_error) {
         char message[FMUS_TEXT_SIZE];
@@ -95,8 +96,6 @@ int fmus_do_step(Instance *instance, double point, double h)
         if (now->has_error)
             return 0;
     }
-    text_init(&text, call, sizeof call);
-    put_call(&text, point, h);
     fmus_gather(instance);
     code = 0;
     at = t;
@@ -112,6 +111,8 @@ int fmus_do_step(Instance *instance, double point, double h)
     }
     if (code) {   /* reported at the step's start, where the FMU stays */
         int status = fmus_explain(instance, code, at, span, why, sizeof why);
+        text_init(&text, call, sizeof call);
+        put_call(&text, point, h);
         fmus_fail_hook(instance, status, call, t, why);
         return 0;
     }
@@ -120,8 +121,12 @@ int fmus_do_step(Instance *instance, double point, double h)
         now->dirty = 1;
         return 1;
     }
-    if (!fmus_publish(instance, call, end))
+    if ((bad = fmus_publish(instance)) >= 0) {   /* the step is taken; its outputs are an error */
+        text_init(&text, call, sizeof call);
+        put_call(&text, point, h);
+        fmus_fail_output(instance, call, bad, end);
         return 0;
+    }
     now->dirty = 0;
     return 1;
 }

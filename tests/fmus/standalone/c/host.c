@@ -8,9 +8,10 @@
  *   host threads FMI LIBRARY TOKEN THREADS ROUNDS
  *       THREADS threads at once each instantiate, initialize, step and free an instance ROUNDS
  *       times; "ok" if every call succeeded.
- *   host time FMI LIBRARY TOKEN ROUNDS STEPS H
+ *   host time FMI LIBRARY TOKEN ROUNDS STEPS H [RESOURCES]
  *       The seconds of loading the library, of the first instantiation and initialization, the
- *       median of ROUNDS more, and of a doStep of H (the median of STEPS), on one line.
+ *       median of ROUNDS more, and of a doStep of H (the median of STEPS), on one line. RESOURCES:
+ *       the resource location to pass (an FMU that reads its resources: a pythonfmu one).
  *   host tour FMI LIBRARY TOKEN IN_VR OUT_VR
  *       A careless host's calls (wrong references, an output set, the error state, FMU states left
  *       unfreed, serialization into a fresh instance, reset, terminate, freed handles): for
@@ -53,6 +54,7 @@ static void (*SYMBOL(void *library, const char *name))(void)
 static Library library;
 static int fmi;
 static const char *token;
+static const char *resources = NULL;    /* NULL: the standalone FMUs read none */
 
 /* An FMI function of the library by its name, or exit. */
 static void (*function(const char *name))(void)
@@ -92,10 +94,12 @@ static const fmi2CallbackFunctions callbacks = {logger2, calloc, free, NULL, NUL
 static void *instantiate(const char *name)
 {
     if (fmi == 2)
-        return F(fmi2InstantiateTYPE *, fmi2Instantiate)(name, fmi2CoSimulation, token, "file:///nowhere",
-                                                         &callbacks, fmi2False, fmi2True);
+        return F(fmi2InstantiateTYPE *, fmi2Instantiate)(name, fmi2CoSimulation, token,
+                                                         resources ? resources : "file:///nowhere", &callbacks,
+                                                         fmi2False, fmi2True);
     return F(fmi3InstantiateCoSimulationTYPE *, fmi3InstantiateCoSimulation)(
-        name, token, "/nowhere/", fmi3False, fmi3True, fmi3False, fmi3False, NULL, 0, NULL, logger3, NULL);
+        name, token, resources ? resources : "/nowhere/", fmi3False, fmi3True, fmi3False, fmi3False, NULL, 0, NULL,
+        logger3, NULL);
 }
 
 static int initialize(void *c, size_t n, const unsigned *vr, const double *values)
@@ -247,7 +251,8 @@ static int timing(int argc, char **argv)
 {
     int n = atoi(argv[0]), steps = atoi(argv[1]), k;
     double h = strtod(argv[2], NULL), first = 0.0, *times;
-    (void)argc;
+    if (argc > 3)
+        resources = argv[3];
     check(n > 0 && steps > 0 && (times = malloc(sizeof *times * (size_t)(n > steps ? n : steps))) != NULL, "rounds");
     for (k = -1; k < n; k++) {
         double start = now();
