@@ -9,7 +9,7 @@
                                             state; FMI 2.0: <SourceFiles>)
     binaries/linux64/NAME.so                x86_64 Linux (gcc): needs libc and libm only
     binaries/win64/NAME.dll                 x86_64 Windows (mingw-w64): KERNEL32 and the C runtime
-    sources/fmus/c/standalone/*.c, *.h      the FMI layer (FMI 3.0: fmi3*.c; FMI 2.0: fmi2.c)
+    sources/fmus/c/standalone/*.c, *.h      the FMI layer (FMI 2.0: fmi2*.c; FMI 3.0: fmi3*.c)
     sources/fmus/c/common/*.c, *.h          what it shares with the shim
     sources/plant/native.c ...              the model's C and the files it brings in
     sources/NAME_table.c                    its FmuTable (fmus.packaging.c_table), with the token
@@ -49,7 +49,7 @@ _C = Path(__file__).resolve().parents[1] / "c"
 #: The standalone FMI layer's C, and what it shares with the pythonfmu shims.
 LAYER, COMMON = _C / "standalone", _C / "common"
 #: The FMI version's own units of the layer (the others serve both versions).
-_VERSION_UNITS = {2: ("fmi2.c",), 3: ("fmi3.c", "fmi3_values.c")}
+_VERSION_UNITS = {2: ("fmi2.c", "fmi2_states.c"), 3: ("fmi3.c", "fmi3_values.c")}
 #: The FMI version -> the binaries/ folders of (Linux, Windows).
 BINARY_FOLDERS = {2: ("linux64", "win64"), 3: ("x86_64-linux", "x86_64-windows")}
 #: The Debian package of each target's compiler.

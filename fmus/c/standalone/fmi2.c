@@ -5,11 +5,12 @@
  * first (refused with a message on the host's logger, or on stderr without an instance), then
  * the adapter base's behaviour (the layer's units), and pythonfmu's answers to what it does not
  * implement. Where the pythonfmu FMU would crash (a NULL array, a NULL category) this one
- * refuses the call with a message. What differs by design: the FMU state can be serialized, the
- * resource location is not used (nothing is read from resources/), and fmi2GetRealStatus's
- * fmi2LastSuccessfulTime is the end of the last step taken.
+ * refuses the call with a message. What differs by design: the FMU state can be serialized
+ * (fmi2_states.c, with the other FMU state functions), the resource location is not used
+ * (nothing is read from resources/), and fmi2GetRealStatus's fmi2LastSuccessfulTime is the end
+ * of the last step taken.
  */
-#include "fmi2Functions.h"
+#include "fmi2.h"
 
 #include <stdarg.h>
 #include <stdio.h>
@@ -17,9 +18,7 @@
 #include <string.h>
 
 #include "access.h"
-#include "instance.h"
 #include "log.h"
-#include "state.h"
 #include "step.h"
 #include "text.h"
 
@@ -49,27 +48,19 @@ static void log_to(const fmi2CallbackFunctions *functions, const char *name, con
 
 /* ---------------------------------------------------------------- calls on an instance */
 
-static Instance *live(fmi2Component c)
+Instance *fmus_fmi2_live(fmi2Component c)
 {
     return fmus_handle_object(&fmus_handles, c, FMUS_LIVE_INSTANCE);
 }
 
-static fmi2Status not_an_instance(const char *function, fmi2Component c)
+fmi2Status fmus_fmi2_not_an_instance(const char *function, fmi2Component c)
 {
     fmus_log_to_stderr(&fmus_table, "%s called with %s", function,
                        c ? "an instance that was freed (or is no instance of this FMU)" : "no instance (NULL)");
     return fmi2Error;
 }
 
-/* The instance of `c` for the call `name`, its reported status cleared, or return the refusal. */
-#define ENTER(name)                                                            \
-    Instance *instance = live(c);                                              \
-    if (!instance)                                                             \
-        return not_an_instance(#name, c);                                      \
-    instance->reported = FMUS_OK
-
-/* The call's own status merged with the worst the layer reported during it. */
-static fmi2Status leave(const Instance *instance, int status)
+fmi2Status fmus_fmi2_leave(const Instance *instance, int status)
 {
     return (fmi2Status)(instance->reported > status && status < FMUS_FATAL ? instance->reported : status);
 }
@@ -117,11 +108,11 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 
 void fmi2FreeInstance(fmi2Component c)
 {
-    Instance *instance = live(c);
+    Instance *instance = fmus_fmi2_live(c);
     if (!c)
         return;
     if (!instance) {
-        not_an_instance("fmi2FreeInstance", c);
+        fmus_fmi2_not_an_instance("fmi2FreeInstance", c);
         return;
     }
     fmus_handle_free(&fmus_handles, instance->handle);
@@ -132,7 +123,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
                                const fmi2String categories[])
 {
     size_t i;
-    ENTER(fmi2SetDebugLogging);
+    FMI2_ENTER(fmi2SetDebugLogging);
     for (i = 0; i < nCategories && categories && categories[i]; i++)
         ;
     if (i < nCategories)
@@ -144,39 +135,39 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
-    ENTER(fmi2SetupExperiment);
+    FMI2_ENTER(fmi2SetupExperiment);
     (void)toleranceDefined;
     (void)tolerance;
     fmus_setup_experiment(instance, startTime, stopTimeDefined != fmi2False, stopTime);
-    return leave(instance, FMUS_OK);
+    return fmus_fmi2_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
-    ENTER(fmi2EnterInitializationMode);
+    FMI2_ENTER(fmi2EnterInitializationMode);
     fmus_enter_initialization(instance);
-    return leave(instance, FMUS_OK);
+    return fmus_fmi2_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
-    ENTER(fmi2ExitInitializationMode);
+    FMI2_ENTER(fmi2ExitInitializationMode);
     fmus_exit_initialization(instance);
-    return leave(instance, FMUS_OK);
+    return fmus_fmi2_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2Terminate(fmi2Component c)
 {
-    ENTER(fmi2Terminate);
+    FMI2_ENTER(fmi2Terminate);
     fmus_terminate(instance);
-    return leave(instance, FMUS_OK);
+    return fmus_fmi2_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2Reset(fmi2Component c)
 {
-    ENTER(fmi2Reset);
+    FMI2_ENTER(fmi2Reset);
     fmus_instance_reset(instance);
-    return leave(instance, FMUS_OK);
+    return fmus_fmi2_leave(instance, FMUS_OK);
 }
 
 /* ---------------------------------------------------------------- getters and setters */
@@ -188,50 +179,50 @@ fmi2Status fmi2Reset(fmi2Component c)
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
 {
-    ENTER(fmi2GetReal);
+    FMI2_ENTER(fmi2GetReal);
     ARRAYS(fmi2GetReal, vr, nvr, value);
     fmus_get(instance, FMUS_REAL, vr, nvr, value, NULL, nvr);
-    return leave(instance, FMUS_OK);
+    return fmus_fmi2_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
 {
-    ENTER(fmi2GetInteger);
+    FMI2_ENTER(fmi2GetInteger);
     ARRAYS(fmi2GetInteger, vr, nvr, value);
     fmus_get(instance, FMUS_INTEGER, vr, nvr, NULL, value, nvr);
-    return leave(instance, FMUS_OK);
+    return fmus_fmi2_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
 {
-    ENTER(fmi2GetBoolean);
+    FMI2_ENTER(fmi2GetBoolean);
     ARRAYS(fmi2GetBoolean, vr, nvr, value);
     fmus_get(instance, FMUS_BOOLEAN, vr, nvr, NULL, value, nvr);
-    return leave(instance, FMUS_OK);
+    return fmus_fmi2_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
 {
-    ENTER(fmi2SetReal);
+    FMI2_ENTER(fmi2SetReal);
     ARRAYS(fmi2SetReal, vr, nvr, value);
     fmus_set(instance, FMUS_REAL, vr, nvr, value, NULL);
-    return leave(instance, FMUS_OK);
+    return fmus_fmi2_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
 {
-    ENTER(fmi2SetInteger);
+    FMI2_ENTER(fmi2SetInteger);
     ARRAYS(fmi2SetInteger, vr, nvr, value);
     fmus_set(instance, FMUS_INTEGER, vr, nvr, NULL, value);
-    return leave(instance, FMUS_OK);
+    return fmus_fmi2_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
 {
-    ENTER(fmi2SetBoolean);
+    FMI2_ENTER(fmi2SetBoolean);
     ARRAYS(fmi2SetBoolean, vr, nvr, value);
     fmus_set(instance, FMUS_BOOLEAN, vr, nvr, NULL, value);
-    return leave(instance, FMUS_OK);
+    return fmus_fmi2_leave(instance, FMUS_OK);
 }
 
 /* A get or set of String variables, which these FMUs have none of (versions.py's _no_such_type). */
@@ -255,129 +246,20 @@ static void no_strings(Instance *instance, const char *call, const fmi2ValueRefe
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
 {
     size_t i;
-    ENTER(fmi2GetString);
+    FMI2_ENTER(fmi2GetString);
     ARRAYS(fmi2GetString, vr, nvr, value);
     no_strings(instance, "getString", vr, nvr);
     for (i = 0; i < nvr; i++)
         value[i] = "";
-    return leave(instance, FMUS_OK);
+    return fmus_fmi2_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
 {
-    ENTER(fmi2SetString);
+    FMI2_ENTER(fmi2SetString);
     ARRAYS(fmi2SetString, vr, nvr, value);
     no_strings(instance, "setString", vr, nvr);
-    return leave(instance, FMUS_OK);
-}
-
-/* ---------------------------------------------------------------- FMU states */
-
-/* The live state `s` of a call on `instance`, or NULL (refused with a message). */
-static State *checked_state(Instance *instance, const char *function, fmi2FMUstate s)
-{
-    State *state = fmus_state_of(s);
-    if (!s)
-        fmus_refuse(instance, "%s: the FMU state is NULL", function);
-    else if (!state)
-        fmus_refuse(instance, "%s: the FMU state was freed (or is no FMU state of this FMU)", function);
-    return state;
-}
-
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s)
-{
-    State *state;
-    ENTER(fmi2GetFMUstate);
-    if (!s)
-        return (fmi2Status)fmus_refuse(instance, "fmi2GetFMUstate: the pointer to the FMU state is NULL");
-    if (*s) {                       /* FMI: the state given is overwritten */
-        if (!(state = checked_state(instance, "fmi2GetFMUstate", *s)))
-            return fmi2Error;
-        fmus_state_retake(instance, state);
-        return fmi2OK;
-    }
-    if (!(state = fmus_state_take(instance)))
-        return (fmi2Status)fmus_refuse(instance, "fmi2GetFMUstate: out of memory");
-    *s = state->handle;
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
-{
-    State *state;
-    ENTER(fmi2SetFMUstate);
-    if (!(state = checked_state(instance, "fmi2SetFMUstate", s)))
-        return fmi2Error;
-    fmus_state_restore(instance, state);
-    return leave(instance, FMUS_OK);
-}
-
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
-{
-    State *state;
-    ENTER(fmi2FreeFMUstate);
-    if (!s || !*s)
-        return fmi2OK;              /* FMI: freeing a NULL state does nothing */
-    if (!(state = checked_state(instance, "fmi2FreeFMUstate", *s)))
-        return fmi2Error;
-    fmus_state_free(state);
-    *s = NULL;
-    return fmi2OK;
-}
-
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *size)
-{
-    State *state;
-    ENTER(fmi2SerializedFMUstateSize);
-    if (!size)
-        return (fmi2Status)fmus_refuse(instance, "fmi2SerializedFMUstateSize: the pointer to the size is NULL");
-    if (!(state = checked_state(instance, "fmi2SerializedFMUstateSize", s)))
-        return fmi2Error;
-    *size = fmus_serialized_size(instance, state);
-    return fmi2OK;
-}
-
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte serializedState[], size_t size)
-{
-    State *state;
-    size_t needed;
-    ENTER(fmi2SerializeFMUstate);
-    if (!(state = checked_state(instance, "fmi2SerializeFMUstate", s)))
-        return fmi2Error;
-    needed = fmus_serialized_size(instance, state);
-    if (size < needed || !serializedState)
-        return (fmi2Status)fmus_refuse(instance, "fmi2SerializeFMUstate: the buffer (%lu bytes%s) cannot hold the "
-                                       "state (%lu bytes, fmi2SerializedFMUstateSize)", (unsigned long)size,
-                                       serializedState ? "" : ", NULL", (unsigned long)needed);
-    fmus_serialize(instance, state, (unsigned char *)serializedState);
-    return fmi2OK;
-}
-
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
-                                   fmi2FMUstate *s)
-{
-    char why[FMUS_TEXT_SIZE];
-    State *state;
-    ENTER(fmi2DeSerializeFMUstate);
-    if (!s)
-        return (fmi2Status)fmus_refuse(instance, "fmi2DeSerializeFMUstate: the pointer to the FMU state is NULL");
-    if (!serializedState && size)
-        return (fmi2Status)fmus_refuse(instance, "fmi2DeSerializeFMUstate: serializedState is NULL");
-    if (*s) {
-        if (!(state = checked_state(instance, "fmi2DeSerializeFMUstate", *s)))
-            return fmi2Error;
-        if (!fmus_deserialize(instance, (const unsigned char *)serializedState, size, state, why, sizeof why))
-            return (fmi2Status)fmus_refuse(instance, "fmi2DeSerializeFMUstate: %s", why);
-        return fmi2OK;
-    }
-    if (!(state = fmus_state_take(instance)))
-        return (fmi2Status)fmus_refuse(instance, "fmi2DeSerializeFMUstate: out of memory");
-    if (!fmus_deserialize(instance, (const unsigned char *)serializedState, size, state, why, sizeof why)) {
-        fmus_state_free(state);
-        return (fmi2Status)fmus_refuse(instance, "fmi2DeSerializeFMUstate: %s", why);
-    }
-    *s = state->handle;
-    return fmi2OK;
+    return fmus_fmi2_leave(instance, FMUS_OK);
 }
 
 /* ---------------------------------------------------------------- stepping and its status */
@@ -386,13 +268,13 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
                       fmi2Boolean noSetFMUStatePriorToCurrentFMUState)
 {
     int done;
-    ENTER(fmi2DoStep);
+    FMI2_ENTER(fmi2DoStep);
     (void)noSetFMUStatePriorToCurrentFMUState;
     done = fmus_do_step(instance, currentCommunicationPoint, communicationStepSize);
     /* pythonfmu: fmi2Discard for a step not taken, the worse status reported with it */
     instance->last_successful_time = done ? currentCommunicationPoint + communicationStepSize
                                           : currentCommunicationPoint;
-    return leave(instance, done ? FMUS_OK : FMUS_DISCARD);
+    return fmus_fmi2_leave(instance, done ? FMUS_OK : FMUS_DISCARD);
 }
 
 /* pythonfmu's answer to a function it does not implement: `status`, with its message. */
@@ -406,7 +288,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
                                         const fmi2ValueReference vKnown_ref[], size_t nKnown,
                                         const fmi2Real dvKnown[], fmi2Real dvUnknown[])
 {
-    ENTER(fmi2GetDirectionalDerivative);
+    FMI2_ENTER(fmi2GetDirectionalDerivative);
     (void)vUnknown_ref, (void)nUnknown, (void)vKnown_ref, (void)nKnown, (void)dvKnown, (void)dvUnknown;
     return not_supported(instance, FMUS_ERROR, "cppfmu", "FMI function not supported: fmi2GetDirectionalDerivative");
 }
@@ -414,7 +296,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                        const fmi2Integer order[], const fmi2Real value[])
 {
-    ENTER(fmi2SetRealInputDerivatives);
+    FMI2_ENTER(fmi2SetRealInputDerivatives);
     (void)vr, (void)nvr, (void)order, (void)value;
     return not_supported(instance, FMUS_ERROR, "cppfmu", "FMI function not supported: fmi2SetRealInputDerivatives");
 }
@@ -422,27 +304,27 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                         const fmi2Integer order[], fmi2Real value[])
 {
-    ENTER(fmi2GetRealOutputDerivatives);
+    FMI2_ENTER(fmi2GetRealOutputDerivatives);
     (void)vr, (void)nvr, (void)order, (void)value;
     return not_supported(instance, FMUS_ERROR, "cppfmu", "FMI function not supported: fmi2GetRealOutputDerivatives");
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c)
 {
-    ENTER(fmi2CancelStep);
+    FMI2_ENTER(fmi2CancelStep);
     return not_supported(instance, FMUS_ERROR, "", "FMI function not supported: fmi2CancelStep");
 }
 
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
 {
-    ENTER(fmi2GetStatus);
+    FMI2_ENTER(fmi2GetStatus);
     (void)s, (void)value;
     return not_supported(instance, FMUS_ERROR, "", "FMI function not supported: fmi2GetStatus");
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
 {
-    ENTER(fmi2GetRealStatus);
+    FMI2_ENTER(fmi2GetRealStatus);
     if (s != fmi2LastSuccessfulTime)
         return not_supported(instance, FMUS_DISCARD, "", "Invalid status inquiry for fmi2GetRealStatus");
     if (!value)
@@ -453,7 +335,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
 
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
 {
-    ENTER(fmi2GetIntegerStatus);
+    FMI2_ENTER(fmi2GetIntegerStatus);
     (void)s, (void)value;
     return not_supported(instance, FMUS_DISCARD, "", "FMI function not supported: fmi2GetIntegerStatus");
 }
@@ -462,7 +344,7 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Int
  * step they could not compute, and a master may retry it or stop. */
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
 {
-    ENTER(fmi2GetBooleanStatus);
+    FMI2_ENTER(fmi2GetBooleanStatus);
     if (s != fmi2Terminated)
         return not_supported(instance, FMUS_DISCARD, "", "FMI function not supported: fmi2GetBooleanStatus");
     if (!value)
@@ -473,7 +355,7 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
 
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
 {
-    ENTER(fmi2GetStringStatus);
+    FMI2_ENTER(fmi2GetStringStatus);
     (void)s, (void)value;
     return not_supported(instance, FMUS_DISCARD, "", "FMI function not supported: fmi2GetStringStatus");
 }

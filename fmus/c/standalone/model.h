@@ -3,7 +3,7 @@
  * A standalone FMU is three parts, compiled together into its binary (and shipped as its sources):
  *   - the FMI layer (the .c files of fmus/c/standalone): instances, the state machine, statuses,
  *     the log, the getters and setters with their checks, doStep, FMU states and their
- *     serialization, for FMI 2.0 (fmi2.c) and FMI 3.0 (fmi3.c, fmi3_values.c). It knows no model;
+ *     serialization, for FMI 2.0 (fmi2*.c) and FMI 3.0 (fmi3*.c). It knows no model;
  *   - the model's C (plant/native.c, controller/native.c, controller/trajectory_native.c): plain
  *     functions on a plain struct, which know nothing of FMI (the same code the pythonfmu FMUs'
  *     entry points step);
