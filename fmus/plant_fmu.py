@@ -61,6 +61,7 @@ class DualArmPlant(AdapterSlave):
     author = "dualarm-fsmc"
     version = "0.1.0"
     discard_on = (ForceSolveError,)
+    model_errors = (NonFiniteStateError,)
     parameter_class = PlantParameters
     c_model = CModel("plant/native.c", "plant", inputs=native.INPUTS.names(), outputs=native.OUTPUTS.names())
     variables = (

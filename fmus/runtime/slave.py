@@ -11,9 +11,10 @@ The same class serves an FMI 2.0 build (pythonfmu's export library) and an FMI 3
 A concrete FMU sets the class attribute ``variables`` (its table; value references are the
 positions in the flattened table) and optionally ``description``, ``author``, ``version``,
 ``model_identifier`` (default: the class name), ``discard_on`` (exception types of ``advance``
-that end the step with fmi2Discard instead of fmi2Error) and ``outputs_after_step = False`` (for
-feedthrough FMUs: outputs computed at the first read after a step, not after the step). It
-implements the hooks
+that end the step with fmi2Discard instead of fmi2Error), ``model_errors`` (the library's other
+exception types that are its verdict on the values, not a bug: logged like a ValueError, without a
+traceback) and ``outputs_after_step = False`` (for feedthrough FMUs: outputs computed at the first
+read after a step, not after the step). It implements the hooks
 
 ``setup_model()``            build the library objects from the parameter values;
 ``compute_outputs()``        write every output for the current time, state and inputs;
@@ -77,6 +78,7 @@ class AdapterSlave(VariableAccess, FmiVersions, Fmi2Slave):
     default_experiment: ClassVar[DefaultExperiment] = DefaultExperiment(
         start_time=0.0, stop_time=6.0, step_size=1e-3)
     discard_on: ClassVar[tuple[type[BaseException], ...]] = ()
+    model_errors: ClassVar[tuple[type[BaseException], ...]] = ()
     #: Relative tolerance of the check that doStep's currentCommunicationPoint is the FMU's time.
     time_tolerance: ClassVar[float] = 1e-9
     outputs_after_step: ClassVar[bool] = True
@@ -108,6 +110,7 @@ class AdapterSlave(VariableAccess, FmiVersions, Fmi2Slave):
                             f"({', '.join(cls.table[vr].name for vr in sorted(cls.table.tunable))}) "
                             f"but does not implement parameters_changed")
         cls._discard_types = tuple(cls.discard_on) + (StepDiscarded,)
+        cls._verdicts = (ValueError, ArithmeticError, *cls.model_errors, *cls._discard_types)
         if cls.c_model is not None:
             cls.c_model.check(cls.table, cls.__name__)
 
@@ -262,9 +265,10 @@ class AdapterSlave(VariableAccess, FmiVersions, Fmi2Slave):
         self._allow_native()
 
     def _fail_hook(self, status: int, what: str, exc: BaseException) -> None:
-        # A ValueError (a bad value, named by its message) or a discard is the model's own
-        # verdict: the message says it all. Anything else may be a bug: add the traceback.
-        expected = isinstance(exc, (ValueError, *self._discard_types))
+        # A ValueError (a bad value, named by its message), an arithmetic error (a value out of
+        # range), a model error or a discard is the model's own verdict: the message says it all.
+        # Anything else may be a bug: add the traceback.
+        expected = isinstance(exc, self._verdicts)
         detail = None if expected else "".join(
             traceback.format_exception(type(exc), exc, exc.__traceback__)).rstrip()
         self._fail(status, f"{what} failed at t={self._time!r}: {type(exc).__name__}: {exc}", detail)

@@ -20,6 +20,7 @@ from . import monolithic
 from .closed_loop import closed_loop, plant_parameters
 from .export import PARAMETER_SET, export_ssp
 from .figures import FigureParameters, FigureWriter, write_figures
+from .options import add_fmu_kind_arguments
 from .settings import CONTROLLERS, parse_settings, run_parameters
 from .study import command as study_command
 from .summary import format_summary, summarize
@@ -95,14 +96,14 @@ def cmd_build(args) -> int:
 def cmd_simulate(args) -> int:
     _check_run(args)
     settings = parse_settings(args.settings)
-    fmu_dir = args.fmus if args.fmus is not None else _build(args.out / "fmus", (args.fmi,))
+    fmu_dir = args.fmus if args.fmus is not None else _build(args.out / "fmus", (args.fmi,), (args.runtime,))
     results, summaries = {}, []
     failure = None
     # worker processes draw the figures: they warm up during the first run, draw the MIMO-FSMC's
     # during the second (figures.start) and, with this process, the rest at the end
     with FigureWriter(args.out) as figures:
         for controller in _controllers(args.controller):
-            system = closed_loop(fmu_dir, controller, settings, fmi=args.fmi)
+            system = closed_loop(fmu_dir, controller, settings, fmi=args.fmi, runtime=args.runtime)
             plant = plant_parameters(system)
             params = FigureParameters.from_plant(plant)
             recorder = TimeSeriesRecorder()
@@ -139,7 +140,7 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_export_ssp(args) -> int:
-    path = export_ssp(args.out, args.fmus, args.controller, parse_settings(args.settings), args.fmi)
+    path = export_ssp(args.out, args.fmus, args.controller, parse_settings(args.settings), args.fmi, args.runtime)
     print(f"wrote {path} (parameter set {PARAMETER_SET!r}; see docs/other-tools.md)")
     return 0
 
@@ -171,8 +172,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="master algorithm (default gauss-seidel)")
     p.add_argument("--fmus", type=Path, default=None,
                    help="folder with the three .fmu files (default: build them into OUT/fmus)")
-    p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
-                   help="the FMI 2.0 FMUs (NAME.fmu, the default) or the FMI 3.0 ones (NAME-fmi3.fmu)")
+    add_fmu_kind_arguments(p)
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("export-ssp", help="write the closed loop as an SSP 1.0 package for other FMI tools")
@@ -182,8 +182,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a start value other than the FMU's default (repeatable)")
     p.add_argument("--fmus", type=Path, default=None,
                    help="folder with the three .fmu files (default: build them)")
-    p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
-                   help="the FMI 2.0 FMUs (NAME.fmu, the default) or the FMI 3.0 ones (NAME-fmi3.fmu)")
+    add_fmu_kind_arguments(p)
     p.set_defaults(func=cmd_export_ssp)
 
     p = sub.add_parser("reference", help="run the monolithic reference (no FMUs)")

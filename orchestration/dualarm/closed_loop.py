@@ -8,7 +8,8 @@
     trajectory.grip         -> plant.grip
 
 Only FMU files and variable names are used here: any FMUs with these interfaces fit, of FMI 2.0
-(``NAME.fmu``) or FMI 3.0 (``NAME-fmi3.fmu``), or a mix of both: the variable names are the same.
+(``NAME.fmu``) or FMI 3.0 (``NAME-fmi3.fmu``), pythonfmu's or standalone (``NAME-c.fmu``,
+``NAME-c-fmi3.fmu``), or any mix of them: the variable names are the same.
 """
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ import dataclasses
 from pathlib import Path
 from typing import Mapping, Sequence
 
-from fmus.packaging.builder import fmu_file_name
+from fmus.packaging.names import RUNTIMES, fmu_file_name
 
 from orchestration.master import System, VariableRef
 from orchestration.master.values import parse_text, start_value
@@ -37,30 +38,45 @@ CONNECTIONS = tuple(
 )
 
 
-def fmu_paths(fmu_dir: str | Path, fmi: int | Mapping[str, int] = 2) -> dict[str, Path]:
-    """The three FMU files in ``fmu_dir`` by instance name (a clear error if one is missing):
-    of FMI version ``fmi`` (2 or 3), or per instance name (``{"controller": 3}``, others 2)."""
-    fmu_dir = Path(fmu_dir)
-    versions = fmi if isinstance(fmi, Mapping) else dict.fromkeys(INSTANCES, fmi)
-    unknown = sorted(set(versions) - set(INSTANCES))
+def _per_instance(what: str, choice, default, allowed) -> dict:
+    """``choice`` (one value, or a mapping of some instances to values) for every instance."""
+    chosen = dict(choice) if isinstance(choice, Mapping) else dict.fromkeys(INSTANCES, choice)
+    unknown = sorted(set(chosen) - set(INSTANCES))
     if unknown:
         raise ValueError(f"no instance {', '.join(unknown)} in the closed loop (instances: {', '.join(INSTANCES)})")
-    paths = {name: fmu_dir / fmu_file_name(model, versions.get(name, 2)) for name, model in INSTANCES.items()}
+    wrong = sorted({repr(v) for v in chosen.values() if v not in allowed})
+    if wrong:
+        raise ValueError(f"{what} must be one of {', '.join(map(repr, allowed))}, got {', '.join(wrong)}")
+    return {name: chosen.get(name, default) for name in INSTANCES}
+
+
+def fmu_paths(fmu_dir: str | Path, fmi: int | Mapping[str, int] = 2,
+              runtime: str | Mapping[str, str] = "python") -> dict[str, Path]:
+    """The three FMU files in ``fmu_dir`` by instance name (a clear error if one is missing): of
+    FMI version ``fmi`` (2 or 3) and ``runtime`` ("python": pythonfmu's; "c": the standalone
+    FMUs), each also per instance name (``fmi={"controller": 3}``, ``runtime={"plant": "c"}``;
+    the others FMI 2.0, python)."""
+    fmu_dir = Path(fmu_dir)
+    versions = _per_instance("fmi", fmi, 2, (2, 3))
+    runtimes = _per_instance("runtime", runtime, "python", RUNTIMES)
+    paths = {name: fmu_dir / fmu_file_name(model, versions[name], runtimes[name]) for name, model in INSTANCES.items()}
     missing = [str(p) for p in paths.values() if not p.is_file()]
     if missing:
-        command = "dualarm build" if set(versions.values()) <= {2} else "dualarm build --fmi both"
-        raise FileNotFoundError(f"FMU(s) not found: {', '.join(missing)} (build them with `{command}`)")
+        options = "" if set(versions.values()) <= {2} else " --fmi both"
+        options += "" if set(runtimes.values()) <= {"python"} else " --runtime both"
+        raise FileNotFoundError(f"FMU(s) not found: {', '.join(missing)} (build them with "
+                                f"`dualarm build{options} --out {fmu_dir}`)")
     return paths
 
 
 def closed_loop(fmu_dir: str | Path, controller: str = "fsmc", settings: Sequence[Setting] = (),
-                fmi: int | Mapping[str, int] = 2) -> System:
+                fmi: int | Mapping[str, int] = 2, runtime: str | Mapping[str, str] = "python") -> System:
     """The closed loop of the FMUs in ``fmu_dir`` with MIMO-FSMC or SMC and start values, of FMI
-    version ``fmi`` (see :func:`fmu_paths`)."""
+    version ``fmi`` and ``runtime`` (see :func:`fmu_paths`): any choice gives the same numbers."""
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be 'fsmc' or 'smc', got {controller!r}")
     system = System("dual_arm_closed_loop")
-    for name, path in fmu_paths(fmu_dir, fmi).items():
+    for name, path in fmu_paths(fmu_dir, fmi, runtime).items():
         system.add_instance(name, path)
     for source, target in CONNECTIONS:
         system.connect(source, target)

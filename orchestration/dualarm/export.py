@@ -14,7 +14,9 @@
     step size (1 ms, in each FMU's DefaultExperiment), so it is written in the system's
     OpenModelica annotation too, which OMSimulator's command line needs and other tools ignore.
 ``resources/DualArmPlant.fmu``, ``resources/MimoFsmcController.fmu``, ``resources/LoadTrajectory.fmu``
-    The FMUs, stored as they are (``fmi=3``: the FMI 3.0 builds, ``resources/DualArmPlant-fmi3.fmu`` ...).
+    The FMUs, stored as they are (``fmi=3``: the FMI 3.0 builds, ``resources/DualArmPlant-fmi3.fmu`` ...;
+    ``runtime="c"``: the standalone FMUs, ``resources/DualArmPlant-c.fmu`` ..., which a tool runs
+    without Python, on Linux and Windows).
 
 The .ssd is valid against the SSP 1.0 schema, uses the prefixes ``ssd:``, ``ssc:`` and ``ssv:``
 (tools such as ecos read the elements by those literal names), and the archive is reproducible:
@@ -46,7 +48,7 @@ START_TIME, STOP_TIME, STEP_SIZE = 0.0, 6.0, 1e-3
 
 
 def closed_loop_with_parameters(fmu_dir: str | os.PathLike, controller: str = "fsmc",
-                                settings: Sequence[Setting] = (), fmi: int = 2) -> System:
+                                settings: Sequence[Setting] = (), fmi: int = 2, runtime: str = "python") -> System:
     """The closed loop of :func:`~orchestration.dualarm.closed_loop.closed_loop` with every parameter set.
 
     Each parameter of each FMU (causality ``parameter``, with a start value) gets a start
@@ -55,7 +57,7 @@ def closed_loop_with_parameters(fmu_dir: str | os.PathLike, controller: str = "f
     gives the same numbers as running ``closed_loop(fmu_dir, controller, settings)``: the
     FMUs start from these very values anyway.
     """
-    chosen = closed_loop(fmu_dir, controller, settings, fmi=fmi)
+    chosen = closed_loop(fmu_dir, controller, settings, fmi=fmi, runtime=runtime)
     system = System(chosen.name)
     for component in chosen.components():
         system.add_instance(component.name, component.fmu_path)
@@ -71,7 +73,8 @@ def closed_loop_with_parameters(fmu_dir: str | os.PathLike, controller: str = "f
 
 
 def export_ssp(path: str | os.PathLike, fmu_dir: str | os.PathLike | None = None,
-               controller: str = "fsmc", settings: Sequence[Setting] = (), fmi: int = 2) -> Path:
+               controller: str = "fsmc", settings: Sequence[Setting] = (), fmi: int = 2,
+               runtime: str = "python") -> Path:
     """Write the closed loop as an SSP 1.0 package (see the module docstring).
 
     Parameters
@@ -80,15 +83,18 @@ def export_ssp(path: str | os.PathLike, fmu_dir: str | os.PathLike | None = None
         The ``.ssp`` file to write (its folder is created; an existing file is replaced).
     fmu_dir : path-like, optional
         Folder holding ``DualArmPlant.fmu``, ``MimoFsmcController.fmu`` and
-        ``LoadTrajectory.fmu``. Default: build them (:func:`fmus.packaging.build_all`) into a
-        temporary folder; they are then bound to the Python environment running this
-        function (docs/other-tools.md).
+        ``LoadTrajectory.fmu`` (or the other kinds of ``fmi`` and ``runtime``). Default: build
+        them (:func:`fmus.packaging.build_all`) into a temporary folder; pythonfmu FMUs are then
+        bound to the Python environment running this function (docs/other-tools.md), standalone
+        ones to nothing.
     controller : {"fsmc", "smc"}
         Sets ``controller.fuzzy``.
     settings : sequence of Setting
         Further start values (``--set INSTANCE.VARIABLE=VALUE``).
     fmi : {2, 3}
         The FMI version of the FMUs (built or taken from ``fmu_dir``).
+    runtime : {"python", "c"}
+        pythonfmu's FMUs or the standalone ones.
 
     Returns
     -------
@@ -97,9 +103,9 @@ def export_ssp(path: str | os.PathLike, fmu_dir: str | os.PathLike | None = None
     """
     if fmu_dir is None:
         with tempfile.TemporaryDirectory(prefix="dualarm_fmus_") as folder:
-            build_all(folder, fmi=fmi)
-            return export_ssp(path, folder, controller, settings, fmi)
-    system = closed_loop_with_parameters(fmu_dir, controller, settings, fmi)
+            build_all(folder, fmi=fmi, runtime=runtime)
+            return export_ssp(path, folder, controller, settings, fmi, runtime)
+    system = closed_loop_with_parameters(fmu_dir, controller, settings, fmi, runtime)
     return write_ssp(system, path, default_experiment=(START_TIME, STOP_TIME), step_size=STEP_SIZE)
 
 

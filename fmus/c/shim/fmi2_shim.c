@@ -176,6 +176,7 @@ FMUS_EXPORT fmi2Status fmi2Reset(fmi2Component c)
     fmi2Status status;
     if (!instance)
         return not_an_instance("fmi2Reset", c);
+    instance->stepped_in_c = 0;
     ATTACHING(&instance->values, WITH_REPORTED(status, status = real.fmi2Reset(instance->real)));
     return status;
 }
@@ -269,14 +270,33 @@ FMUS_EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2B
     fmi2Status status;
     if (!instance)
         return not_an_instance("fmi2DoStep", c);
-    if (native_step(&instance->values, t, h))
+    if (native_step(&instance->values, t, h)) {
+        instance->stepped_in_c = 1;
+        instance->step_end = t + h;   /* what pythonfmu answers after a step of its own */
         return fmi2OK;
+    }
+    instance->stepped_in_c = 0;
     WITH_REPORTED(status, status = real.fmi2DoStep(instance->real, t, h, noSetPrior));
     return status;
 }
 FORWARD(fmi2CancelStep, (fmi2Component c), (c))
 FORWARD(fmi2GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *v), (c, k, v))
-FORWARD(fmi2GetRealStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Real *v), (c, k, v))
+/* fmi2LastSuccessfulTime after a step the shim took in C: its end, as pythonfmu says after its own. */
+FMUS_EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v)
+{
+    Instance *instance = instance_of(c);
+    fmi2Status status;
+    if (!instance)
+        return not_an_instance("fmi2GetRealStatus", c);
+    if (k == fmi2LastSuccessfulTime && instance->stepped_in_c) {
+        if (!v)
+            return refuse(instance, "fmi2GetRealStatus: the pointer to the value is NULL");
+        *v = instance->step_end;
+        return fmi2OK;
+    }
+    WITH_REPORTED(status, status = real.fmi2GetRealStatus(instance->real, k, v));
+    return status;
+}
 FORWARD(fmi2GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Integer *v), (c, k, v))
 
 /* pythonfmu answers fmi2Terminated with true after any discarded step, which tells a master

@@ -26,6 +26,7 @@ Instance *new_instance(const Host *host, const char *name)
     instance->real = NULL;
     instance->values.n = 0;
     instance->states = NULL;
+    instance->stepped_in_c = 0;
     instance->host = *host;
     snprintf(instance->name, sizeof instance->name, "%s", name);
     return instance;

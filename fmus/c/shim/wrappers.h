@@ -48,6 +48,10 @@ typedef struct Instance {
     State *states;                      /* live states taken from this instance */
     Host host;
     char name[256];
+    /* FMI 2.0's fmi2LastSuccessfulTime of a step the shim took in C, which pythonfmu never sees:
+     * stepped_in_c 1 while the last doStep was one (its end in step_end), else pythonfmu answers */
+    int stepped_in_c;
+    double step_end;
 } Instance;
 
 /* The instance behind the handle `c` a host passed, or NULL if that is no live instance of this

@@ -9,6 +9,7 @@ runs and at its end, also after Ctrl-C or SIGTERM (exit 130 or 143, ``--resume``
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import sys
 from pathlib import Path
@@ -17,6 +18,7 @@ from fmus.packaging import build_all
 from orchestration.master.cli import MAX_STEPS, check_run, exit_status, positive, positive_int
 
 from ..closed_loop import closed_loop, fmu_paths
+from ..options import add_fmu_kind_arguments
 from ..settings import parse_settings
 from .design import Study, controllers_of, parse_grid
 from .progress import StudyProgress
@@ -56,6 +58,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resume", action="store_true", help="run only the runs that DIR has no row of")
     p.add_argument("--fmus", type=Path, default=None, metavar="DIR",
                    help="folder with the three .fmu files (default: build them into the --out DIR/fmus)")
+    add_fmu_kind_arguments(p)
     p.add_argument("--workers", type=positive_int, default=None, metavar="N",
                    help="worker processes of the local cluster (default: one per core)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -76,12 +79,13 @@ def study_of(args: argparse.Namespace) -> Study:
                  step=args.step or 1e-3, settings=settings, errors_from=args.errors_from or 0.0)
 
 
-def factor_types(study: Study, fmu_dir: Path) -> dict[str, str]:
-    """The FMI type of each factor in the closed loop of the FMUs in ``fmu_dir`` (which also
-    checks the fixed settings); ValueError for a factor that is no parameter of it."""
+def factor_types(study: Study, fmu_dir: Path, fmi: int = 2, runtime: str = "python") -> dict[str, str]:
+    """The FMI type of each factor in the closed loop of the FMUs in ``fmu_dir`` (of ``fmi`` and
+    ``runtime``; which also checks the fixed settings); ValueError for a factor that is no
+    parameter of it."""
     types = {}
     for controller in study.controllers:
-        system = closed_loop(fmu_dir, controller, study.settings)
+        system = closed_loop(fmu_dir, controller, study.settings, fmi=fmi, runtime=runtime)
         for key in study.factors:
             if key == "controller.fuzzy":
                 raise ValueError("controller.fuzzy cannot be a factor: the study runs the controllers of "
@@ -103,6 +107,7 @@ def run(args: argparse.Namespace) -> int:
     # Dask and pyarrow are imported here, not by `dualarm simulate` and the other commands
     from .figures import write_study_figures
     from .report import format_report
+    from .execute import execute
     from .runner import connect, run_all
     from .shipping import FmuShipment, digest, read_fmus
     from .table import StudyTable
@@ -114,10 +119,10 @@ def run(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else Path("results") / (args.study.stem if args.study else "study")
     rows = StudyTable(out, args.resume)
     if args.fmus is None:
-        build_all(out / "fmus")
+        build_all(out / "fmus", fmi=args.fmi, runtime=args.runtime)
     fmu_dir = args.fmus if args.fmus is not None else out / "fmus"
-    files = read_fmus(fmu_paths(fmu_dir))
-    types = factor_types(study, fmu_dir)
+    files = read_fmus(fmu_paths(fmu_dir, args.fmi, args.runtime))
+    types = factor_types(study, fmu_dir, args.fmi, args.runtime)
     study = study.with_types(types)
     runs = study.runs()
     order = [r.run_id for r in runs]
@@ -128,6 +133,7 @@ def run(args: argparse.Namespace) -> int:
         if todo:
             with connect(args.scheduler, args.workers) as client:
                 outcome = run_all(client, todo, FmuShipment(files, ignore_sigint=args.scheduler is None), rows.add,
+                                  task=functools.partial(execute, fmi=args.fmi, runtime=args.runtime),
                                   progress=StudyProgress(len(todo)), checkpoint=lambda: rows.write(order))
     except BaseException:   # an error, or a second Ctrl-C while the cluster closes: keep what finished
         if rows.new:

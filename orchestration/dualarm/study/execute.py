@@ -48,8 +48,9 @@ def metrics(result: np.ndarray, plant: PlantParameters | None, errors_from: floa
     return out
 
 
-def execute(run: Run, fmu_dir: str | Path, worker: str = "") -> dict:
-    """Co-simulate ``run`` with the FMUs in ``fmu_dir``; its row (:func:`.row`).
+def execute(run: Run, fmu_dir: str | Path, worker: str = "", fmi: int = 2, runtime: str = "python") -> dict:
+    """Co-simulate ``run`` with the FMUs in ``fmu_dir`` (of FMI ``fmi`` and ``runtime``, see
+    :func:`~orchestration.dualarm.closed_loop.fmu_paths`); its row (:func:`.row`).
 
     The wall time covers describing the system, loading, initializing and stepping the FMUs.
     """
@@ -58,7 +59,7 @@ def execute(run: Run, fmu_dir: str | Path, worker: str = "") -> dict:
     plant = None
     status, message = "ok", ""
     try:
-        system = closed_loop(fmu_dir, run.controller, run.all_settings())
+        system = closed_loop(fmu_dir, run.controller, run.all_settings(), fmi=fmi, runtime=runtime)
         plant = plant_parameters(system)
         with Execution(system, 0.0, run.step, "gauss-seidel", [recorder], stop=run.stop) as execution:
             execution.run(run.stop)

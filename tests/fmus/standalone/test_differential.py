@@ -5,10 +5,7 @@ included) runs on both FMUs of each test adapter and of each project FMU, in bot
 each FMU in a process of its own (differential.py); every call's status, every value it returned
 (bit for bit) and every message it logged must be the same. What the runtimes answer differently
 by design is not called here (serialization, the resource location: test_serialization.py and
-the careless-host catalogue), but for one answer of the Python runtime's: where its shim takes a
-step in C (the project FMUs offer their models), pythonfmu does not see the step, and its
-fmi2LastSuccessfulTime stays where it was; the standalone FMU's is the end of the last step (the
-test lag's pythonfmu FMUs, which offer nothing, agree with it).
+the careless-host catalogue).
 """
 from __future__ import annotations
 
@@ -19,7 +16,7 @@ import sys
 import fmpy
 import pytest
 
-from standalone_cases import ADAPTERS, CASES, PROJECT
+from standalone_cases import ADAPTERS, CASES
 from ctools import HERE
 
 
@@ -46,14 +43,6 @@ def runs(fmus_of_both_runtimes, tmp_path_factory):
     return run
 
 
-def _as_compared(record: dict, name: str) -> dict:
-    """A record as the runtimes must agree on it (see the module docstring: fmi2LastSuccessfulTime
-    of an FMU whose shim steps its model in C)."""
-    if name in PROJECT and record["call"] == "GetRealStatus":
-        return {**record, "value": "the last successful time (not compared)"}
-    return record
-
-
 @pytest.mark.parametrize("name,fmi", CASES, ids=[f"{n}-fmi{v}" for n, v in CASES])
 def test_the_standalone_fmu_answers_every_call_as_the_pythonfmu_fmu(runs, name, fmi):
     python, c = runs(name, fmi)
@@ -61,7 +50,7 @@ def test_the_standalone_fmu_answers_every_call_as_the_pythonfmu_fmu(runs, name, 
     assert len(python) >= 20          # the scripts ran (each returns False only without its variables)
     for script in python:
         for i, (expected, got) in enumerate(zip(python[script], c[script])):
-            assert _as_compared(got, name) == _as_compared(expected, name), f"{script}, call {i}: {expected['call']}"
+            assert got == expected, f"{script}, call {i}: {expected['call']}"
         assert len(c[script]) == len(python[script]), script
 
 

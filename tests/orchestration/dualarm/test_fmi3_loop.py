@@ -39,7 +39,7 @@ def test_dualarm_build_fmi_both_writes_both_versions(tmp_path, capsys):
 
 
 def test_a_missing_fmi3_fmu_is_named_with_the_build_command(tmp_path):
-    with pytest.raises(FileNotFoundError, match=r"DualArmPlant-fmi3\.fmu .*`dualarm build --fmi both`"):
+    with pytest.raises(FileNotFoundError, match=r"DualArmPlant-fmi3\.fmu .*`dualarm build --fmi both --out "):
         closed_loop(tmp_path, fmi=3)
 
 

@@ -101,6 +101,16 @@ def test_every_run_is_a_row_and_a_diverging_point_a_failed_row_with_its_message(
     assert sorted(p.name for p in out.iterdir() if p.suffix == ".png") == ["heatmap_max_error.png"]
 
 
+def test_the_standalone_fmus_give_the_study_the_same_rows(grid_study, study, standalone_fmus):
+    code, _, stderr, out = study(*GRID, "--runtime", "c")
+    assert code == 0, stderr
+    c, python = _without(_rows(out)[0]), _without(_rows(grid_study[1])[0])
+    for a, b in zip(c, python):
+        assert {k: (a[k], b[k]) for k in a if a[k] != b[k]} == {}
+    assert len(c) == len(python)
+    assert (out / "fmus").exists() is False   # --fmus: the standalone FMUs of fmu_dir, none built
+
+
 def test_a_point_of_the_table_equals_a_single_dualarm_simulate_of_it(grid_study, fmu_dir, tmp_path, capsys,
                                                                     monkeypatch):
     _, out = grid_study
