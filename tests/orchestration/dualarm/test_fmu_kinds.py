@@ -1,10 +1,11 @@
-"""The paper's closed loop of standalone FMUs (runtime c), and of both runtimes mixed, through the master.
+"""The paper's closed loop of every kind of FMU through the master: FMI 2.0 and 3.0, pythonfmu's
+(runtime python) and standalone (runtime c), and mixes of them.
 
-The pythonfmu FMI 2.0 loop is the oracle (its own tests hold it to the sampled reference): the loop
-of standalone FMUs, FMI 2.0 and 3.0, and mixed loops (a standalone plant with the pythonfmu
-controller and trajectory, and others) give it bit for bit, every recorded column, both
-controllers, noise on, 6 s at 1 ms. ``dualarm simulate --runtime c`` writes the very bytes of
-``--runtime python``.
+The pythonfmu FMI 2.0 loop is the oracle (its own tests hold it to the sampled reference): the FMI
+3.0 loop, the loops of standalone FMUs, FMI 2.0 and 3.0, and mixed loops (an FMI 3.0 controller
+with FMI 2.0 plant and trajectory, a standalone plant with the pythonfmu controller and trajectory,
+and others) give it bit for bit, every recorded column, both controllers, noise on, 6 s at 1 ms.
+``dualarm simulate --fmi 3`` and ``--runtime c`` write the very bytes of the default.
 """
 from __future__ import annotations
 
@@ -22,6 +23,8 @@ NOISE_ON = parse_settings(["plant.noise_std=1.0"])
 
 #: (fmi, runtime) of the loops held to the pythonfmu FMI 2.0 loop.
 LOOPS = {
+    "python-fmi3": (3, "python"),
+    "python-fmi3-controller": ({"controller": 3}, "python"),
     "c-fmi2": (2, "c"),
     "c-fmi3": (3, "c"),
     "c-plant": (2, {"plant": "c"}),
@@ -39,8 +42,8 @@ def _same_columns(a: np.ndarray, b: np.ndarray) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("controller", ["fsmc", "smc"])
 @pytest.mark.parametrize("loop", list(LOOPS))
-def test_a_standalone_or_mixed_loop_equals_the_pythonfmu_loop_bit_for_bit(fmu_dir, fmi3_fmus, standalone_fmus,
-                                                                          cosimulation, controller, loop):
+def test_every_kind_and_mix_of_fmus_gives_the_pythonfmu_fmi2_loop_bit_for_bit(fmu_dir, fmi3_fmus, standalone_fmus,
+                                                                             cosimulation, controller, loop):
     fmi, runtime = LOOPS[loop]
     system = closed_loop(fmu_dir, controller, NOISE_ON, fmi=fmi, runtime=runtime)
     _same_columns(simulate(system, 6.0, step=1e-3, progress=False), cosimulation(controller))
@@ -86,3 +89,32 @@ def test_dualarm_export_ssp_runtime_c_packs_the_standalone_fmus(fmu_dir, standal
     assert main(["export-ssp", "--fmus", str(fmu_dir), "--runtime", "c", "--out", str(path)]) == 0
     assert sorted(n for n in zipfile.ZipFile(path).namelist() if n.endswith(".fmu")) == [
         f"resources/{name}-c.fmu" for name in ("DualArmPlant", "LoadTrajectory", "MimoFsmcController")]
+
+
+def test_dualarm_build_fmi_both_writes_both_versions(tmp_path, capsys):
+    assert main(["build", "--fmi", "both", "--out", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.glob("*.fmu")) == sorted(
+        f"{name}{suffix}.fmu" for name in ("DualArmPlant", "MimoFsmcController", "LoadTrajectory")
+        for suffix in ("", "-fmi3"))
+
+
+def test_a_missing_fmi3_fmu_is_named_with_the_build_command(tmp_path):
+    with pytest.raises(FileNotFoundError, match=r"DualArmPlant-fmi3\.fmu .*`dualarm build --fmi both --out "):
+        closed_loop(tmp_path, fmi=3)
+
+
+@pytest.mark.slow
+def test_dualarm_simulate_fmi3_writes_the_fmi2_csv_bit_for_bit(fmu_dir, fmi3_fmus, tmp_path):
+    for fmi in ("2", "3"):
+        assert main(["simulate", "--fmus", str(fmu_dir), "--fmi", fmi, "--controller", "smc", "--stop", "0.5",
+                     "--out", str(tmp_path / fmi)]) == 0
+    assert (tmp_path / "3" / "smc.csv").read_bytes() == (tmp_path / "2" / "smc.csv").read_bytes()
+
+
+def test_dualarm_export_ssp_fmi3_packs_the_fmi3_fmus(fmu_dir, fmi3_fmus, tmp_path):
+    import zipfile
+
+    path = tmp_path / "loop.ssp"
+    assert main(["export-ssp", "--fmus", str(fmu_dir), "--fmi", "3", "--out", str(path)]) == 0
+    assert sorted(n for n in zipfile.ZipFile(path).namelist() if n.endswith(".fmu")) == [
+        f"resources/{name}-fmi3.fmu" for name in ("DualArmPlant", "LoadTrajectory", "MimoFsmcController")]
