@@ -5,7 +5,7 @@ variable names, value references, units and dependencies in both descriptions; t
 from ``fmpy.simulate_fmu``, bit for bit; the same statuses and messages for bad input (with
 FMI 3.0's call names); the start time of fmi3EnterInitializationMode reaches the FMU; the
 FMU state restores bit for bit. The closed loop of FMI 3.0 and of mixed FMUs through the master
-is in tests/orchestration/dualarm/test_fmi3_loop.py.
+is in tests/orchestration/dualarm/test_fmu_kinds.py.
 """
 from __future__ import annotations
 
