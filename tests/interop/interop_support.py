@@ -4,8 +4,10 @@ Not a conftest (fixtures live in tests/interop/conftest.py): the test modules im
 """
 from __future__ import annotations
 
+import csv
 import functools
 import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -56,10 +58,53 @@ def ecos_binary(folder: Path) -> Path:
     return target
 
 
+def run_ecos_cli(ecos: Path, ssp: Path, folder: Path, stop: str, *options: str,
+                 env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    """``ecos simulate --path SSP --stepSize 0.001 --stopTime STOP`` in ``folder``, as a user without
+    Python would run it: the environment is only ``PATH=/usr/bin:/bin`` (no LD_PRELOAD, no PYTHON*
+    variable) and ``TMPDIR`` (the folder ecos extracts the SSP into and leaves behind: the test's),
+    and ``env`` if given."""
+    scratch = folder / "tmp"
+    scratch.mkdir(exist_ok=True)
+    return subprocess.run([str(ecos), "simulate", "--path", str(ssp), "--stepSize", "0.001",
+                           "--stopTime", stop, *options],
+                          cwd=folder, env={"PATH": "/usr/bin:/bin", "TMPDIR": str(scratch), **(env or {})},
+                          capture_output=True, text=True, timeout=300)
+
+
+def read_ecos_csv(path: Path) -> tuple[dict[str, np.ndarray], dict[str, list[str]]]:
+    """ecos's CSV (``", "`` separated, ``instance::variable[TYPE]`` headers) as ``instance.variable``
+    columns: ``(numbers, texts)``, the numeric columns parsed and every column as written."""
+    with open(path, newline="") as file:
+        rows = list(csv.reader(file, skipinitialspace=True))
+    header = [name.rsplit("[", 1)[0].replace("::", ".", 1) if name.endswith(("[REAL]", "[INT]", "[BOOL]", "[STR]"))
+              else name for name in rows[0]]
+    texts = {name: [row[j] for row in rows[1:]] for j, name in enumerate(header)}
+    numbers = {}
+    for name, column in texts.items():
+        try:
+            numbers[name] = np.array([float(v) for v in column])
+        except ValueError:
+            pass  # a String column
+    return numbers, texts
+
+
+def require_python_binding() -> None:
+    """Skip (fail in CI) where this Python cannot be bound to a pythonfmu FMU (no shared libpython or
+    no Python.h): those FMUs then need a Python host, so they cannot run in the ecos command line.
+    The standalone FMUs need no such thing."""
+    from fmus.packaging.shim import python_binding
+
+    if python_binding() is None:  # the reason is logged
+        require_or_skip("this Python cannot be bound to an FMU (no shared libpython or no Python.h), "
+                        "so the pythonfmu FMUs cannot run in a host without Python")
+
+
 @functools.lru_cache(maxsize=None)
-def master_result(fmu_dir: Path, algorithm, controller: str = "fsmc") -> np.ndarray:
-    """Our master on the closed loop of ``fmu_dir``, 6 s at 1 ms, the COMPARED columns (cached)."""
-    return simulate(closed_loop(fmu_dir, controller), STOP, step=H, algorithm=algorithm,
+def master_result(fmu_dir: Path, algorithm, controller: str = "fsmc", runtime: str = "python") -> np.ndarray:
+    """Our master on the closed loop of the FMI 2.0 FMUs of ``runtime`` in ``fmu_dir``, 6 s at 1 ms,
+    the COMPARED columns (cached)."""
+    return simulate(closed_loop(fmu_dir, controller, runtime=runtime), STOP, step=H, algorithm=algorithm,
                     variables=COMPARED, progress=False)
 
 
@@ -127,6 +172,13 @@ def run_ecos(ecospy, names, steps: int, step_size: float, *, structure=None, ssp
         simulation.terminate()
     table = np.array(rows)
     return {"time": table[:, 0], **{n: table[:, j + 1] for j, n in enumerate(names)}}
+
+
+def reads_as(value: float, text: str) -> bool:
+    """True if ``value`` written with as many significant digits as ``text`` (a number quoted in
+    docs/other-tools.md, ``"8.8e-6"``, ``"1.64"``) is that number."""
+    digits = len(text.lower().split("e")[0].lstrip("-").replace(".", "").lstrip("0"))
+    return float(f"{value:.{digits}g}") == float(text)
 
 
 def max_difference(a, b, names) -> dict[str, float]:

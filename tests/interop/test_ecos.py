@@ -8,15 +8,20 @@ per connection; on the closed loop the plant agrees bit for bit); it only refres
 feedthrough outputs that ecos reports, which then show the inputs set at t_k. Our Jacobi records the outputs it
 read *before* setting the inputs; :class:`~interop_support.JacobiThenRefresh` (Jacobi plus that
 second read) reproduces every column ecos reports.
+
+The closed loop runs on the pythonfmu FMUs and on the standalone ones (runtime c), each against
+our master on the same FMUs: bit for bit in both (ecos passes h = 0.001 as it is, and each FMU
+keeps its own time k h however ecos accumulates its own).
 """
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from fmus.packaging.names import RUNTIMES
 from interop_support import (CHAIN, COMPARED, H, OMEGA, STEPS, THETA, THETA_REF, U, JacobiThenRefresh,
                              ecos_id, ecos_structure, import_ecospy, master_result, max_difference,
-                             run_ecos, tiny_chain)
+                             reads_as, run_ecos, tiny_chain)
 from orchestration.dualarm.closed_loop import closed_loop
 from orchestration.dualarm.export import PARAMETER_SET
 from orchestration.master import simulate
@@ -70,43 +75,51 @@ def test_jacobi_with_a_second_read_reproduces_every_column_ecos_reports(ecos_cha
                                    err_msg=name)
 
 
-@pytest.fixture(scope="module")
-def ecos_closed_loop(ecospy, fmu_dir):
-    """ecos on the closed loop built through its Python API, 6 s at 1 ms."""
-    system = closed_loop(fmu_dir, "fsmc")
+@pytest.fixture(scope="module", params=RUNTIMES)
+def ecos_closed_loop(ecospy, fmu_dir, request):
+    """``(runtime, ecos on the closed loop of that runtime's FMUs built through its Python API)``, 6 s at 1 ms."""
+    runtime = request.param
+    if runtime == "c":
+        request.getfixturevalue("standalone_fmus")
+    system = closed_loop(fmu_dir, "fsmc", runtime=runtime)
     with ecos_structure(ecospy, system) as structure:
         structure.add_parameter_set("closed-loop", {ecos_id(r): v for r, v in system.start_values.items()})
-        return run_ecos(ecospy, COMPARED, STEPS, H, structure=structure, parameter_set="closed-loop")
+        return runtime, run_ecos(ecospy, COMPARED, STEPS, H, structure=structure, parameter_set="closed-loop")
 
 
-def test_ecos_and_our_jacobi_agree_on_the_closed_loop_to_1e_9_rad(ecos_closed_loop, fmu_dir):
-    ours = master_result(fmu_dir, "jacobi")
-    assert len(ecos_closed_loop["time"]) == len(ours) == STEPS + 1
+def _assert_equal(a, b, names) -> None:
+    for name in names:
+        assert np.array_equal(a[name], b[name]), (name, float(np.max(np.abs(a[name] - b[name]))))
+
+
+def test_ecos_and_our_jacobi_agree_bit_for_bit_on_the_closed_loop(ecos_closed_loop, fmu_dir):
+    runtime, result = ecos_closed_loop
+    ours = master_result(fmu_dir, "jacobi", runtime=runtime)
+    assert len(result["time"]) == len(ours) == STEPS + 1
     # ecos accumulates t += h; our master computes t_k = k h (and the FMUs keep their own k h)
-    np.testing.assert_allclose(ecos_closed_loop["time"], ours["time"], rtol=0, atol=1e-11)
-    theta = max_difference(ecos_closed_loop, ours, THETA + OMEGA + THETA_REF)
-    assert max(theta[n] for n in THETA) <= 1e-9, theta  # measured: 0 (bit for bit)
-    assert max(theta.values()) <= 1e-9, theta
+    np.testing.assert_allclose(result["time"], ours["time"], rtol=0, atol=1e-11)
+    assert not np.array_equal(result["time"], ours["time"])
+    _assert_equal(result, ours, THETA + OMEGA + THETA_REF)
     # the torques ecos reports are the refreshed ones, not those the plant received
-    assert max(max_difference(ecos_closed_loop, ours, U).values()) > 1.0
+    assert max(max_difference(result, ours, U).values()) > 1.0
 
 
 def test_ecos_closed_loop_is_not_our_gauss_seidel(ecos_closed_loop, fmu_dir):
-    """The agreement above discriminates: Gauss-Seidel (no delay in u) differs by ~1e-4 rad."""
-    difference = max_difference(ecos_closed_loop, master_result(fmu_dir, "gauss-seidel"), THETA)
-    assert max(difference.values()) > 1e-5, difference
+    """The agreement above discriminates: Gauss-Seidel (no delay in u) differs by 9.2e-5 rad (theta[1])."""
+    runtime, result = ecos_closed_loop
+    difference = max_difference(result, master_result(fmu_dir, "gauss-seidel", runtime=runtime), THETA)
+    assert max(difference, key=difference.get) == "plant.theta[1]", difference
+    assert reads_as(difference["plant.theta[1]"], "9.2e-5"), difference
 
 
 def test_the_refreshed_jacobi_reproduces_the_torques_ecos_reports(ecos_closed_loop, fmu_dir):
-    refreshed = master_result(fmu_dir, JacobiThenRefresh())
-    difference = max_difference(ecos_closed_loop, refreshed, COMPARED)
-    assert max(difference.values()) <= 1e-9, difference
+    runtime, result = ecos_closed_loop
+    _assert_equal(result, master_result(fmu_dir, JacobiThenRefresh(), runtime=runtime), COMPARED)
 
 
-def test_ecos_runs_the_exported_ssp_like_our_jacobi(ecospy, exported_ssp, fmu_dir, tmp_path, monkeypatch):
+def test_ecos_runs_the_exported_ssp_like_our_jacobi(ecospy, runtime_ssp, fmu_dir, tmp_path, monkeypatch):
     """From the .ssp, with its parameter set (ecos applies one only when it is named)."""
+    runtime, ssp = runtime_ssp
     monkeypatch.setenv("TMPDIR", str(tmp_path))  # ecos leaves the extracted SSP behind there
-    result = run_ecos(ecospy, COMPARED, STEPS, H, ssp_path=exported_ssp, parameter_set=PARAMETER_SET)
-    ours = master_result(fmu_dir, "jacobi")
-    difference = max_difference(result, ours, THETA + OMEGA + THETA_REF)
-    assert max(difference.values()) <= 1e-9, difference
+    result = run_ecos(ecospy, COMPARED, STEPS, H, ssp_path=ssp, parameter_set=PARAMETER_SET)
+    _assert_equal(result, master_result(fmu_dir, "jacobi", runtime=runtime), THETA + OMEGA + THETA_REF)

@@ -1,5 +1,6 @@
 """ecos (ecospy 0.7.2 in this process, and its C++ command line) runs the FMI 3.0 FMUs as it runs
-the FMI 2.0 ones: the same numbers, bit for bit.
+the FMI 2.0 ones: the same numbers, bit for bit, for the pythonfmu FMUs and the standalone ones
+(runtime c, ``NAME-c-fmi3.fmu``), alone and mixed.
 
 ecos loads an FMU of either version through fmi4c (``fmi4c_getFmiVersion`` picks FMI 2.0 or
 3.0), so the closed loop of FMI 3.0 FMUs, and a mixed one, is built exactly as test_ecos.py builds
@@ -27,13 +28,13 @@ import numpy as np
 import pytest
 
 from fmus.packaging import build_all, builder
+from fmus.packaging.names import RUNTIMES
 from fmus.packaging.shim import PythonBinding, compile_shim, python_binding
 from interop_support import (COMPARED, H, STEPS, JacobiThenRefresh, ecos_binary, ecos_id, ecos_structure,
-                             import_ecospy, master_result, max_difference, run_ecos)
-from external import require_or_skip
+                             import_ecospy, master_result, read_ecos_csv, require_python_binding, run_ecos,
+                             run_ecos_cli)
 from orchestration.dualarm.closed_loop import closed_loop
 from orchestration.master import System, write_ssp
-from test_ecos_cli import read_ecos_csv, run_ecos_cli
 
 pytestmark = [pytest.mark.interop, pytest.mark.slow]
 
@@ -47,9 +48,10 @@ def ecospy():
     return import_ecospy()
 
 
-def _ecos_closed_loop(ecospy, fmu_dir, fmi, steps: int = STEPS, names=COMPARED):
-    """ecos on the closed loop of FMI version(s) ``fmi`` through its Python API, as test_ecos.py."""
-    system = closed_loop(fmu_dir, "fsmc", fmi=fmi)
+def _ecos_closed_loop(ecospy, fmu_dir, fmi, runtime="python", steps: int = STEPS, names=COMPARED):
+    """ecos on the closed loop of FMI version(s) ``fmi`` and runtime(s) ``runtime`` through its Python
+    API, as test_ecos.py."""
+    system = closed_loop(fmu_dir, "fsmc", fmi=fmi, runtime=runtime)
     with ecos_structure(ecospy, system) as structure:
         structure.add_parameter_set("closed-loop", {ecos_id(r): v for r, v in system.start_values.items()})
         return run_ecos(ecospy, names, steps, H, structure=structure, parameter_set="closed-loop")
@@ -60,9 +62,12 @@ def ecos_fmi2(ecospy, fmu_dir):
     return _ecos_closed_loop(ecospy, fmu_dir, 2)
 
 
-@pytest.fixture(scope="module")
-def ecos_fmi3(ecospy, fmu_dir, fmi3_fmus):
-    return _ecos_closed_loop(ecospy, fmu_dir, 3)
+@pytest.fixture(scope="module", params=RUNTIMES)
+def ecos_fmi3(ecospy, fmu_dir, fmi3_fmus, request):
+    """ecos on the closed loop of the FMI 3.0 FMUs of each runtime (pythonfmu's, then the standalone ones)."""
+    if request.param == "c":
+        request.getfixturevalue("standalone_fmus")
+    return request.param, _ecos_closed_loop(ecospy, fmu_dir, 3, request.param)
 
 
 def _assert_same(a, b, names=("time",) + COMPARED):
@@ -71,21 +76,28 @@ def _assert_same(a, b, names=("time",) + COMPARED):
 
 
 def test_ecos_runs_the_fmi3_closed_loop_bit_for_bit_like_the_fmi2_one(ecos_fmi3, ecos_fmi2):
-    assert len(ecos_fmi3["time"]) == STEPS + 1
-    _assert_same(ecos_fmi3, ecos_fmi2)  # every column, the reported (refreshed) torques too
+    """The standalone FMI 3.0 loop too: it gives the pythonfmu FMI 2.0 loop's numbers."""
+    _, result = ecos_fmi3
+    assert len(result["time"]) == STEPS + 1
+    _assert_same(result, ecos_fmi2)  # every column, the reported (refreshed) torques too
 
 
 def test_ecos_fmi3_closed_loop_is_our_jacobi_with_a_second_read(ecos_fmi3, fmu_dir):
-    """As test_ecos.py shows for FMI 2.0 (measured: 0 in every column but ecos's accumulated time)."""
-    ours = master_result(fmu_dir, JacobiThenRefresh())
-    np.testing.assert_allclose(ecos_fmi3["time"], ours["time"], rtol=0, atol=1e-11)
-    difference = max_difference(ecos_fmi3, ours, COMPARED)
-    assert max(difference.values()) <= 1e-9, difference
+    """As test_ecos.py shows for FMI 2.0: 0 in every column but ecos's accumulated time."""
+    runtime, result = ecos_fmi3
+    ours = master_result(fmu_dir, JacobiThenRefresh(), runtime=runtime)
+    np.testing.assert_allclose(result["time"], ours["time"], rtol=0, atol=1e-11)
+    _assert_same(result, ours, COMPARED)
 
 
-@pytest.mark.parametrize("fmi", [{"controller": 3}, {"trajectory": 3, "plant": 3}], ids=["controller3", "plant3"])
-def test_ecos_runs_a_mixed_closed_loop_bit_for_bit(ecospy, fmu_dir, fmi3_fmus, ecos_fmi2, fmi):
-    _assert_same(_ecos_closed_loop(ecospy, fmu_dir, fmi), ecos_fmi2)
+@pytest.mark.parametrize("fmi, runtime", [({"controller": 3}, "python"), ({"trajectory": 3, "plant": 3}, "python"),
+                                          ({"controller": 3}, {"plant": "c", "controller": "c"})],
+                         ids=["controller3", "plant3", "c-plant-c-controller3"])
+def test_ecos_runs_a_mixed_closed_loop_bit_for_bit(ecospy, fmu_dir, fmi3_fmus, standalone_fmus, ecos_fmi2,
+                                                   fmi, runtime):
+    """Versions mixed, and both: a standalone FMI 2.0 plant, a standalone FMI 3.0 controller and
+    pythonfmu's FMI 2.0 trajectory."""
+    _assert_same(_ecos_closed_loop(ecospy, fmu_dir, fmi, runtime), ecos_fmi2)
 
 
 PARAMETERS = {"controller::fuzzy": False, "plant::noise_seed": 7, "plant::noise_std": 0.5}
@@ -160,9 +172,9 @@ def test_ecos_resets_and_runs_two_instances_of_one_fmi3_fmu(ecospy, fmi3_fmus, f
     assert results[3] == results[2]
 
 
-def _bad_parameter_run(ecospy, fmu_dir, fmi) -> tuple[bool, float]:
+def _bad_parameter_run(ecospy, fmu_dir, fmi, runtime) -> tuple[bool, float]:
     """``plant.noise_std = -1`` (rejected by the plant), 5 steps: (init's result, theta[1] at the end)."""
-    system = closed_loop(fmu_dir, "fsmc", fmi=fmi)
+    system = closed_loop(fmu_dir, "fsmc", fmi=fmi, runtime=runtime)
     with ecos_structure(ecospy, system) as structure:
         structure.add_parameter_set("bad", {"plant::noise_std": -1.0})
         with ecospy.EcosSimulation(step_size=H, structure=structure) as simulation:
@@ -173,19 +185,23 @@ def _bad_parameter_run(ecospy, fmu_dir, fmi) -> tuple[bool, float]:
     return initialized, theta
 
 
-def test_ecos_shows_the_errors_of_an_fmi3_fmu_but_goes_on(ecospy, fmu_dir, fmi3_fmus, capfd):
-    """ecos ignores the statuses of both versions; only the FMI 3.0 FMU's messages reach its log."""
+@pytest.mark.parametrize("runtime", RUNTIMES)
+def test_ecos_shows_the_errors_of_an_fmi3_fmu_but_goes_on(ecospy, fmu_dir, fmi3_fmus, capfd, runtime, request):
+    """ecos ignores the statuses of both versions; only the FMI 3.0 FMU's messages reach its log
+    (a standalone FMU logs what the pythonfmu one does, loggingOn off as on)."""
+    fmu = fmi3_fmus["DualArmPlant"] if runtime == "python" else request.getfixturevalue("standalone_fmus")[
+        "DualArmPlant", 3]
     ecospy.EcosLib.set_log_level("debug")
     try:
         outputs = {}
         for fmi in (2, 3):
             capfd.readouterr()
-            assert _bad_parameter_run(ecospy, fmu_dir, fmi) == (True, 0.0)  # the plant refuses to step
+            assert _bad_parameter_run(ecospy, fmu_dir, fmi, runtime) == (True, 0.0)  # the plant refuses to step
             outputs[fmi] = capfd.readouterr().out
     finally:
         ecospy.EcosLib.set_log_level("warn")
     message = "noise_std must be non-negative, got -1.0"
-    assert f"[plant] Error DualArmPlant '{fmi3_fmus['DualArmPlant']}': setup_model/compute_outputs failed " \
+    assert f"[plant] Error DualArmPlant '{fmu}': setup_model/compute_outputs failed " \
            f"at t=0.0: ValueError: {message}" in outputs[3]
     assert "doStep(currentCommunicationPoint=0.004, communicationStepSize=0.001) refused" in outputs[3]
     assert message not in outputs[2] and "Initialized." in outputs[2]
@@ -193,18 +209,23 @@ def test_ecos_shows_the_errors_of_an_fmi3_fmu_but_goes_on(ecospy, fmu_dir, fmi3_
 
 @pytest.fixture(scope="module")
 def ecos(tmp_path_factory):
-    if python_binding() is None:
-        require_or_skip("this Python cannot be bound to an FMU (no shared libpython or no Python.h), "
-                        "so the FMUs cannot run in a host without Python")
     return ecos_binary(tmp_path_factory.mktemp("ecos_fmi3_bin"))
 
 
-def test_the_ecos_command_line_runs_the_fmi3_closed_loop_like_the_fmi2_one(ecos, fmu_dir, fmi3_fmus, tmp_path):
+@pytest.mark.parametrize("runtime", RUNTIMES)
+def test_the_ecos_command_line_runs_the_fmi3_closed_loop_like_the_fmi2_one(ecos, fmu_dir, fmi3_fmus, tmp_path,
+                                                                          runtime, request):
     """A host without Python (only PATH=/usr/bin:/bin): the FMI 3.0 shim starts the build's Python as
-    the FMI 2.0 one does. The CSV is the FMI 2.0 CSV, digit for digit, plus the ``time`` columns."""
+    the FMI 2.0 one does; the standalone FMUs need none. The CSV is the FMI 2.0 CSV of the same
+    runtime, digit for digit, plus the ``time`` columns (test_ecos_cli.py ties the FMI 2.0 CSVs of
+    both runtimes to our Jacobi)."""
+    if runtime == "python":
+        require_python_binding()
+    else:
+        request.getfixturevalue("standalone_fmus")
     tables, outputs = {}, {}
     for fmi in (2, 3):
-        ssp = write_ssp(closed_loop(fmu_dir, fmi=fmi), tmp_path / f"closed_loop_fmi{fmi}.ssp")
+        ssp = write_ssp(closed_loop(fmu_dir, fmi=fmi, runtime=runtime), tmp_path / f"closed_loop_fmi{fmi}.ssp")
         done = run_ecos_cli(ecos, ssp, tmp_path, "6", "--parameterSet", "start-values", "-l", "warn")
         assert done.returncode == 0, done.stdout + done.stderr
         tables[fmi] = read_ecos_csv(tmp_path / f"{ssp.stem}.csv")[1]
@@ -225,6 +246,7 @@ def test_an_fmi3_fmu_whose_python_environment_is_gone_says_so(ecos, tmp_path, mo
     """As for FMI 2.0 (test_ecos_cli.py): exit code 0, zeros, the reason on stderr and in ecos's debug
     log. fmi4c does not see the NULL of fmi3InstantiateCoSimulation, so ecos calls the FMU with a
     NULL instance; the shim answers fmi3Error, without a crash."""
+    require_python_binding()
     binding = python_binding()
     gone = PythonBinding(binding.libpython, str(tmp_path / "moved-venv" / "bin" / "python"), binding.include)
     monkeypatch.setattr(builder, "compile_shim", lambda declared: compile_shim(declared, gone))
