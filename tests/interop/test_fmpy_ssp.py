@@ -11,6 +11,10 @@ connectors, steps, and reads the outputs; only then are the connections copied. 
 
 It also applies only its ``parameter_set`` argument, not the bindings of the .ssd
 (:func:`orchestration.export.fmpy_parameter_set` converts them).
+
+The closed loop runs on the exports of both runtimes (``dualarm export-ssp``, ``--runtime c``), each
+against our master on the same FMUs; the standalone FMUs give FMPy the pythonfmu FMUs' numbers,
+bit for bit.
 """
 from __future__ import annotations
 
@@ -22,7 +26,9 @@ import numpy as np
 import pytest
 from fmpy.ssp.simulation import simulate_ssp
 
-from interop_support import CHAIN, H, OMEGA, STOP, THETA, THETA_REF, U, master_result, max_difference, tiny_chain
+from fmus.packaging.names import RUNTIMES
+from interop_support import (CHAIN, COMPARED, H, OMEGA, STOP, THETA, THETA_REF, U, master_result, max_difference,
+                             reads_as, tiny_chain)
 from orchestration.dualarm.closed_loop import fmu_paths
 from orchestration.dualarm.export import export_ssp, fmpy_parameter_set
 from orchestration.master import System, simulate, write_ssp
@@ -82,13 +88,28 @@ def test_fmpy_steps_the_tiny_chain_as_jacobi_from_zero_connectors(tiny, tmp_path
 
 
 @pytest.fixture(scope="module")
-def fmpy_closed_loop(exported_ssp):
-    return simulate_ssp(str(exported_ssp), stop_time=STOP, step_size=H,
-                        parameter_set=fmpy_parameter_set(exported_ssp))
+def fmpy_runs(exported_ssp, exported_standalone_ssp):
+    """runtime -> ``simulate_ssp`` of that runtime's export, 6 s at 1 ms."""
+    return {runtime: simulate_ssp(str(ssp), stop_time=STOP, step_size=H, parameter_set=fmpy_parameter_set(ssp))
+            for runtime, ssp in (("python", exported_ssp), ("c", exported_standalone_ssp))}
+
+
+@pytest.fixture(params=RUNTIMES)
+def fmpy_closed_loop(fmpy_runs, request):
+    """``(runtime, FMPy's result)``."""
+    return request.param, fmpy_runs[request.param]
+
+
+def test_fmpy_runs_the_standalone_fmus_bit_for_bit_as_the_pythonfmu_ones(fmpy_runs):
+    python, c = fmpy_runs["python"], fmpy_runs["c"]
+    assert python.dtype.names == c.dtype.names and len(python) == len(c)
+    for name in ("time",) + COMPARED:
+        assert np.array_equal(python[name], c[name]), name
 
 
 def test_fmpy_rows_are_our_rows_one_step_later(fmpy_closed_loop, fmu_dir):
-    ours = master_result(fmu_dir, "jacobi")
+    runtime, fmpy_closed_loop = fmpy_closed_loop
+    ours = master_result(fmu_dir, "jacobi", runtime=runtime)
     n = len(fmpy_closed_loop)
     assert n in (6000, 6001)  # the loop runs while the accumulated time is below 6
     np.testing.assert_allclose(fmpy_closed_loop["time"], ours["time"][:n], rtol=0, atol=1e-11)
@@ -98,9 +119,10 @@ def test_fmpy_rows_are_our_rows_one_step_later(fmpy_closed_loop, fmu_dir):
 
 def test_fmpy_first_step_is_the_plant_and_controller_with_zero_inputs(fmpy_closed_loop, fmu_dir):
     """Where the difference comes from: no initial exchange, the connectors start at 0."""
+    runtime, fmpy_closed_loop = fmpy_closed_loop
     for instance, names in (("plant", THETA + OMEGA), ("controller", U)):
         alone = System(instance)  # inputs unconnected: their start values, 0 and false
-        alone.add_instance(instance, fmu_paths(fmu_dir)[instance])
+        alone.add_instance(instance, fmu_paths(fmu_dir, runtime=runtime)[instance])
         if instance == "controller":
             alone.set_start("controller.fuzzy", True)
         first = simulate(alone, H, step=H, algorithm="jacobi", variables=names, progress=False)
@@ -108,22 +130,38 @@ def test_fmpy_first_step_is_the_plant_and_controller_with_zero_inputs(fmpy_close
             assert fmpy_closed_loop[name][0] == first[name][1], name
 
 
+def _worst(result, ours, names, t, since: float = 0.0) -> tuple[str, float, float]:
+    """(name, max |FMPy - ours|, its time) over ``names`` from ``t >= since`` on."""
+    worst = {name: np.abs(result[name] - ours[name])[t >= since] for name in names}
+    name = max(worst, key=lambda n: worst[n].max())
+    return name, float(worst[name].max()), round(float(t[t >= since][np.argmax(worst[name])]), 9)
+
+
 def test_fmpy_and_our_jacobi_differ_only_by_the_decaying_first_step(fmpy_closed_loop, fmu_dir):
-    """Measured (6 s, 1 ms): max |d theta| 8.7e-6 rad (theta[1], t = 9 ms), below 1e-9 rad
-    from t = 3.5 s on, 2.2e-12 rad at 6 s; max |d omega| 1.5e-3 rad/s at t = 3 ms."""
-    ours = master_result(fmu_dir, "jacobi")
+    """The table of docs/other-tools.md (6 s, 1 ms, FMPy's rows aligned with ours one step later)."""
+    runtime, fmpy_closed_loop = fmpy_closed_loop
+    ours = master_result(fmu_dir, "jacobi", runtime=runtime)
     n = len(fmpy_closed_loop)
-    later = {name: ours[name][1:n + 1] for name in THETA + OMEGA}
+    later = {name: ours[name][1:n + 1] for name in THETA + OMEGA + U}
     t = ours["time"][1:n + 1]
-    theta = max_difference(fmpy_closed_loop, later, THETA)
-    assert 1e-6 < max(theta.values()) < 2e-5, theta
-    tail = {name: float(np.max(np.abs(fmpy_closed_loop[name] - later[name])[t >= 4.0])) for name in THETA}
-    assert max(tail.values()) < 1e-9, tail
+    name, theta, at = _worst(fmpy_closed_loop, later, THETA, t)
+    assert (name, at) == ("plant.theta[1]", 0.009) and reads_as(theta, "8.8e-6"), (name, theta, at)
+    assert _worst(fmpy_closed_loop, later, THETA, t, 3.5)[1] < 1e-9
+    assert reads_as(_worst(fmpy_closed_loop, later, THETA, t, 6.0)[1], "2.2e-12")
+    name, omega, at = _worst(fmpy_closed_loop, later, OMEGA, t)
+    assert (name, at) == ("plant.omega[1]", 0.004) and reads_as(omega, "1.5e-3"), (name, omega, at)
+    assert _worst(fmpy_closed_loop, later, OMEGA, t, 3.91)[1] < 1e-9
+    name, u, at = _worst(fmpy_closed_loop, later, U, t)
+    first = {name: abs(later[name][0] - fmpy_closed_loop[name][0]) for name in U}
+    assert at == 0.001 and reads_as(u, "1.64") and reads_as(first["controller.u[1]"], "1.64"), (name, u, at, first)
+    assert reads_as(_worst(fmpy_closed_loop, later, U, t, 6.0)[1], "8e-10")
     # against Gauss-Seidel the difference is ten times larger and does not die out
-    gauss_seidel = master_result(fmu_dir, "gauss-seidel")
-    other = {name: float(np.max(np.abs(fmpy_closed_loop[name] - gauss_seidel[name][1:n + 1])[t >= 4.0]))
-             for name in THETA}
-    assert max(other.values()) > 1e-6, other
+    gauss_seidel = master_result(fmu_dir, "gauss-seidel", runtime=runtime)
+    other = {name: gauss_seidel[name][1:n + 1] for name in THETA}
+    assert reads_as(_worst(fmpy_closed_loop, other, THETA, t)[1], "9.8e-5")
+    name, late, _ = _worst(fmpy_closed_loop, other, THETA, t, 4.0)
+    assert reads_as(float(np.max(np.abs(fmpy_closed_loop["plant.theta[1]"] - other["plant.theta[1]"])[t >= 4.0])),
+                    "3.8e-6") and late > 1e-6, (name, late)
 
 
 def test_fmpy_ignores_the_parameters_of_the_ssd(fmu_dir, tmp_path):
