@@ -18,6 +18,7 @@ bit for bit.
 """
 from __future__ import annotations
 
+import tempfile
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -64,7 +65,8 @@ def _for_fmpy(ssp: Path) -> Path:
     return ssp
 
 
-def test_fmpy_steps_the_tiny_chain_as_jacobi_from_zero_connectors(tiny, tmp_path):
+def test_fmpy_steps_the_tiny_chain_as_jacobi_from_zero_connectors(tiny, tmp_path, monkeypatch):
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # simulate_ssp leaves its extractions
     system = tiny_chain(tiny)
     write_ssp(system, tmp_path / "chain.ssp")
     ssp = _for_fmpy(tmp_path / "chain.ssp")
@@ -88,10 +90,12 @@ def test_fmpy_steps_the_tiny_chain_as_jacobi_from_zero_connectors(tiny, tmp_path
 
 
 @pytest.fixture(scope="module")
-def fmpy_runs(exported_ssp, exported_standalone_ssp):
+def fmpy_runs(exported_ssp, exported_standalone_ssp, tmp_path_factory):
     """runtime -> ``simulate_ssp`` of that runtime's export, 6 s at 1 ms."""
-    return {runtime: simulate_ssp(str(ssp), stop_time=STOP, step_size=H, parameter_set=fmpy_parameter_set(ssp))
-            for runtime, ssp in (("python", exported_ssp), ("c", exported_standalone_ssp))}
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(tempfile, "tempdir", str(tmp_path_factory.mktemp("fmpy_ssp")))  # it leaves its extractions
+        return {runtime: simulate_ssp(str(ssp), stop_time=STOP, step_size=H, parameter_set=fmpy_parameter_set(ssp))
+                for runtime, ssp in (("python", exported_ssp), ("c", exported_standalone_ssp))}
 
 
 @pytest.fixture(params=RUNTIMES)
@@ -164,8 +168,9 @@ def test_fmpy_and_our_jacobi_differ_only_by_the_decaying_first_step(fmpy_closed_
                     "3.8e-6") and late > 1e-6, (name, late)
 
 
-def test_fmpy_ignores_the_parameters_of_the_ssd(fmu_dir, tmp_path):
+def test_fmpy_ignores_the_parameters_of_the_ssd(fmu_dir, tmp_path, monkeypatch):
     """Only the parameter_set argument counts: an SMC export runs as FSMC without it."""
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # simulate_ssp leaves its extractions
     ssp = export_ssp(tmp_path / "smc.ssp", fmu_dir, controller="smc")
     stop = 0.02
     without = simulate_ssp(str(ssp), stop_time=stop, step_size=H)
