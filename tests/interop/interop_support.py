@@ -8,6 +8,7 @@ import csv
 import functools
 import shutil
 import subprocess
+import types
 from pathlib import Path
 
 import numpy as np
@@ -172,6 +173,48 @@ def run_ecos(ecospy, names, steps: int, step_size: float, *, structure=None, ssp
         simulation.terminate()
     table = np.array(rows)
     return {"time": table[:, 0], **{n: table[:, j + 1] for j, n in enumerate(names)}}
+
+
+def import_libcosim() -> types.SimpleNamespace:
+    """libcosimpy's modules (``execution``, ``slave``, ``observer``, ``error``: the last error's
+    message), or skip (fail in CI) if libcosimpy is missing or its native library does not load."""
+    try:
+        from libcosimpy import CosimExecution, CosimLogging, CosimObserver, CosimSlave
+        from libcosimpy._internal import get_last_error_message
+    except ModuleNotFoundError:
+        require_or_skip("libcosimpy is not installed (pip install libcosimpy, or the project's [test] extra)")
+    except OSError as exc:  # libcosimc.so cannot be loaded
+        require_or_skip(f"libcosimpy's native library does not load ({exc})")
+    CosimLogging.log_output_level(CosimLogging.CosimLogLevel.WARNING)  # its default prints FMI Library's debug
+    return types.SimpleNamespace(execution=CosimExecution.CosimExecution, slave=CosimSlave,
+                                 observer=CosimObserver.CosimObserver, error=get_last_error_message)
+
+
+def run_libcosim(libcosim, ssp: Path, names, steps: int, step_ns: int) -> dict[str, np.ndarray]:
+    """libcosim's fixed-step algorithm on ``ssp`` (its parameter bindings applied) at ``step_ns``
+    nanoseconds, in this process: the Real ``names`` after every step, read by a last-value
+    observer, as full doubles. Returns ``{"time_ns": ..., name: ...}``, ``steps`` rows (libcosim
+    initializes in its first step: there is no row of the initial values)."""
+    execution = libcosim.execution.from_ssp_file(str(ssp), step_size=step_ns)
+    observer = libcosim.observer.create_last_value()
+    assert execution.add_observer(observer), libcosim.error()
+    slaves = {info.name.decode(): info.index for info in execution.slave_infos()}
+    wanted: dict[int, list[tuple[int, str]]] = {}  # slave index -> [(value reference, name)]
+    for name in names:
+        ref = VariableRef.parse(name)
+        index = slaves[ref.instance]
+        references = {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+        wanted.setdefault(index, []).append((references[ref.name], name))
+    columns: dict[str, list[float]] = {name: [] for name in names}
+    times = []
+    for _ in range(steps):
+        if not execution.step():
+            raise RuntimeError(f"libcosim's step failed: {libcosim.error()}")
+        times.append(execution.status().current_time)
+        for index, refs in wanted.items():
+            for (_, name), value in zip(refs, observer.last_real_values(index, [r for r, _ in refs])):
+                columns[name].append(value)
+    return {"time_ns": np.array(times, dtype=np.int64), **{n: np.array(v) for n, v in columns.items()}}
 
 
 def reads_as(value: float, text: str) -> bool:
