@@ -99,6 +99,7 @@ def test_ecos_and_our_jacobi_agree_bit_for_bit_on_the_closed_loop(ecos_closed_lo
     # ecos accumulates t += h; our master computes t_k = k h (and the FMUs keep their own k h)
     np.testing.assert_allclose(result["time"], ours["time"], rtol=0, atol=1e-11)
     assert not np.array_equal(result["time"], ours["time"])
+    assert reads_as(result["time"][-1] - 6.0, "3.4e-13")   # docs/other-tools.md, FMI 3.0's time variables
     _assert_equal(result, ours, THETA + OMEGA + THETA_REF)
     # the torques ecos reports are the refreshed ones, not those the plant received
     assert max(max_difference(result, ours, U).values()) > 1.0

@@ -16,6 +16,7 @@ as ``%f`` writes it, digit for digit). The full-precision agreement is shown in 
 """
 from __future__ import annotations
 
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +26,7 @@ from fmus.packaging import build_all, builder
 from fmus.packaging.shim import PythonBinding, compile_shim, python_binding
 from interop_support import (H, OMEGA, THETA, THETA_REF, ecos_binary, master_result, read_ecos_csv,
                              require_python_binding, run_ecos_cli)
-from orchestration.dualarm.export import PARAMETER_SET
+from orchestration.dualarm.export import PARAMETER_SET, export_ssp
 from orchestration.master import System, read_ssp, simulate, write_ssp
 
 pytestmark = [pytest.mark.interop, pytest.mark.slow]
@@ -62,11 +63,41 @@ def test_the_ecos_command_line_runs_the_exported_ssp_like_our_jacobi(ecos, runti
     # one row after init (iteration 0, t = 0), then one per step; with --stopTime 6 the
     # accumulated time passes 6 - h/2 after 5999 steps, so the last row is t = 5.999
     iterations = table["iterations"].astype(int)
-    assert np.array_equal(iterations, np.arange(len(iterations))) and iterations[-1] in (5999, 6000)
+    assert np.array_equal(iterations, np.arange(len(iterations))) and iterations[-1] == 5999
     _assert_csv_is_our_jacobi(table, texts, ours)
     # the parameter set was applied (ecos applies none unless it is named)
     assert np.all(table["controller.fuzzy"] == 1.0)
     assert np.all(table["plant.noise_std"] == 1.0)
+
+
+def test_the_command_lines_stop_time_parameter_set_and_leftovers(ecos, exported_standalone_ssp, standalone_fmus,
+                                                                  fmu_dir, tmp_path):
+    """docs/other-tools.md's notes on the command line, on the standalone FMUs (fast): ``--stopTime
+    6.0005`` gives the row at t = 6; without ``--stopTime`` the run ends at 1 s (the SSD's
+    DefaultExperiment is ignored); without ``--parameterSet`` the SSD's values are not applied;
+    each run leaves the extracted SSP in ``$TMPDIR/ecos_ssp_<uuid>``."""
+    runs = {}
+    smc = export_ssp(tmp_path / "smc.ssp", fmu_dir, controller="smc", runtime="c")
+    for key, ssp, options in (("6.0005", exported_standalone_ssp, ("--stopTime", "6.0005")),
+                              ("default", exported_standalone_ssp, ()),
+                              ("smc", smc, ("--stopTime", "0.02", "--parameterSet", PARAMETER_SET)),
+                              ("smc-unset", smc, ("--stopTime", "0.02"))):
+        folder = tmp_path / key
+        folder.mkdir()
+        scratch = folder / "tmp"
+        scratch.mkdir()
+        done = subprocess.run([str(ecos), "simulate", "--path", str(ssp), "--stepSize", "0.001", *options, "-l", "warn"],
+                              cwd=folder, env={"PATH": "/usr/bin:/bin", "TMPDIR": str(scratch)}, capture_output=True,
+                              text=True, timeout=300)
+        assert done.returncode == 0, done.stdout + done.stderr
+        runs[key] = read_ecos_csv(folder / f"{ssp.stem}.csv")
+        assert [p.name[:9] for p in scratch.iterdir()] == ["ecos_ssp_"], key
+    table, texts = runs["6.0005"]
+    assert table["iterations"][-1] == 6000 and texts["time"][-1] == "6"
+    ours = master_result(fmu_dir, "jacobi", runtime="c")
+    assert texts["plant.theta[1]"][-1] == f"{ours['plant.theta[1]'][-1]:.6f}"
+    assert runs["default"][0]["time"][-1] <= 1.0 < 6.0
+    assert np.all(runs["smc"][0]["controller.fuzzy"] == 0.0) and np.all(runs["smc-unset"][0]["controller.fuzzy"] == 1.0)
 
 
 def _trajectory_ssp(fmu: Path, path: Path) -> Path:

@@ -115,7 +115,7 @@ def test_fmpy_rows_are_our_rows_one_step_later(fmpy_closed_loop, fmu_dir):
     runtime, fmpy_closed_loop = fmpy_closed_loop
     ours = master_result(fmu_dir, "jacobi", runtime=runtime)
     n = len(fmpy_closed_loop)
-    assert n in (6000, 6001)  # the loop runs while the accumulated time is below 6
+    assert n == 6000  # the loop runs while the accumulated time is below 6: 6000 rows here
     np.testing.assert_allclose(fmpy_closed_loop["time"], ours["time"][:n], rtol=0, atol=1e-11)
     for name in THETA_REF:  # the trajectory has no inputs: the same numbers, one row later
         assert np.array_equal(fmpy_closed_loop[name], ours[name][1:n + 1]), name

@@ -37,6 +37,7 @@ STEPS = 6000
 #: What libcosim's nanosecond clock costs at 1 ms (measured over 6 s: theta 5.6e-14 rad, omega
 #: 1.2e-12 rad/s, u 4.2e-10 N m, theta_ref 2.0e-15 rad), with margin.
 BOUNDS = {THETA: 1e-12, OMEGA: 1e-10, U: 1e-8, THETA_REF: 1e-13}
+MEASURED = {THETA: "5.6e-14", OMEGA: "1.2e-12", U: "4.2e-10", THETA_REF: "2.0e-15"}   # as docs/other-tools.md quotes them
 BINARY_STEP_NS, BINARY_STEP = 1_953_125, 2.0 ** -9   # 1/512 s: exact in nanoseconds and in binary
 
 
@@ -65,6 +66,7 @@ def test_libcosim_steps_the_closed_loop_as_our_jacobi_within_its_clocks_rounding
     for names, bound in BOUNDS.items():
         difference = max_difference(result, ours, names)
         assert max(difference.values()) <= bound, difference
+        assert reads_as(max(difference.values()), MEASURED[names]), (difference, MEASURED[names])
     # not bit for bit (the clock, see the module docstring), and the torques are those the plant got
     assert max(max_difference(result, ours, THETA).values()) > 0.0
     refreshed = _after_steps(master_result(fmu_dir, JacobiThenRefresh(), runtime=runtime))
