@@ -4,8 +4,11 @@ Not a conftest (fixtures live in tests/interop/conftest.py): the test modules im
 """
 from __future__ import annotations
 
+import csv
 import functools
 import shutil
+import subprocess
+import types
 from pathlib import Path
 
 import numpy as np
@@ -56,10 +59,53 @@ def ecos_binary(folder: Path) -> Path:
     return target
 
 
+def run_ecos_cli(ecos: Path, ssp: Path, folder: Path, stop: str, *options: str,
+                 env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    """``ecos simulate --path SSP --stepSize 0.001 --stopTime STOP`` in ``folder``, as a user without
+    Python would run it: the environment is only ``PATH=/usr/bin:/bin`` (no LD_PRELOAD, no PYTHON*
+    variable) and ``TMPDIR`` (the folder ecos extracts the SSP into and leaves behind: the test's),
+    and ``env`` if given."""
+    scratch = folder / "tmp"
+    scratch.mkdir(exist_ok=True)
+    return subprocess.run([str(ecos), "simulate", "--path", str(ssp), "--stepSize", "0.001",
+                           "--stopTime", stop, *options],
+                          cwd=folder, env={"PATH": "/usr/bin:/bin", "TMPDIR": str(scratch), **(env or {})},
+                          capture_output=True, text=True, timeout=300)
+
+
+def read_ecos_csv(path: Path) -> tuple[dict[str, np.ndarray], dict[str, list[str]]]:
+    """ecos's CSV (``", "`` separated, ``instance::variable[TYPE]`` headers) as ``instance.variable``
+    columns: ``(numbers, texts)``, the numeric columns parsed and every column as written."""
+    with open(path, newline="") as file:
+        rows = list(csv.reader(file, skipinitialspace=True))
+    header = [name.rsplit("[", 1)[0].replace("::", ".", 1) if name.endswith(("[REAL]", "[INT]", "[BOOL]", "[STR]"))
+              else name for name in rows[0]]
+    texts = {name: [row[j] for row in rows[1:]] for j, name in enumerate(header)}
+    numbers = {}
+    for name, column in texts.items():
+        try:
+            numbers[name] = np.array([float(v) for v in column])
+        except ValueError:
+            pass  # a String column
+    return numbers, texts
+
+
+def require_python_binding() -> None:
+    """Skip (fail in CI) where this Python cannot be bound to a pythonfmu FMU (no shared libpython or
+    no Python.h): those FMUs then need a Python host, so they cannot run in the ecos command line.
+    The standalone FMUs need no such thing."""
+    from fmus.packaging.shim import python_binding
+
+    if python_binding() is None:  # the reason is logged
+        require_or_skip("this Python cannot be bound to an FMU (no shared libpython or no Python.h), "
+                        "so the pythonfmu FMUs cannot run in a host without Python")
+
+
 @functools.lru_cache(maxsize=None)
-def master_result(fmu_dir: Path, algorithm, controller: str = "fsmc") -> np.ndarray:
-    """Our master on the closed loop of ``fmu_dir``, 6 s at 1 ms, the COMPARED columns (cached)."""
-    return simulate(closed_loop(fmu_dir, controller), STOP, step=H, algorithm=algorithm,
+def master_result(fmu_dir: Path, algorithm, controller: str = "fsmc", runtime: str = "python") -> np.ndarray:
+    """Our master on the closed loop of the FMI 2.0 FMUs of ``runtime`` in ``fmu_dir``, 6 s at 1 ms,
+    the COMPARED columns (cached)."""
+    return simulate(closed_loop(fmu_dir, controller, runtime=runtime), STOP, step=H, algorithm=algorithm,
                     variables=COMPARED, progress=False)
 
 
@@ -127,6 +173,55 @@ def run_ecos(ecospy, names, steps: int, step_size: float, *, structure=None, ssp
         simulation.terminate()
     table = np.array(rows)
     return {"time": table[:, 0], **{n: table[:, j + 1] for j, n in enumerate(names)}}
+
+
+def import_libcosim() -> types.SimpleNamespace:
+    """libcosimpy's modules (``execution``, ``slave``, ``observer``, ``error``: the last error's
+    message), or skip (fail in CI) if libcosimpy is missing or its native library does not load."""
+    try:
+        from libcosimpy import CosimExecution, CosimLogging, CosimObserver, CosimSlave
+        from libcosimpy._internal import get_last_error_message
+    except ModuleNotFoundError:
+        require_or_skip("libcosimpy is not installed (pip install libcosimpy, or the project's [test] extra)")
+    except OSError as exc:  # libcosimc.so cannot be loaded
+        require_or_skip(f"libcosimpy's native library does not load ({exc})")
+    CosimLogging.log_output_level(CosimLogging.CosimLogLevel.WARNING)  # its default prints FMI Library's debug
+    return types.SimpleNamespace(execution=CosimExecution.CosimExecution, slave=CosimSlave,
+                                 observer=CosimObserver.CosimObserver, error=get_last_error_message)
+
+
+def run_libcosim(libcosim, ssp: Path, names, steps: int, step_ns: int) -> dict[str, np.ndarray]:
+    """libcosim's fixed-step algorithm on ``ssp`` (its parameter bindings applied) at ``step_ns``
+    nanoseconds, in this process: the Real ``names`` after every step, read by a last-value
+    observer, as full doubles. Returns ``{"time_ns": ..., name: ...}``, ``steps`` rows (libcosim
+    initializes in its first step: there is no row of the initial values)."""
+    execution = libcosim.execution.from_ssp_file(str(ssp), step_size=step_ns)
+    observer = libcosim.observer.create_last_value()
+    assert execution.add_observer(observer), libcosim.error()
+    slaves = {info.name.decode(): info.index for info in execution.slave_infos()}
+    wanted: dict[int, list[tuple[int, str]]] = {}  # slave index -> [(value reference, name)]
+    for name in names:
+        ref = VariableRef.parse(name)
+        index = slaves[ref.instance]
+        references = {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+        wanted.setdefault(index, []).append((references[ref.name], name))
+    columns: dict[str, list[float]] = {name: [] for name in names}
+    times = []
+    for _ in range(steps):
+        if not execution.step():
+            raise RuntimeError(f"libcosim's step failed: {libcosim.error()}")
+        times.append(execution.status().current_time)
+        for index, refs in wanted.items():
+            for (_, name), value in zip(refs, observer.last_real_values(index, [r for r, _ in refs])):
+                columns[name].append(value)
+    return {"time_ns": np.array(times, dtype=np.int64), **{n: np.array(v) for n, v in columns.items()}}
+
+
+def reads_as(value: float, text: str) -> bool:
+    """True if ``value`` written with as many significant digits as ``text`` (a number quoted in
+    docs/other-tools.md, ``"8.8e-6"``, ``"1.64"``) is that number."""
+    digits = len(text.lower().split("e")[0].lstrip("-").replace(".", "").lstrip("0"))
+    return float(f"{value:.{digits}g}") == float(text)
 
 
 def max_difference(a, b, names) -> dict[str, float]:
