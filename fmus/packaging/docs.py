@@ -181,7 +181,7 @@ def render() -> str:
     classes = adapter_classes()
     roots = {name: model_description(cls) for name, cls in classes.items()}
     lines = ["## Capability flags and default experiment", "",
-             "As written into each modelDescription.xml (`CoSimulation` element and "
+             "As written into each pythonfmu FMI 2.0 modelDescription.xml (`CoSimulation` element and "
              "`DefaultExperiment`).", ""]
     flags = {name: root.find("CoSimulation").attrib for name, root in roots.items()}
     keys = list(dict.fromkeys(k for attrib in flags.values() for k in attrib if k != "modelIdentifier"))
