@@ -46,25 +46,6 @@ static void log_to(const fmi2CallbackFunctions *functions, const char *name, con
     functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError", escaped);
 }
 
-/* ---------------------------------------------------------------- calls on an instance */
-
-Instance *fmus_fmi2_live(fmi2Component c)
-{
-    return fmus_handle_object(&fmus_handles, c, FMUS_LIVE_INSTANCE);
-}
-
-fmi2Status fmus_fmi2_not_an_instance(const char *function, fmi2Component c)
-{
-    fmus_log_to_stderr(&fmus_table, "%s called with %s", function,
-                       c ? "an instance that was freed (or is no instance of this FMU)" : "no instance (NULL)");
-    return fmi2Error;
-}
-
-fmi2Status fmus_fmi2_leave(const Instance *instance, int status)
-{
-    return (fmi2Status)(instance->reported > status && status < FMUS_FATAL ? instance->reported : status);
-}
-
 /* ---------------------------------------------------------------- life cycle */
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -95,10 +76,6 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     instance = fmus_instance_new(&fmus_table, 2, instanceName, loggingOn != fmi2False, emit,
                                  (void (*)(void))functions->logger, functions->componentEnvironment);
-    if (instance && !(instance->handle = fmus_handle_new(&fmus_handles, FMUS_LIVE_INSTANCE, instance))) {
-        fmus_instance_free(instance);
-        instance = NULL;
-    }
     if (!instance) {
         log_to(functions, name, "fmi2Instantiate: out of memory");
         return NULL;
@@ -108,28 +85,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 
 void fmi2FreeInstance(fmi2Component c)
 {
-    Instance *instance = fmus_fmi2_live(c);
-    if (!c)
-        return;
-    if (!instance) {
-        fmus_fmi2_not_an_instance("fmi2FreeInstance", c);
-        return;
-    }
-    fmus_handle_free(&fmus_handles, instance->handle);
-    fmus_instance_free(instance);
+    fmus_instance_release(c, "fmi2FreeInstance");
 }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[])
 {
-    size_t i;
     FMI2_ENTER(fmi2SetDebugLogging);
-    for (i = 0; i < nCategories && categories && categories[i]; i++)
-        ;
-    if (i < nCategories)
-        return (fmi2Status)fmus_refuse(instance, "fmi2SetDebugLogging: categories (or one of them) is NULL");
-    fmus_set_debug_logging(instance, loggingOn != fmi2False, nCategories, categories);
-    return fmi2OK;
+    return (fmi2Status)fmus_set_debug_logging(instance, "fmi2SetDebugLogging", loggingOn, nCategories, categories);
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
@@ -139,35 +102,35 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     (void)toleranceDefined;
     (void)tolerance;
     fmus_setup_experiment(instance, startTime, stopTimeDefined != fmi2False, stopTime);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
     FMI2_ENTER(fmi2EnterInitializationMode);
     fmus_enter_initialization(instance);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
     FMI2_ENTER(fmi2ExitInitializationMode);
     fmus_exit_initialization(instance);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2Terminate(fmi2Component c)
 {
     FMI2_ENTER(fmi2Terminate);
     fmus_terminate(instance);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2Reset(fmi2Component c)
 {
     FMI2_ENTER(fmi2Reset);
     fmus_instance_reset(instance);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 /* ---------------------------------------------------------------- getters and setters */
@@ -182,7 +145,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     FMI2_ENTER(fmi2GetReal);
     ARRAYS(fmi2GetReal, vr, nvr, value);
     fmus_get(instance, FMUS_REAL, vr, nvr, value, NULL, nvr);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
@@ -190,7 +153,7 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     FMI2_ENTER(fmi2GetInteger);
     ARRAYS(fmi2GetInteger, vr, nvr, value);
     fmus_get(instance, FMUS_INTEGER, vr, nvr, NULL, value, nvr);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
@@ -198,7 +161,7 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     FMI2_ENTER(fmi2GetBoolean);
     ARRAYS(fmi2GetBoolean, vr, nvr, value);
     fmus_get(instance, FMUS_BOOLEAN, vr, nvr, NULL, value, nvr);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
@@ -206,7 +169,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     FMI2_ENTER(fmi2SetReal);
     ARRAYS(fmi2SetReal, vr, nvr, value);
     fmus_set(instance, FMUS_REAL, vr, nvr, value, NULL);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
@@ -214,7 +177,7 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     FMI2_ENTER(fmi2SetInteger);
     ARRAYS(fmi2SetInteger, vr, nvr, value);
     fmus_set(instance, FMUS_INTEGER, vr, nvr, NULL, value);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
@@ -222,7 +185,7 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     FMI2_ENTER(fmi2SetBoolean);
     ARRAYS(fmi2SetBoolean, vr, nvr, value);
     fmus_set(instance, FMUS_BOOLEAN, vr, nvr, NULL, value);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 /* A get or set of String variables, which these FMUs have none of (versions.py's _no_such_type). */
@@ -251,7 +214,7 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     no_strings(instance, "getString", vr, nvr);
     for (i = 0; i < nvr; i++)
         value[i] = "";
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
@@ -259,7 +222,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     FMI2_ENTER(fmi2SetString);
     ARRAYS(fmi2SetString, vr, nvr, value);
     no_strings(instance, "setString", vr, nvr);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 /* ---------------------------------------------------------------- stepping and its status */
@@ -274,7 +237,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     /* pythonfmu: fmi2Discard for a step not taken, the worse status reported with it */
     instance->last_successful_time = done ? currentCommunicationPoint + communicationStepSize
                                           : currentCommunicationPoint;
-    return fmus_fmi2_leave(instance, done ? FMUS_OK : FMUS_DISCARD);
+    return (fmi2Status)fmus_leave(instance, done ? FMUS_OK : FMUS_DISCARD);
 }
 
 /* pythonfmu's answer to a function it does not implement: `status`, with its message. */

@@ -8,18 +8,7 @@
 
 #include "instance.h"
 
-/* The instance of a host's handle, or NULL. */
-Instance *fmus_fmi2_live(fmi2Component c);
-/* A call with a handle that is no live instance: said on stderr, fmi2Error. */
-fmi2Status fmus_fmi2_not_an_instance(const char *function, fmi2Component c);
-/* The call's own status merged with the worst the layer reported during it. */
-fmi2Status fmus_fmi2_leave(const Instance *instance, int status);
-
-/* The instance of `c` for the call `name`, its reported status cleared, or return the refusal. */
-#define FMI2_ENTER(name)                                                       \
-    Instance *instance = fmus_fmi2_live(c);                                    \
-    if (!instance)                                                             \
-        return fmus_fmi2_not_an_instance(#name, c);                            \
-    instance->reported = FMUS_OK
+/* The start of the FMI call `name` on the handle `c`: its `instance`, or return fmi2Error. */
+#define FMI2_ENTER(name) FMUS_ENTER(name, fmi2Error)
 
 #endif /* FMUS_STANDALONE_FMI2_H */

@@ -43,7 +43,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
     if (!(state = checked_state(instance, "fmi2SetFMUstate", s)))
         return fmi2Error;
     fmus_state_restore(instance, state);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)

@@ -43,23 +43,6 @@ static void log_to(fmi3LogMessageCallback logMessage, fmi3InstanceEnvironment en
     logMessage(environment, fmi3Error, "logStatusError", text);
 }
 
-Instance *fmus_fmi3_live(fmi3Instance c)
-{
-    return fmus_handle_object(&fmus_handles, c, FMUS_LIVE_INSTANCE);
-}
-
-fmi3Status fmus_fmi3_not_an_instance(const char *function, fmi3Instance c)
-{
-    fmus_log_to_stderr(&fmus_table, "%s called with %s", function,
-                       c ? "an instance that was freed (or is no instance of this FMU)" : "no instance (NULL)");
-    return fmi3Error;
-}
-
-fmi3Status fmus_fmi3_leave(const Instance *instance, int status)
-{
-    return (fmi3Status)(instance->reported > status && status < FMUS_FATAL ? instance->reported : status);
-}
-
 /* ---------------------------------------------------------------- instantiation */
 
 const char *fmi3GetVersion(void) { return fmi3Version; }
@@ -94,10 +77,6 @@ fmi3Instance fmi3InstantiateCoSimulation(
     }
     instance = fmus_instance_new(&fmus_table, 3, instanceName, loggingOn, emit, (void (*)(void))logMessage,
                                  instanceEnvironment);
-    if (instance && !(instance->handle = fmus_handle_new(&fmus_handles, FMUS_LIVE_INSTANCE, instance))) {
-        fmus_instance_free(instance);
-        instance = NULL;
-    }
     if (!instance) {
         log_to(logMessage, instanceEnvironment, "fmi3InstantiateCoSimulation: out of memory");
         return NULL;
@@ -131,15 +110,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(
 
 void fmi3FreeInstance(fmi3Instance c)
 {
-    Instance *instance = fmus_fmi3_live(c);
-    if (!c)
-        return;
-    if (!instance) {
-        fmus_fmi3_not_an_instance("fmi3FreeInstance", c);
-        return;
-    }
-    fmus_handle_free(&fmus_handles, instance->handle);
-    fmus_instance_free(instance);
+    fmus_instance_release(c, "fmi3FreeInstance");
 }
 
 /* ---------------------------------------------------------------- life cycle */
@@ -147,14 +118,8 @@ void fmi3FreeInstance(fmi3Instance c)
 fmi3Status fmi3SetDebugLogging(fmi3Instance c, fmi3Boolean loggingOn, size_t nCategories,
                                const fmi3String categories[])
 {
-    size_t i;
     FMI3_ENTER(fmi3SetDebugLogging);
-    for (i = 0; i < nCategories && categories && categories[i]; i++)
-        ;
-    if (i < nCategories)
-        return (fmi3Status)fmus_refuse(instance, "fmi3SetDebugLogging: categories (or one of them) is NULL");
-    fmus_set_debug_logging(instance, loggingOn, nCategories, categories);
-    return fmi3OK;
+    return (fmi3Status)fmus_set_debug_logging(instance, "fmi3SetDebugLogging", loggingOn, nCategories, categories);
 }
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
@@ -174,28 +139,28 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefi
         fmus_setup_experiment(instance, startTime, stopTimeDefined, stopTime);
     }
     fmus_enter_initialization(instance);
-    return fmus_fmi3_leave(instance, FMUS_OK);
+    return (fmi3Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance c)
 {
     FMI3_ENTER(fmi3ExitInitializationMode);
     fmus_exit_initialization(instance);
-    return fmus_fmi3_leave(instance, FMUS_OK);
+    return (fmi3Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi3Status fmi3Terminate(fmi3Instance c)
 {
     FMI3_ENTER(fmi3Terminate);
     fmus_terminate(instance);
-    return fmus_fmi3_leave(instance, FMUS_OK);
+    return (fmi3Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi3Status fmi3Reset(fmi3Instance c)
 {
     FMI3_ENTER(fmi3Reset);
     fmus_instance_reset(instance);
-    return fmus_fmi3_leave(instance, FMUS_OK);
+    return (fmi3Status)fmus_leave(instance, FMUS_OK);
 }
 
 #define NO_STRUCTURAL "this FMU has no structural parameters (FMI 3.0 allows configuration mode only for an " \
@@ -255,7 +220,7 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 currentCommunicationPoint, fmi
     *eventHandlingNeeded = *terminateSimulation = *earlyReturn = fmi3False;
     done = fmus_do_step(instance, currentCommunicationPoint, communicationStepSize);
     *lastSuccessfulTime = done ? currentCommunicationPoint + communicationStepSize : currentCommunicationPoint;
-    return fmus_fmi3_leave(instance, done ? FMUS_OK : FMUS_DISCARD);
+    return (fmi3Status)fmus_leave(instance, done ? FMUS_OK : FMUS_DISCARD);
 }
 
 /* ---------------------------------------------------------------- FMU states */
@@ -295,7 +260,7 @@ fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState s)
     if (!(state = checked_state(instance, "fmi3SetFMUState", s)))
         return fmi3Error;
     fmus_state_restore(instance, state);
-    return fmus_fmi3_leave(instance, FMUS_OK);
+    return (fmi3Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *s)

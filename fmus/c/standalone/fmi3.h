@@ -8,18 +8,7 @@
 
 #include "instance.h"
 
-/* The instance of a host's handle, or NULL. */
-Instance *fmus_fmi3_live(fmi3Instance c);
-/* A call with a handle that is no live instance: said on stderr, fmi3Error. */
-fmi3Status fmus_fmi3_not_an_instance(const char *function, fmi3Instance c);
-/* The call's own status merged with the worst the layer reported during it. */
-fmi3Status fmus_fmi3_leave(const Instance *instance, int status);
-
-/* The instance of `c` for the call `name`, its reported status cleared, or return the refusal. */
-#define FMI3_ENTER(name)                                                       \
-    Instance *instance = fmus_fmi3_live(c);                                    \
-    if (!instance)                                                             \
-        return fmus_fmi3_not_an_instance(#name, c);                            \
-    instance->reported = FMUS_OK
+/* The start of the FMI call `name` on the handle `c`: its `instance`, or return fmi3Error. */
+#define FMI3_ENTER(name) FMUS_ENTER(name, fmi3Error)
 
 #endif /* FMUS_STANDALONE_FMI3_H */

@@ -84,7 +84,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t 
     GETTER(fmi3GetFloat64);
     if (!has_time(instance, vr, nvr)) {
         fmus_get(instance, FMUS_REAL, vr, nvr, v, NULL, nv);
-        return fmus_fmi3_leave(instance, FMUS_OK);
+        return (fmi3Status)fmus_leave(instance, FMUS_OK);
     }
     others = malloc(nvr * sizeof *others);
     values = malloc(nvr * sizeof *values);
@@ -101,7 +101,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t 
         v[i] = fmus_python_vr(vr[i]) == (long)instance->table->n_variables ? instance->now.clock.time : values[k++];
     free(others);
     free(values);
-    return fmus_fmi3_leave(instance, FMUS_OK);
+    return (fmi3Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi3Status fmi3GetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, fmi3Int32 v[], size_t nv)
@@ -116,7 +116,7 @@ fmi3Status fmi3GetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t nv
     } else {
         fmus_get(instance, FMUS_INTEGER, vr, nvr, NULL, (int *)v, nv);
     }
-    return fmus_fmi3_leave(instance, FMUS_OK);
+    return (fmi3Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi3Status fmi3GetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, fmi3Boolean v[], size_t nv)
@@ -131,7 +131,7 @@ fmi3Status fmi3GetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t 
     for (i = 0; i < nv; i++)
         v[i] = values[i] != 0;
     free(values);
-    return fmus_fmi3_leave(instance, FMUS_OK);
+    return (fmi3Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, const fmi3Float64 v[],
@@ -143,7 +143,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t 
         time_refused(instance, "setFloat64", "it cannot be set (FMI 3.0 sets no independent variable)");
     else
         fmus_set(instance, FMUS_REAL, vr, nvr, v, NULL);
-    return fmus_fmi3_leave(instance, FMUS_OK);
+    return (fmi3Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi3Status fmi3SetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, const fmi3Int32 v[], size_t nv)
@@ -154,7 +154,7 @@ fmi3Status fmi3SetInt32(fmi3Instance c, const fmi3ValueReference vr[], size_t nv
         time_refused(instance, "setInt32", "it is Float64, not Int32");
     else
         fmus_set(instance, FMUS_INTEGER, vr, nvr, NULL, (const int *)v);
-    return fmus_fmi3_leave(instance, FMUS_OK);
+    return (fmi3Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi3Status fmi3SetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, const fmi3Boolean v[],
@@ -170,7 +170,7 @@ fmi3Status fmi3SetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t 
         values[i] = *(const unsigned char *)&v[i] != 0;
     fmus_set(instance, FMUS_BOOLEAN, vr, nvr, NULL, values);
     free(values);
-    return fmus_fmi3_leave(instance, FMUS_OK);
+    return (fmi3Status)fmus_leave(instance, FMUS_OK);
 }
 
 /* ---------------------------------------------------------------- Int64, UInt64, String: none */
@@ -184,7 +184,7 @@ fmi3Status fmi3SetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t 
         no_such_type(instance, call, type, vr, nvr);                           \
         for (i = 0; i < nv; i++)                                               \
             v[i] = zero;                                                       \
-        return fmus_fmi3_leave(instance, FMUS_OK);                             \
+        return (fmi3Status)fmus_leave(instance, FMUS_OK);                             \
     }
 
 #define NONE_SETTER(name, call, type, c_type)                                  \
@@ -193,7 +193,7 @@ fmi3Status fmi3SetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t 
         FMI3_ENTER(name);                                                      \
         SETTER(name);                                                          \
         no_such_type(instance, call, type, vr, nvr);                           \
-        return fmus_fmi3_leave(instance, FMUS_OK);                             \
+        return (fmi3Status)fmus_leave(instance, FMUS_OK);                             \
     }
 
 NONE_GETTER(fmi3GetInt64, "getInt64", "Int64", fmi3Int64, 0)

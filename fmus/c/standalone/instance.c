@@ -47,9 +47,14 @@ Instance *fmus_instance_new(const FmuTable *table, int version, const char *name
         return NULL;
     }
     strcpy(instance->name, name);
-    fmus_set_debug_logging(instance, logging_on, 0, NULL);
+    instance->logging_on = logging_on != 0;
+    instance->all_categories = 1;           /* no categories given yet: every one is logged */
     instance->last_successful_time = NAN;   /* pythonfmu's, before the first step */
     fmus_instance_reset(instance);
+    if (!(instance->handle = fmus_handle_new(&fmus_handles, FMUS_LIVE_INSTANCE, instance))) {
+        fmus_instance_free(instance);
+        return NULL;
+    }
     return instance;
 }
 
@@ -57,6 +62,7 @@ void fmus_instance_free(Instance *instance)
 {
     if (!instance)
         return;
+    fmus_handle_free(&fmus_handles, instance->handle);
     fmus_states_free_all(instance);
     free(instance->name);
     free(instance->category_on);
@@ -70,6 +76,36 @@ void fmus_instance_free(Instance *instance)
     free(instance->in);
     free(instance->out);
     free(instance);
+}
+
+/* ---------------------------------------------------------------- the calls on a handle */
+
+Instance *fmus_instance_of(const void *c)
+{
+    return fmus_handle_object(&fmus_handles, c, FMUS_LIVE_INSTANCE);
+}
+
+Instance *fmus_enter(const void *c, const char *function)
+{
+    Instance *instance = fmus_instance_of(c);
+    if (!instance) {
+        fmus_log_to_stderr(&fmus_table, "%s called with %s", function,
+                           c ? "an instance that was freed (or is no instance of this FMU)" : "no instance (NULL)");
+        return NULL;
+    }
+    instance->reported = FMUS_OK;
+    return instance;
+}
+
+int fmus_leave(const Instance *instance, int status)
+{
+    return instance->reported > status && status < FMUS_FATAL ? instance->reported : status;
+}
+
+void fmus_instance_release(const void *c, const char *function)
+{
+    if (c)
+        fmus_instance_free(fmus_enter(c, function));
 }
 
 void fmus_instance_reset(Instance *instance)

@@ -81,11 +81,29 @@ typedef struct Instance {
 /* The handles of this library's instances and FMU states (the only global state). */
 extern FmusRegistry fmus_handles;
 
-/* A new instance of `table` for FMI `version` in its Instantiated state, or NULL (out of memory). */
+/* A new instance of `table` for FMI `version` in its Instantiated state, with its handle, or
+ * NULL (out of memory). */
 Instance *fmus_instance_new(const FmuTable *table, int version, const char *name, int logging_on, Emit emit,
                             void (*logger)(void), void *environment);
-/* Free the instance and the FMU states left (not its handle: the caller frees that). */
+/* Free the instance, its handle and the FMU states left. */
 void fmus_instance_free(Instance *instance);
+
+/* The calls of both FMI versions on a host's handle `c`. */
+/* The live instance of the handle, or NULL. */
+Instance *fmus_instance_of(const void *c);
+/* The instance of the handle for the FMI call `function`, its reported status cleared; NULL if
+ * the handle is no live instance (said on stderr, naming the call, which returns an error). */
+Instance *fmus_enter(const void *c, const char *function);
+/* The start of the FMI call `name` on the handle `c`: its `instance`, or return `error`. */
+#define FMUS_ENTER(name, error)                                                \
+    Instance *instance = fmus_enter(c, #name);                                 \
+    if (!instance)                                                             \
+        return error
+/* The call's own status merged with the worst the layer reported during it. */
+int fmus_leave(const Instance *instance, int status);
+/* fmiXFreeInstance `function`: nothing for NULL, the refusal on stderr for a handle that is no
+ * live instance, else the instance freed. */
+void fmus_instance_release(const void *c, const char *function);
 /* The Instantiated state again with the start values, as a new instance (fmiXReset). */
 void fmus_instance_reset(Instance *instance);
 

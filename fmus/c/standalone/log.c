@@ -32,9 +32,14 @@ static int in_categories(const Instance *instance, const char *category)
     return 0;
 }
 
-void fmus_set_debug_logging(Instance *instance, int on, size_t n, const char *const categories[])
+int fmus_set_debug_logging(Instance *instance, const char *function, int on, size_t n,
+                           const char *const categories[])
 {
     size_t i, j;
+    for (i = 0; i < n && categories && categories[i]; i++)
+        ;
+    if (i < n)
+        return fmus_refuse(instance, "%s: categories (or one of them) is NULL", function);
     instance->logging_on = on != 0;
     instance->all_categories = n == 0;
     for (i = 0; i < fmus_log_names(instance->table); i++) {
@@ -43,6 +48,7 @@ void fmus_set_debug_logging(Instance *instance, int on, size_t n, const char *co
             if (!strcmp(known(instance->table, i), categories[j]))
                 instance->category_on[i] = 1;
     }
+    return FMUS_OK;
 }
 
 void fmus_log_slave(Instance *instance, int status, const char *message)

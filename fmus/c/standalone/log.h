@@ -29,9 +29,11 @@ void fmus_log_library(Instance *instance, int status, const char *category, cons
 int fmus_refuse(Instance *instance, const char *format, ...);
 void fmus_log_to_stderr(const FmuTable *table, const char *format, ...);
 
-/* fmiXSetDebugLogging: logging on or off, in the categories given (n 0: in all). The
- * categories are not checked against the table: pythonfmu accepts any name, and logs none
- * of its messages in a category it does not know. */
-void fmus_set_debug_logging(Instance *instance, int on, size_t n, const char *const categories[]);
+/* fmiXSetDebugLogging `function`: logging on or off, in the categories given (n 0: in all);
+ * FMUS_OK, or the refusal of a NULL array or category. The categories are not checked against
+ * the table: pythonfmu accepts any name, and logs none of its messages in a category it does
+ * not know. */
+int fmus_set_debug_logging(Instance *instance, const char *function, int on, size_t n,
+                           const char *const categories[]);
 
 #endif /* FMUS_STANDALONE_LOG_H */
