@@ -49,7 +49,7 @@ _C = Path(__file__).resolve().parents[1] / "c"
 #: The standalone FMI layer's C, and what it shares with the pythonfmu shims.
 LAYER, COMMON = _C / "standalone", _C / "common"
 #: The FMI version's own units of the layer (the others serve both versions).
-_VERSION_UNITS = {2: ("fmi2.c", "fmi2_states.c"), 3: ("fmi3.c", "fmi3_values.c")}
+_VERSION_UNITS = {2: ("fmi2.c",), 3: ("fmi3.c", "fmi3_values.c")}
 #: The FMI version -> the binaries/ folders of (Linux, Windows).
 BINARY_FOLDERS = {2: ("linux64", "win64"), 3: ("x86_64-linux", "x86_64-windows")}
 #: The Debian package of each target's compiler.

@@ -6,11 +6,11 @@
  * the adapter base's behaviour (the layer's units), and pythonfmu's answers to what it does not
  * implement. Where the pythonfmu FMU would crash (a NULL array, a NULL category) this one
  * refuses the call with a message. What differs by design: the FMU state can be serialized
- * (fmi2_states.c, with the other FMU state functions), the resource location is not used
+ * (state_calls.c, with the other FMU state functions), the resource location is not used
  * (nothing is read from resources/), and fmi2GetRealStatus's fmi2LastSuccessfulTime is the end
  * of the last step taken.
  */
-#include "fmi2.h"
+#include "fmi2Functions.h"
 
 #include <stdarg.h>
 #include <stdio.h>
@@ -18,9 +18,14 @@
 #include <string.h>
 
 #include "access.h"
+#include "instance.h"
 #include "log.h"
+#include "state_calls.h"
 #include "step.h"
 #include "text.h"
+
+/* The start of the FMI call `name` on the handle `c`: its `instance`, or return fmi2Error. */
+#define FMI2_ENTER(name) FMUS_ENTER(name, fmi2Error)
 
 /* ---------------------------------------------------------------- the host's logger */
 
@@ -239,6 +244,43 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
                                           : currentCommunicationPoint;
     return (fmi2Status)fmus_leave(instance, done ? FMUS_OK : FMUS_DISCARD);
 }
+
+/* ---------------------------------------------------------------- FMU states (state_calls.c) */
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s)
+{
+    return (fmi2Status)fmus_get_state(c, "fmi2GetFMUstate", s);
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
+{
+    return (fmi2Status)fmus_set_state(c, "fmi2SetFMUstate", s);
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
+{
+    return (fmi2Status)fmus_free_state(c, "fmi2FreeFMUstate", s);
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *size)
+{
+    return (fmi2Status)fmus_state_size(c, "fmi2SerializedFMUstateSize", s, size);
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte serializedState[], size_t size)
+{
+    return (fmi2Status)fmus_serialize_state(c, "fmi2SerializeFMUstate", "fmi2SerializedFMUstateSize", s,
+                                            (unsigned char *)serializedState, size);
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+                                   fmi2FMUstate *s)
+{
+    return (fmi2Status)fmus_deserialize_state(c, "fmi2DeSerializeFMUstate", (const unsigned char *)serializedState,
+                                              size, s);
+}
+
+/* ---------------------------------------------------------------- what pythonfmu does not implement */
 
 /* pythonfmu's answer to a function it does not implement: `status`, with its message. */
 static fmi2Status not_supported(Instance *instance, int status, const char *category, const char *message)

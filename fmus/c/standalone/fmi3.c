@@ -18,7 +18,7 @@
 #include <string.h>
 
 #include "log.h"
-#include "state.h"
+#include "state_calls.h"
 #include "step.h"
 #include "text.h"
 
@@ -223,110 +223,39 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 currentCommunicationPoint, fmi
     return (fmi3Status)fmus_leave(instance, done ? FMUS_OK : FMUS_DISCARD);
 }
 
-/* ---------------------------------------------------------------- FMU states */
-
-static State *checked_state(Instance *instance, const char *function, fmi3FMUState s)
-{
-    State *state = fmus_state_of(s);
-    if (!s)
-        fmus_refuse(instance, "%s: the FMU state is NULL", function);
-    else if (!state)
-        fmus_refuse(instance, "%s: the FMU state was freed (or is no FMU state of this FMU)", function);
-    return state;
-}
+/* ---------------------------------------------------------------- FMU states (state_calls.c) */
 
 fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *s)
 {
-    State *state;
-    FMI3_ENTER(fmi3GetFMUState);
-    if (!s)
-        return (fmi3Status)fmus_refuse(instance, "fmi3GetFMUState: the pointer to the FMU state is NULL");
-    if (*s) {                       /* FMI: the state given is overwritten */
-        if (!(state = checked_state(instance, "fmi3GetFMUState", *s)))
-            return fmi3Error;
-        fmus_state_retake(instance, state);
-        return fmi3OK;
-    }
-    if (!(state = fmus_state_take(instance)))
-        return (fmi3Status)fmus_refuse(instance, "fmi3GetFMUState: out of memory");
-    *s = state->handle;
-    return fmi3OK;
+    return (fmi3Status)fmus_get_state(c, "fmi3GetFMUState", s);
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState s)
 {
-    State *state;
-    FMI3_ENTER(fmi3SetFMUState);
-    if (!(state = checked_state(instance, "fmi3SetFMUState", s)))
-        return fmi3Error;
-    fmus_state_restore(instance, state);
-    return (fmi3Status)fmus_leave(instance, FMUS_OK);
+    return (fmi3Status)fmus_set_state(c, "fmi3SetFMUState", s);
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *s)
 {
-    State *state;
-    FMI3_ENTER(fmi3FreeFMUState);
-    if (!s || !*s)
-        return fmi3OK;              /* FMI: freeing a NULL state does nothing */
-    if (!(state = checked_state(instance, "fmi3FreeFMUState", *s)))
-        return fmi3Error;
-    fmus_state_free(state);
-    *s = NULL;
-    return fmi3OK;
+    return (fmi3Status)fmus_free_state(c, "fmi3FreeFMUState", s);
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState s, size_t *size)
 {
-    State *state;
-    FMI3_ENTER(fmi3SerializedFMUStateSize);
-    if (!size)
-        return (fmi3Status)fmus_refuse(instance, "fmi3SerializedFMUStateSize: the pointer to the size is NULL");
-    if (!(state = checked_state(instance, "fmi3SerializedFMUStateSize", s)))
-        return fmi3Error;
-    *size = fmus_serialized_size(instance, state);
-    return fmi3OK;
+    return (fmi3Status)fmus_state_size(c, "fmi3SerializedFMUStateSize", s, size);
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState s, fmi3Byte serializedState[], size_t size)
 {
-    State *state;
-    size_t needed;
-    FMI3_ENTER(fmi3SerializeFMUState);
-    if (!(state = checked_state(instance, "fmi3SerializeFMUState", s)))
-        return fmi3Error;
-    needed = fmus_serialized_size(instance, state);
-    if (size < needed || !serializedState)
-        return (fmi3Status)fmus_refuse(instance, "fmi3SerializeFMUState: the buffer (%lu bytes%s) cannot hold the "
-                                       "state (%lu bytes, fmi3SerializedFMUStateSize)", (unsigned long)size,
-                                       serializedState ? "" : ", NULL", (unsigned long)needed);
-    fmus_serialize(instance, state, serializedState);
-    return fmi3OK;
+    return (fmi3Status)fmus_serialize_state(c, "fmi3SerializeFMUState", "fmi3SerializedFMUStateSize", s,
+                                            serializedState, size);
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState *s)
 {
-    char why[FMUS_TEXT_SIZE];
-    State *state;
-    FMI3_ENTER(fmi3DeserializeFMUState);
-    if (!serializedState && size)
+    Instance *instance = fmus_instance_of(c);
+    if (instance && !serializedState && size)   /* FMI 3.0's shim checks the buffer first */
         return (fmi3Status)fmus_refuse(instance, "fmi3DeserializeFMUState: serializedState is NULL");
-    if (!s)
-        return (fmi3Status)fmus_refuse(instance, "fmi3DeserializeFMUState: the pointer to the FMU state is NULL");
-    if (*s) {
-        if (!(state = checked_state(instance, "fmi3DeserializeFMUState", *s)))
-            return fmi3Error;
-        if (!fmus_deserialize(instance, serializedState, size, state, why, sizeof why))
-            return (fmi3Status)fmus_refuse(instance, "fmi3DeserializeFMUState: %s", why);
-        return fmi3OK;
-    }
-    if (!(state = fmus_state_take(instance)))
-        return (fmi3Status)fmus_refuse(instance, "fmi3DeserializeFMUState: out of memory");
-    if (!fmus_deserialize(instance, serializedState, size, state, why, sizeof why)) {
-        fmus_state_free(state);
-        return (fmi3Status)fmus_refuse(instance, "fmi3DeserializeFMUState: %s", why);
-    }
-    *s = state->handle;
-    return fmi3OK;
+    return (fmi3Status)fmus_deserialize_state(c, "fmi3DeserializeFMUState", serializedState, size, s);
 }

@@ -9,8 +9,9 @@
  *
  * The units of the layer each own one concept: this one the instance and its phases, the model's
  * set-up and the refresh of the outputs; access.c the getters and setters; step.c doStep; state.c
- * FMU states and their bytes; rules.c the parameter rules; log.c the messages; fmi2.c and fmi3.c
- * the FMI functions of each version. Every failure goes through fmus_fail, which logs the message
+ * FMU states and their bytes, state_calls.c the FMI functions on them; rules.c the parameter
+ * rules; log.c the messages; fmi2.c and fmi3.c (+ fmi3_values.c) the FMI functions of each
+ * version, on these units. Every failure goes through fmus_fail, which logs the message
  * as the adapter base does, enters the error state and raises the status the FMI call returns
  * (Instance.reported, the shim's fmus_report_status).
  */
