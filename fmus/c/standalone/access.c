@@ -235,3 +235,20 @@ void fmus_set(Instance *instance, int type, const unsigned vr[], size_t n, const
     if (!problems)
         apply(instance, type, vr, n, reals, ints);
 }
+
+void fmus_no_such_type(Instance *instance, const char *call, const char *type, const unsigned vr[], size_t n)
+{
+    char message[FMUS_TEXT_SIZE];
+    size_t i;
+    Text t;
+    if (!n)
+        return;
+    text_init(&t, message, sizeof message);
+    text_printf(&t, "%s: value references [", call);
+    for (i = 0; i < n; i++)
+        text_printf(&t, "%s%ld", i ? ", " : "", fmus_python_vr(vr[i]));
+    text_put(&t, "] at t=");
+    text_real(&t, instance->now.clock.time);
+    text_printf(&t, ": this FMU has no %s variables", type);
+    fmus_fail(instance, FMUS_ERROR, message);
+}

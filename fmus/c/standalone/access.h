@@ -22,6 +22,10 @@ void fmus_get(Instance *instance, int type, const unsigned vr[], size_t n, doubl
 /* Set the n variables vr of `type` to reals[i] (FMUS_REAL) or ints[i] (a Boolean: true if not 0). */
 void fmus_set(Instance *instance, int type, const unsigned vr[], size_t n, const double *reals, const int *ints);
 
+/* A get or set `call` ("getString") of the n value references vr of a `type` ("String") these
+ * FMUs have no variables of: an error naming them (versions.py's _no_such_type); nothing if n is 0. */
+void fmus_no_such_type(Instance *instance, const char *call, const char *type, const unsigned vr[], size_t n);
+
 /* A value reference as Python sees it (pythonfmu passes it as a C int). */
 long fmus_python_vr(unsigned vr);
 /* The name of the `kind` ("get" or "set") call of `type` in the instance's FMI version. */

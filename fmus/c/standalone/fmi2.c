@@ -193,30 +193,12 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
-/* A get or set of String variables, which these FMUs have none of (versions.py's _no_such_type). */
-static void no_strings(Instance *instance, const char *call, const fmi2ValueReference vr[], size_t nvr)
-{
-    char message[FMUS_TEXT_SIZE];
-    size_t i;
-    Text t;
-    if (!nvr)
-        return;
-    text_init(&t, message, sizeof message);
-    text_printf(&t, "%s: value references [", call);
-    for (i = 0; i < nvr; i++)
-        text_printf(&t, "%s%ld", i ? ", " : "", fmus_python_vr(vr[i]));
-    text_put(&t, "] at t=");
-    text_real(&t, instance->now.clock.time);
-    text_put(&t, ": this FMU has no String variables");
-    fmus_fail(instance, FMUS_ERROR, message);
-}
-
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
 {
     size_t i;
     FMI2_ENTER(fmi2GetString);
     ARRAYS(fmi2GetString, vr, nvr, value);
-    no_strings(instance, "getString", vr, nvr);
+    fmus_no_such_type(instance, "getString", "String", vr, nvr);
     for (i = 0; i < nvr; i++)
         value[i] = "";
     return (fmi2Status)fmus_leave(instance, FMUS_OK);
@@ -226,7 +208,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 {
     FMI2_ENTER(fmi2SetString);
     ARRAYS(fmi2SetString, vr, nvr, value);
-    no_strings(instance, "setString", vr, nvr);
+    fmus_no_such_type(instance, "setString", "String", vr, nvr);
     return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 

@@ -54,25 +54,6 @@ static void time_refused(Instance *instance, const char *call, const char *why)
     fmus_fail(instance, FMUS_ERROR, message);
 }
 
-/* A get or set of a type these FMUs have no variables of (versions.py's _no_such_type). */
-static void no_such_type(Instance *instance, const char *call, const char *type, const fmi3ValueReference vr[],
-                         size_t nvr)
-{
-    char message[FMUS_TEXT_SIZE];
-    size_t i;
-    Text t;
-    if (!nvr)
-        return;
-    text_init(&t, message, sizeof message);
-    text_printf(&t, "%s: value references [", call);
-    for (i = 0; i < nvr; i++)
-        text_printf(&t, "%s%ld", i ? ", " : "", fmus_python_vr(vr[i]));
-    text_put(&t, "] at t=");
-    text_real(&t, instance->now.clock.time);
-    text_printf(&t, ": this FMU has no %s variables", type);
-    fmus_fail(instance, FMUS_ERROR, message);
-}
-
 /* ---------------------------------------------------------------- Float64, Int32, Boolean */
 
 fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 v[], size_t nv)
@@ -181,10 +162,10 @@ fmi3Status fmi3SetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t 
         size_t i;                                                              \
         FMI3_ENTER(name);                                                      \
         GETTER(name);                                                          \
-        no_such_type(instance, call, type, vr, nvr);                           \
+        fmus_no_such_type(instance, call, type, vr, nvr);                      \
         for (i = 0; i < nv; i++)                                               \
             v[i] = zero;                                                       \
-        return (fmi3Status)fmus_leave(instance, FMUS_OK);                             \
+        return (fmi3Status)fmus_leave(instance, FMUS_OK);                      \
     }
 
 #define NONE_SETTER(name, call, type, c_type)                                  \
@@ -192,8 +173,8 @@ fmi3Status fmi3SetBoolean(fmi3Instance c, const fmi3ValueReference vr[], size_t 
     {                                                                          \
         FMI3_ENTER(name);                                                      \
         SETTER(name);                                                          \
-        no_such_type(instance, call, type, vr, nvr);                           \
-        return (fmi3Status)fmus_leave(instance, FMUS_OK);                             \
+        fmus_no_such_type(instance, call, type, vr, nvr);                      \
+        return (fmi3Status)fmus_leave(instance, FMUS_OK);                      \
     }
 
 NONE_GETTER(fmi3GetInt64, "getInt64", "Int64", fmi3Int64, 0)
