@@ -212,7 +212,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
-/* ---------------------------------------------------------------- stepping and its status */
+/* ---------------------------------------------------------------- doStep */
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                       fmi2Boolean noSetFMUStatePriorToCurrentFMUState)
@@ -262,51 +262,13 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
                                               size, s);
 }
 
-/* ---------------------------------------------------------------- what pythonfmu does not implement */
+/* ---------------------------------------------------------------- the status, and what pythonfmu does not implement */
 
 /* pythonfmu's answer to a function it does not implement: `status`, with its message. */
 static fmi2Status not_supported(Instance *instance, int status, const char *category, const char *message)
 {
     fmus_log_library(instance, status, category, message);
     return (fmi2Status)status;
-}
-
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
-                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
-                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
-{
-    FMI2_ENTER(fmi2GetDirectionalDerivative);
-    (void)vUnknown_ref, (void)nUnknown, (void)vKnown_ref, (void)nKnown, (void)dvKnown, (void)dvUnknown;
-    return not_supported(instance, FMUS_ERROR, "cppfmu", "FMI function not supported: fmi2GetDirectionalDerivative");
-}
-
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                       const fmi2Integer order[], const fmi2Real value[])
-{
-    FMI2_ENTER(fmi2SetRealInputDerivatives);
-    (void)vr, (void)nvr, (void)order, (void)value;
-    return not_supported(instance, FMUS_ERROR, "cppfmu", "FMI function not supported: fmi2SetRealInputDerivatives");
-}
-
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                        const fmi2Integer order[], fmi2Real value[])
-{
-    FMI2_ENTER(fmi2GetRealOutputDerivatives);
-    (void)vr, (void)nvr, (void)order, (void)value;
-    return not_supported(instance, FMUS_ERROR, "cppfmu", "FMI function not supported: fmi2GetRealOutputDerivatives");
-}
-
-fmi2Status fmi2CancelStep(fmi2Component c)
-{
-    FMI2_ENTER(fmi2CancelStep);
-    return not_supported(instance, FMUS_ERROR, "", "FMI function not supported: fmi2CancelStep");
-}
-
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
-{
-    FMI2_ENTER(fmi2GetStatus);
-    (void)s, (void)value;
-    return not_supported(instance, FMUS_ERROR, "", "FMI function not supported: fmi2GetStatus");
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
@@ -318,13 +280,6 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
         return (fmi2Status)fmus_refuse(instance, "fmi2GetRealStatus: the pointer to the value is NULL");
     *value = instance->last_successful_time;
     return fmi2OK;
-}
-
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
-{
-    FMI2_ENTER(fmi2GetIntegerStatus);
-    (void)s, (void)value;
-    return not_supported(instance, FMUS_DISCARD, "", "FMI function not supported: fmi2GetIntegerStatus");
 }
 
 /* These FMUs never ask to end the simulation (fmus/c/shim/fmi2_shim.c): a discarded step is a
@@ -340,9 +295,29 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
     return fmi2OK;
 }
 
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
-{
-    FMI2_ENTER(fmi2GetStringStatus);
-    (void)s, (void)value;
-    return not_supported(instance, FMUS_DISCARD, "", "FMI function not supported: fmi2GetStringStatus");
-}
+/* A function pythonfmu does not implement at all: `status`, in `category` (its arguments unread). */
+#define NOT_SUPPORTED(name, parameters, status, category)                      \
+    fmi2Status name parameters                                                 \
+    {                                                                          \
+        FMI2_ENTER(name);                                                      \
+        return not_supported(instance, status, category, "FMI function not supported: " #name); \
+    }
+
+#if defined(__GNUC__)
+#pragma GCC diagnostic ignored "-Wunused-parameter"   /* the unimplemented functions' parameters */
+#endif
+
+NOT_SUPPORTED(fmi2GetDirectionalDerivative,
+              (fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+               const fmi2ValueReference vKnown_ref[], size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[]),
+              FMUS_ERROR, "cppfmu")
+NOT_SUPPORTED(fmi2SetRealInputDerivatives,
+              (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[],
+               const fmi2Real value[]), FMUS_ERROR, "cppfmu")
+NOT_SUPPORTED(fmi2GetRealOutputDerivatives,
+              (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[],
+               fmi2Real value[]), FMUS_ERROR, "cppfmu")
+NOT_SUPPORTED(fmi2CancelStep, (fmi2Component c), FMUS_ERROR, "")
+NOT_SUPPORTED(fmi2GetStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Status *value), FMUS_ERROR, "")
+NOT_SUPPORTED(fmi2GetIntegerStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Integer *value), FMUS_DISCARD, "")
+NOT_SUPPORTED(fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind s, fmi2String *value), FMUS_DISCARD, "")
