@@ -87,10 +87,11 @@ logger = logging.getLogger(__name__)
 #: The folder of the shims' C (package data of ``fmus``: fmus/c/shim/).
 SHIM_FOLDER = Path(__file__).resolve().parents[1] / "c" / "shim"
 #: The C both FMU runtimes share (fmus/c/common/): the platform layer, the registry of handles, the
-#: statuses.
+#: statuses, the FMI 3.0 functions both refuse.
 COMMON_FOLDER = SHIM_FOLDER.parent / "common"
 #: What the shim takes of it: {unit or header: whether it is a compilation unit}.
-COMMON_FILES = {"platform.h": False, "registry.h": False, "registry.c": True, "status.h": False}
+COMMON_FILES = {"platform.h": False, "registry.h": False, "registry.c": True, "status.h": False,
+                "fmi3_unsupported.h": False}
 #: The compilation units both versions are made of.
 CORE_UNITS = ("log.c", "native.c", "python.c", "real.c", "report.c", "states.c", "uri.c", "values.c",
               "wrappers.c")
