@@ -15,8 +15,8 @@
 #include <stddef.h>
 
 #include "../fmus/c/common/platform.h"
+#include "../fmus/c/common/pytext.h"
 #include "../fmus/c/common/status.h"
-#include "../plant/message.h"
 #include "native_layout.h"
 
 /* What Python raises */
@@ -343,51 +343,51 @@ FMUS_MODEL_EXPORT void controller_explain(const void *model, int code, double t,
 {
     const Controller *m = model;
     const double *io = m->io;
-    Message s;
-    message_start(&s, text, size);
+    FmusText s;
+    fmus_text_init(&s, text, size);
     *status = FMUS_ERROR;
     switch (code) {
     case CONTROLLER_E_NOT_FINITE:
     case CONTROLLER_DE_NOT_FINITE:
-        message_str(&s, code == CONTROLLER_E_NOT_FINITE ? "ValueError: e[" : "ValueError: de[");
-        message_int(&s, m->failure.joint);
-        message_str(&s, "] must be finite, got ");
-        message_float(&s, m->failure.value);
+        fmus_text_put(&s, code == CONTROLLER_E_NOT_FINITE ? "ValueError: e[" : "ValueError: de[");
+        fmus_text_int(&s, m->failure.joint);
+        fmus_text_put(&s, "] must be finite, got ");
+        fmus_text_float(&s, m->failure.value);
         break;
     case CONTROLLER_EMPTY_SET:
-        message_str(&s, "EmptyOutputSetError: aggregated output set has zero area (levels ");
-        message_list(&s, m->failure.levels, 5);
-        message_str(&s, ")");
+        fmus_text_put(&s, "EmptyOutputSetError: aggregated output set has zero area (levels ");
+        fmus_text_list(&s, m->failure.levels, 5);
+        fmus_text_put(&s, ")");
         break;
     case CONTROLLER_MATH_DOMAIN:
-        message_str(&s, "ValueError: math domain error");
+        fmus_text_put(&s, "ValueError: math domain error");
         break;
     case CONTROLLER_OVERFLOW:
-        message_str(&s, "OverflowError: (34, 'Numerical result out of range')");
+        fmus_text_put(&s, "OverflowError: (34, 'Numerical result out of range')");
         break;
     case CONTROLLER_NON_FINITE_U:
-        message_str(&s, "ValueError: non-finite control torque u=");
-        message_tuple(&s, io + CONTROLLER_LAW_U, 4);
-        message_str(&s, " from theta_ref=");
-        message_tuple(&s, io + CONTROLLER_LAW_THETA_REF, 4);
-        message_str(&s, ", omega_ref=");
-        message_tuple(&s, io + CONTROLLER_LAW_OMEGA_REF, 4);
-        message_str(&s, ", theta=");
-        message_tuple(&s, io + CONTROLLER_LAW_THETA, 4);
-        message_str(&s, ", omega=");
-        message_tuple(&s, io + CONTROLLER_LAW_OMEGA, 4);
-        message_str(&s, ", u_eq_hat=");
-        message_tuple(&s, io + CONTROLLER_LAW_U_EQ_HAT, 4);
+        fmus_text_put(&s, "ValueError: non-finite control torque u=");
+        fmus_text_tuple(&s, io + CONTROLLER_LAW_U, 4);
+        fmus_text_put(&s, " from theta_ref=");
+        fmus_text_tuple(&s, io + CONTROLLER_LAW_THETA_REF, 4);
+        fmus_text_put(&s, ", omega_ref=");
+        fmus_text_tuple(&s, io + CONTROLLER_LAW_OMEGA_REF, 4);
+        fmus_text_put(&s, ", theta=");
+        fmus_text_tuple(&s, io + CONTROLLER_LAW_THETA, 4);
+        fmus_text_put(&s, ", omega=");
+        fmus_text_tuple(&s, io + CONTROLLER_LAW_OMEGA, 4);
+        fmus_text_put(&s, ", u_eq_hat=");
+        fmus_text_tuple(&s, io + CONTROLLER_LAW_U_EQ_HAT, 4);
         break;
     case CONTROLLER_BAD_STEP:
-        message_str(&s, "ValueError: step size must be positive and finite, got ");
-        message_float(&s, h);
-        message_str(&s, " at t=");
-        message_float(&s, t);
+        fmus_text_put(&s, "ValueError: step size must be positive and finite, got ");
+        fmus_text_float(&s, h);
+        fmus_text_put(&s, " at t=");
+        fmus_text_float(&s, t);
         break;
     default:
-        message_str(&s, "RuntimeError: the compiled controller failed with code ");
-        message_int(&s, code);
+        fmus_text_put(&s, "RuntimeError: the compiled controller failed with code ");
+        fmus_text_int(&s, code);
         break;
     }
     (void)in;

@@ -14,8 +14,8 @@
 #include <stddef.h>
 
 #include "../fmus/c/common/platform.h"
+#include "../fmus/c/common/pytext.h"
 #include "../fmus/c/common/status.h"
-#include "../plant/message.h"
 #include "trajectory_layout.h"
 
 /* What Python raises */
@@ -258,101 +258,101 @@ FMUS_MODEL_EXPORT int trajectory_evaluate(void *model, double t, const double *i
 
 /* ---------------------------------------------------------------- what Python says */
 
-static void where(Message *s, int arm)
+static void where(FmusText *s, int arm)
 {
-    message_str(s, "ValueError: arm ");
-    message_int(s, arm);
-    message_str(s, " ");
+    fmus_text_put(s, "ValueError: arm ");
+    fmus_text_int(s, arm);
+    fmus_text_put(s, " ");
 }
 
-static void target(Message *s, double x, double y)
+static void target(FmusText *s, double x, double y)
 {
-    message_str(s, "target (");
-    message_float(s, x);
-    message_str(s, ", ");
-    message_float(s, y);
-    message_str(s, ") m");
+    fmus_text_put(s, "target (");
+    fmus_text_float(s, x);
+    fmus_text_put(s, ", ");
+    fmus_text_float(s, y);
+    fmus_text_put(s, ") m");
 }
 
-static void when(Message *s, double t)
+static void when(FmusText *s, double t)
 {
-    message_str(s, " at t = ");
-    message_float(s, t);
-    message_str(s, " s");
+    fmus_text_put(s, " at t = ");
+    fmus_text_float(s, t);
+    fmus_text_put(s, " s");
 }
 
 /* _ik_error's distance from the base and workspace */
-static void workspace(Message *s, const Trajectory *m, const char *between)
+static void workspace(FmusText *s, const Trajectory *m, const char *between)
 {
     double dx = m->failure.x - m->failure.base_x, dy = m->failure.y, la = m->failure.la, lb = m->failure.lb;
-    message_float(s, sqrt(dx * dx + dy * dy));
-    message_str(s, " m from the base (");
-    message_float(s, m->failure.base_x);
-    message_str(s, between);
-    message_float(s, fabs(la - lb));
-    message_str(s, ", ");
-    message_float(s, la + lb);
+    fmus_text_float(s, sqrt(dx * dx + dy * dy));
+    fmus_text_put(s, " m from the base (");
+    fmus_text_float(s, m->failure.base_x);
+    fmus_text_put(s, between);
+    fmus_text_float(s, fabs(la - lb));
+    fmus_text_put(s, ", ");
+    fmus_text_float(s, la + lb);
 }
 
 FMUS_MODEL_EXPORT void trajectory_explain(const void *model, int code, double t, double h, const double *in,
                                           int *status, char *text, size_t size)
 {
     const Trajectory *m = model;
-    Message s;
-    message_start(&s, text, size);
+    FmusText s;
+    fmus_text_init(&s, text, size);
     *status = FMUS_ERROR;
     (void)h;
     (void)in;
     switch (code) {
     case TRAJECTORY_BAD_TIME:
-        message_str(&s, "ValueError: t must be finite and >= 0, got ");
-        message_float(&s, t);
+        fmus_text_put(&s, "ValueError: t must be finite and >= 0, got ");
+        fmus_text_float(&s, t);
         break;
     case TRAJECTORY_MATH_DOMAIN:
-        message_str(&s, "ValueError: math domain error");
+        fmus_text_put(&s, "ValueError: math domain error");
         break;
     case TRAJECTORY_NOT_A_NUMBER:
         where(&s, m->failure.arm);
-        message_str(&s, "inverse kinematics");
+        fmus_text_put(&s, "inverse kinematics");
         when(&s, t);
-        message_str(&s, ": ");
+        fmus_text_put(&s, ": ");
         target(&s, m->failure.x, m->failure.y);
-        message_str(&s, " is not a number");
+        fmus_text_put(&s, " is not a number");
         break;
     case TRAJECTORY_UNREACHABLE:
         where(&s, m->failure.arm);
-        message_str(&s, "cannot reach ");
+        fmus_text_put(&s, "cannot reach ");
         target(&s, m->failure.x, m->failure.y);
         when(&s, t);
-        message_str(&s, ": its distance ");
+        fmus_text_put(&s, ": its distance ");
         workspace(&s, m, ", 0) is outside the workspace [");
-        message_str(&s, "] m");
+        fmus_text_put(&s, "] m");
         break;
     case TRAJECTORY_SINGULAR_TARGET:
         where(&s, m->failure.arm);
         target(&s, m->failure.x, m->failure.y);
         when(&s, t);
-        message_str(&s, " gives a singular pose (distance ");
+        fmus_text_put(&s, " gives a singular pose (distance ");
         workspace(&s, m, ", 0), workspace [");
-        message_str(&s, "] m; |sin elbow| < ");
-        message_float(&s, TRAJECTORY_FIXED[SINGULARITY]);
-        message_str(&s, "): the joint rates are undefined");
+        fmus_text_put(&s, "] m; |sin elbow| < ");
+        fmus_text_float(&s, TRAJECTORY_FIXED[SINGULARITY]);
+        fmus_text_put(&s, "): the joint rates are undefined");
         break;
     case TRAJECTORY_SINGULAR_POSE:
         where(&s, m->failure.arm);
-        message_str(&s, "pose (qa, qb) = (");
-        message_float(&s, m->failure.qa);
-        message_str(&s, ", ");
-        message_float(&s, m->failure.qb);
-        message_str(&s, ") rad");
+        fmus_text_put(&s, "pose (qa, qb) = (");
+        fmus_text_float(&s, m->failure.qa);
+        fmus_text_put(&s, ", ");
+        fmus_text_float(&s, m->failure.qb);
+        fmus_text_put(&s, ") rad");
         when(&s, t);
-        message_str(&s, " is singular (det J = ");
-        message_float(&s, m->failure.det);
-        message_str(&s, "): the joint rates are undefined");
+        fmus_text_put(&s, " is singular (det J = ");
+        fmus_text_float(&s, m->failure.det);
+        fmus_text_put(&s, "): the joint rates are undefined");
         break;
     default:
-        message_str(&s, "RuntimeError: the compiled trajectory failed with code ");
-        message_int(&s, code);
+        fmus_text_put(&s, "RuntimeError: the compiled trajectory failed with code ");
+        fmus_text_int(&s, code);
         break;
     }
 }

@@ -10,7 +10,7 @@
     binaries/linux64/NAME.so                x86_64 Linux (gcc): needs libc and libm only
     binaries/win64/NAME.dll                 x86_64 Windows (mingw-w64): KERNEL32 and the C runtime
     sources/fmus/c/standalone/*.c, *.h      the FMI layer (FMI 2.0: fmi2*.c; FMI 3.0: fmi3*.c)
-    sources/fmus/c/common/*.c, *.h          what it shares with the shim
+    sources/fmus/c/common/*.c, *.h          what it shares with the shim and the models
     sources/plant/native.c ...              the model's C and the files it brings in
     sources/NAME_table.c                    its FmuTable (fmus.packaging.c_table), with the token
     sources/buildDescription.xml            FMI 3.0: how to compile the sources

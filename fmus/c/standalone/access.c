@@ -5,8 +5,8 @@
 #include <math.h>
 #include <string.h>
 
+#include "../common/pytext.h"
 #include "instance.h"
-#include "text.h"
 
 static const char *const TYPE_NAMES[] = {"Real", "Integer", "Boolean"};   /* as the table names them */
 
@@ -25,6 +25,16 @@ const char *fmus_call_name(const Instance *instance, const char *kind, int type)
     return instance->version == 2 ? fmi2[set][type] : fmi3[set][type];
 }
 
+void fmus_put_value(FmusText *t, int type, double value)
+{
+    if (type == FMUS_REAL)
+        fmus_text_float(t, value);
+    else if (type == FMUS_BOOLEAN)
+        fmus_text_bool(t, value != 0.0);
+    else
+        fmus_text_printf(t, "%d", (int)value);
+}
+
 /* The variable of value reference vr if it is one of `type`, else NULL. */
 static const FmuVariable *of_type(const FmuTable *table, unsigned vr, int type)
 {
@@ -33,14 +43,14 @@ static const FmuVariable *of_type(const FmuTable *table, unsigned vr, int type)
 }
 
 /* Why vr is not a value reference of a `type` variable (VariableTable.describe_wrong_ref). */
-static void describe_wrong_ref(Text *t, const FmuTable *table, unsigned vr, int type)
+static void describe_wrong_ref(FmusText *t, const FmuTable *table, unsigned vr, int type)
 {
     long v = fmus_python_vr(vr);
     if (v >= 0 && (size_t)v < table->n_variables)
-        text_printf(t, "value reference %ld (%s) is %s, not %s", v, table->variables[v].name,
-                    TYPE_NAMES[table->variables[v].type], TYPE_NAMES[type]);
+        fmus_text_printf(t, "value reference %ld (%s) is %s, not %s", v, table->variables[v].name,
+                         TYPE_NAMES[table->variables[v].type], TYPE_NAMES[type]);
     else
-        text_printf(t, "value reference %ld does not exist", v);
+        fmus_text_printf(t, "value reference %ld does not exist", v);
 }
 
 void fmus_get(Instance *instance, int type, const unsigned vr[], size_t n, double *reals, int *ints, size_t n_values)
@@ -62,15 +72,15 @@ void fmus_get(Instance *instance, int type, const unsigned vr[], size_t n, doubl
     }
     if (wrong) {                    /* one message naming every wrong reference */
         char message[FMUS_TEXT_SIZE];
-        Text t;
-        text_init(&t, message, sizeof message);
-        text_printf(&t, "%s at t=", fmus_call_name(instance, "get", type));
-        text_real(&t, now->clock.time);
-        text_put(&t, ": ");
+        FmusText t;
+        fmus_text_init(&t, message, sizeof message);
+        fmus_text_printf(&t, "%s at t=", fmus_call_name(instance, "get", type));
+        fmus_text_float(&t, now->clock.time);
+        fmus_text_put(&t, ": ");
         for (i = 0, wrong = 0; i < n; i++)
             if (!of_type(table, vr[i], type)) {
                 if (wrong++)
-                    text_put(&t, "; ");
+                    fmus_text_put(&t, "; ");
                 describe_wrong_ref(&t, table, vr[i], type);
             }
         fmus_fail(instance, FMUS_ERROR, message);
@@ -83,12 +93,12 @@ static double set_value(int type, const double *reals, const int *ints, size_t i
     return type == FMUS_REAL ? reals[i] : type == FMUS_BOOLEAN ? (double)(ints[i] != 0) : (double)ints[i];
 }
 
-static void put_bound(Text *t, const FmuVariable *v, int has, double bound)
+static void put_bound(FmusText *t, const FmuVariable *v, int has, double bound)
 {
     if (has)
-        text_value(t, v->type, bound);
+        fmus_put_value(t, v->type, bound);
     else
-        text_put(t, "None");
+        fmus_text_put(t, "None");
 }
 
 /* What keeps x from being set to variable vr (VariableTable.check_values), or NONE. */
@@ -111,7 +121,7 @@ static int problem(const Instance *instance, const FmuVariable *v, int type, dou
 }
 
 /* The message of a problem (the text of VariableTable.check_values). */
-static void describe(Text *t, const Instance *instance, unsigned vr, const FmuVariable *v, int type, double x,
+static void describe(FmusText *t, const Instance *instance, unsigned vr, const FmuVariable *v, int type, double x,
                      int kind)
 {
     static const char *const causalities[] = {"parameter", "input", "output"};
@@ -121,23 +131,23 @@ static void describe(Text *t, const Instance *instance, unsigned vr, const FmuVa
         return;
     case AN_OUTPUT:
     case FIXED_NOW:
-        text_printf(t, kind == AN_OUTPUT ? "output %s cannot be set (value " :
-                    "fixed parameter %s cannot be changed after initialization (value ", v->name);
-        text_value(t, type, x);
-        text_put(t, " rejected)");
+        fmus_text_printf(t, kind == AN_OUTPUT ? "output %s cannot be set (value " :
+                         "fixed parameter %s cannot be changed after initialization (value ", v->name);
+        fmus_put_value(t, type, x);
+        fmus_text_put(t, " rejected)");
         return;
     default:
-        text_printf(t, "%s %s = ", causalities[v->causality], v->name);
-        text_value(t, type, x);
+        fmus_text_printf(t, "%s %s = ", causalities[v->causality], v->name);
+        fmus_put_value(t, type, x);
         if (kind == NOT_FINITE) {
-            text_put(t, " rejected: not a finite number");
+            fmus_text_put(t, " rejected: not a finite number");
             return;
         }
-        text_put(t, " rejected: outside [");
+        fmus_text_put(t, " rejected: outside [");
         put_bound(t, v, v->has_min, v->min);
-        text_put(t, ", ");
+        fmus_text_put(t, ", ");
         put_bound(t, v, v->has_max, v->max);
-        text_put(t, "]");
+        fmus_text_put(t, "]");
     }
 }
 
@@ -157,7 +167,7 @@ static void apply(Instance *instance, int type, const unsigned vr[], size_t n, c
     const FmuTable *table = instance->table;
     Snapshot *now = &instance->now;
     char names[FMUS_TEXT_SIZE], why[FMUS_TEXT_SIZE], what[FMUS_TEXT_SIZE];
-    Text listed, t;
+    FmusText listed, t;
     size_t i, j;
     int tunable = 0, initialized = instance->phase == FMUS_STEP || instance->phase == FMUS_TERMINATED;
     for (i = 0; i < n && !tunable; i++)
@@ -166,7 +176,7 @@ static void apply(Instance *instance, int type, const unsigned vr[], size_t n, c
         memcpy(instance->saved_reals, now->reals, table->n_variables * sizeof *now->reals);
         memcpy(instance->saved_ints, now->ints, table->n_variables * sizeof *now->ints);
     }
-    text_init(&listed, names, sizeof names);
+    fmus_text_init(&listed, names, sizeof names);
     for (i = 0; i < n; i++) {
         const FmuVariable *v = &table->variables[vr[i]];
         store(now, type, vr[i], set_value(type, reals, ints, i));
@@ -176,7 +186,7 @@ static void apply(Instance *instance, int type, const unsigned vr[], size_t n, c
             for (j = 0; j < i && vr[j] != vr[i]; j++)   /* each name once, in the order set */
                 ;
             if (j == i)
-                text_printf(&listed, "%s%s", listed.length ? ", " : "", v->name);
+                fmus_text_printf(&listed, "%s%s", listed.length ? ", " : "", v->name);
         } else if (v->feedthrough) {
             now->dirty = 1;
         }
@@ -189,8 +199,8 @@ static void apply(Instance *instance, int type, const unsigned vr[], size_t n, c
     }
     memcpy(now->reals, instance->saved_reals, table->n_variables * sizeof *now->reals);
     memcpy(now->ints, instance->saved_ints, table->n_variables * sizeof *now->ints);
-    text_init(&t, what, sizeof what);
-    text_printf(&t, "%s: parameters_changed(%s)", fmus_call_name(instance, "set", type), names);
+    fmus_text_init(&t, what, sizeof what);
+    fmus_text_printf(&t, "%s: parameters_changed(%s)", fmus_call_name(instance, "set", type), names);
     fmus_fail_hook(instance, FMUS_ERROR, what, now->clock.time, why);
 }
 
@@ -201,20 +211,20 @@ void fmus_set(Instance *instance, int type, const unsigned vr[], size_t n, const
     char message[FMUS_TEXT_SIZE];
     size_t i;
     int problems = 0;
-    Text t;
-    text_init(&t, message, sizeof message);
+    FmusText t;
+    fmus_text_init(&t, message, sizeof message);
     if (instance->phase == FMUS_TERMINATED) {
         int v = instance->version;
-        text_printf(&t, "%s of ", call);
+        fmus_text_printf(&t, "%s of ", call);
         for (i = 0; i < n; i++) {
             long r = fmus_python_vr(vr[i]);
             if (r >= 0 && (size_t)r < table->n_variables)
-                text_printf(&t, "%s%s", i ? ", " : "", table->variables[r].name);
+                fmus_text_printf(&t, "%s%s", i ? ", " : "", table->variables[r].name);
             else
-                text_printf(&t, "%s#%ld", i ? ", " : "", r);
+                fmus_text_printf(&t, "%s#%ld", i ? ", " : "", r);
         }
-        text_printf(&t, " after fmi%dTerminate: FMI %d.0 allows no set in the Terminated state (fmi%dReset first)",
-                    v, v, v);
+        fmus_text_printf(&t, " after fmi%dTerminate: FMI %d.0 allows no set in the Terminated state (fmi%dReset first)",
+                         v, v, v);
         fmus_fail(instance, FMUS_ERROR, message);
         return;
     }
@@ -224,10 +234,10 @@ void fmus_set(Instance *instance, int type, const unsigned vr[], size_t n, const
         int kind = problem(instance, v, type, x);
         if (kind == NONE)
             continue;
-        text_init(&t, message, sizeof message);
-        text_printf(&t, "%s at t=", call);
-        text_real(&t, instance->now.clock.time);
-        text_put(&t, ": ");
+        fmus_text_init(&t, message, sizeof message);
+        fmus_text_printf(&t, "%s at t=", call);
+        fmus_text_float(&t, instance->now.clock.time);
+        fmus_text_put(&t, ": ");
         describe(&t, instance, vr[i], v, type, x, kind);
         fmus_fail(instance, FMUS_ERROR, message);
         problems++;
@@ -240,15 +250,15 @@ void fmus_no_such_type(Instance *instance, const char *call, const char *type, c
 {
     char message[FMUS_TEXT_SIZE];
     size_t i;
-    Text t;
+    FmusText t;
     if (!n)
         return;
-    text_init(&t, message, sizeof message);
-    text_printf(&t, "%s: value references [", call);
+    fmus_text_init(&t, message, sizeof message);
+    fmus_text_printf(&t, "%s: value references [", call);
     for (i = 0; i < n; i++)
-        text_printf(&t, "%s%ld", i ? ", " : "", fmus_python_vr(vr[i]));
-    text_put(&t, "] at t=");
-    text_real(&t, instance->now.clock.time);
-    text_printf(&t, ": this FMU has no %s variables", type);
+        fmus_text_printf(&t, "%s%ld", i ? ", " : "", fmus_python_vr(vr[i]));
+    fmus_text_put(&t, "] at t=");
+    fmus_text_float(&t, instance->now.clock.time);
+    fmus_text_printf(&t, ": this FMU has no %s variables", type);
     fmus_fail(instance, FMUS_ERROR, message);
 }

@@ -14,6 +14,7 @@
 
 #include <stddef.h>
 
+#include "../common/pytext.h"
 #include "instance.h"
 
 /* The values of the n variables vr of `type` (FMUS_REAL into reals, FMUS_INTEGER and
@@ -25,6 +26,9 @@ void fmus_set(Instance *instance, int type, const unsigned vr[], size_t n, const
 /* A get or set `call` ("getString") of the n value references vr of a `type` ("String") these
  * FMUs have no variables of: an error naming them (versions.py's _no_such_type); nothing if n is 0. */
 void fmus_no_such_type(Instance *instance, const char *call, const char *type, const unsigned vr[], size_t n);
+
+/* A value of a variable of `type` (FMUS_REAL, INTEGER, BOOLEAN) as Python writes it: 0.001, 3, True. */
+void fmus_put_value(FmusText *t, int type, double value);
 
 /* A value reference as Python sees it (pythonfmu passes it as a C int). */
 long fmus_python_vr(unsigned vr);

@@ -17,12 +17,12 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../common/pytext.h"
 #include "access.h"
 #include "instance.h"
 #include "log.h"
 #include "state_calls.h"
 #include "step.h"
-#include "text.h"
 
 /* The start of the FMI call `name` on the handle `c`: its `instance`, or return fmi2Error. */
 #define FMI2_ENTER(name) FMUS_ENTER(name, fmi2Error)
@@ -47,7 +47,7 @@ static void log_to(const fmi2CallbackFunctions *functions, const char *name, con
         fmus_log_to_stderr(&fmus_table, "%s", text);
         return;
     }
-    text_escape_percent(text, escaped, sizeof escaped);
+    fmus_escape_percent(text, escaped, sizeof escaped);
     functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError", escaped);
 }
 

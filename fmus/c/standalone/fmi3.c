@@ -17,10 +17,10 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "../common/pytext.h"
 #include "log.h"
 #include "state_calls.h"
 #include "step.h"
-#include "text.h"
 
 /* ---------------------------------------------------------------- the host's logger */
 
@@ -129,11 +129,11 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefi
     (void)toleranceDefined, (void)tolerance;
     if (!isfinite(startTime)) {   /* else setupExperiment's message would name FMI 2.0's call */
         char message[256];
-        Text t;
-        text_init(&t, message, sizeof message);
-        text_put(&t, "enterInitializationMode: startTime = ");
-        text_real(&t, startTime);
-        text_put(&t, " is not finite");
+        FmusText t;
+        fmus_text_init(&t, message, sizeof message);
+        fmus_text_put(&t, "enterInitializationMode: startTime = ");
+        fmus_text_float(&t, startTime);
+        fmus_text_put(&t, " is not finite");
         fmus_fail(instance, FMUS_ERROR, message);
     } else {
         fmus_setup_experiment(instance, startTime, stopTimeDefined, stopTime);

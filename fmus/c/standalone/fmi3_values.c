@@ -12,9 +12,9 @@
 #include <stdlib.h>
 
 #include "../common/fmi3_unsupported.h"
+#include "../common/pytext.h"
 #include "access.h"
 #include "log.h"
-#include "text.h"
 
 typedef char int32_is_int[sizeof(fmi3Int32) == sizeof(int) ? 1 : -1];   /* Int32 values are the table's ints */
 
@@ -46,12 +46,12 @@ static int has_time(const Instance *instance, const fmi3ValueReference vr[], siz
 static void time_refused(Instance *instance, const char *call, const char *why)
 {
     char message[FMUS_TEXT_SIZE];
-    Text t;
-    text_init(&t, message, sizeof message);
-    text_printf(&t, "%s at t=", call);
-    text_real(&t, instance->now.clock.time);
-    text_printf(&t, ": value reference %lu is time, the independent variable: %s",
-                (unsigned long)instance->table->n_variables, why);
+    FmusText t;
+    fmus_text_init(&t, message, sizeof message);
+    fmus_text_printf(&t, "%s at t=", call);
+    fmus_text_float(&t, instance->now.clock.time);
+    fmus_text_printf(&t, ": value reference %lu is time, the independent variable: %s",
+                     (unsigned long)instance->table->n_variables, why);
     fmus_fail(instance, FMUS_ERROR, message);
 }
 

@@ -6,10 +6,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../common/pytext.h"
 #include "log.h"
 #include "rules.h"
 #include "state.h"
-#include "text.h"
 
 FmusRegistry fmus_handles = FMUS_REGISTRY_INIT;
 
@@ -141,9 +141,9 @@ void fmus_fail(Instance *instance, int status, const char *message)
     if (status > instance->reported)
         instance->reported = status;
     if (!now->has_error) {
-        Text t;
-        text_init(&t, now->error, sizeof now->error);
-        text_put(&t, message);
+        FmusText t;
+        fmus_text_init(&t, now->error, sizeof now->error);
+        fmus_text_put(&t, message);
         now->has_error = 1;
     }
 }
@@ -151,13 +151,13 @@ void fmus_fail(Instance *instance, int status, const char *message)
 void fmus_fail_hook(Instance *instance, int status, const char *what, double t, const char *exception)
 {
     char message[FMUS_TEXT_SIZE];
-    Text text;
-    text_init(&text, message, sizeof message);
-    text_put(&text, what);
-    text_put(&text, " failed at t=");
-    text_real(&text, t);
-    text_put(&text, ": ");
-    text_put(&text, exception);
+    FmusText text;
+    fmus_text_init(&text, message, sizeof message);
+    fmus_text_put(&text, what);
+    fmus_text_put(&text, " failed at t=");
+    fmus_text_float(&text, t);
+    fmus_text_put(&text, ": ");
+    fmus_text_put(&text, exception);
     fmus_fail(instance, status, message);
 }
 
@@ -176,11 +176,11 @@ void fmus_setup_experiment(Instance *instance, double start, int stop_defined, d
     Snapshot *now = &instance->now;
     if (!isfinite(start)) {
         char message[256];
-        Text t;
-        text_init(&t, message, sizeof message);
-        text_put(&t, "setupExperiment: startTime = ");
-        text_real(&t, start);
-        text_put(&t, " is not finite");
+        FmusText t;
+        fmus_text_init(&t, message, sizeof message);
+        fmus_text_put(&t, "setupExperiment: startTime = ");
+        fmus_text_float(&t, start);
+        fmus_text_put(&t, " is not finite");
         fmus_fail(instance, FMUS_ERROR, message);
         return;
     }
@@ -203,13 +203,13 @@ void fmus_exit_initialization(Instance *instance)
     instance->phase = FMUS_STEP;
     if (now->has_error) {
         char message[FMUS_TEXT_SIZE];
-        Text t;
-        text_init(&t, message, sizeof message);
-        text_put(&t, "exitInitializationMode at t=");
-        text_real(&t, now->clock.time);
-        text_put(&t, ": the instance is in the error state (");
-        text_put(&t, now->error);
-        text_put(&t, ")");
+        FmusText t;
+        fmus_text_init(&t, message, sizeof message);
+        fmus_text_put(&t, "exitInitializationMode at t=");
+        fmus_text_float(&t, now->clock.time);
+        fmus_text_put(&t, ": the instance is in the error state (");
+        fmus_text_put(&t, now->error);
+        fmus_text_put(&t, ")");
         fmus_fail(instance, FMUS_ERROR, message);
         return;
     }
@@ -276,13 +276,13 @@ long fmus_publish(Instance *instance)
 void fmus_fail_output(Instance *instance, const char *call, long vr, double t)
 {
     char message[FMUS_TEXT_SIZE];
-    Text text;
-    text_init(&text, message, sizeof message);
-    text_printf(&text, "%s: output %s = ", call, instance->table->variables[vr].name);
-    text_real(&text, instance->now.reals[vr]);
-    text_put(&text, " at t=");
-    text_real(&text, t);
-    text_put(&text, " is not a finite number");
+    FmusText text;
+    fmus_text_init(&text, message, sizeof message);
+    fmus_text_printf(&text, "%s: output %s = ", call, instance->table->variables[vr].name);
+    fmus_text_float(&text, instance->now.reals[vr]);
+    fmus_text_put(&text, " at t=");
+    fmus_text_float(&text, t);
+    fmus_text_put(&text, " is not a finite number");
     fmus_fail(instance, FMUS_ERROR, message);
 }
 

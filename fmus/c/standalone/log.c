@@ -5,7 +5,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "text.h"
+#include "../common/pytext.h"
 
 /* The names a message may be logged in: the table's categories, then logAll (the adapter base's
  * category for a status without its own), "cppfmu" and "" (pythonfmu's). */
@@ -58,20 +58,20 @@ void fmus_log_slave(Instance *instance, int status, const char *message)
     const char *category = status >= 0 && status <= 4 ? names[status] : "logAll";
     char text[FMUS_TEXT_SIZE], escaped[2 * FMUS_TEXT_SIZE];
     size_t i;
-    Text t;
+    FmusText t;
     for (i = 0; i < instance->table->n_log_categories && strcmp(instance->table->log_categories[i], category); i++)
         ;
     if (i == instance->table->n_log_categories)
         category = "logAll";
     if ((instance->version == 2 && !instance->logging_on) || !in_categories(instance, category))
         return;
-    text_init(&t, text, sizeof text);
-    text_put(&t, instance->table->model_identifier);
-    text_put(&t, " ");
-    text_repr(&t, instance->name);
-    text_put(&t, ": ");
-    text_put(&t, message);
-    text_escape_percent(text, escaped, sizeof escaped);   /* as the base does, in both versions */
+    fmus_text_init(&t, text, sizeof text);
+    fmus_text_put(&t, instance->table->model_identifier);
+    fmus_text_put(&t, " ");
+    fmus_text_repr(&t, instance->name);
+    fmus_text_put(&t, ": ");
+    fmus_text_put(&t, message);
+    fmus_escape_percent(text, escaped, sizeof escaped);   /* as the base does, in both versions */
     instance->emit(instance, status, category, escaped);
 }
 
@@ -89,7 +89,7 @@ int fmus_refuse(Instance *instance, const char *format, ...)
     vsnprintf(text, sizeof text, format, args);
     va_end(args);
     if (instance->version == 2) {   /* FMI 2.0's logger takes a format */
-        text_escape_percent(text, escaped, sizeof escaped);
+        fmus_escape_percent(text, escaped, sizeof escaped);
         instance->emit(instance, FMUS_ERROR, "logStatusError", escaped);
     } else {
         instance->emit(instance, FMUS_ERROR, "logStatusError", text);
@@ -107,4 +107,17 @@ void fmus_log_to_stderr(const FmuTable *table, const char *format, ...)
     vsnprintf(text, sizeof text, format, args);
     va_end(args);
     fprintf(stderr, "%s: %s\n", table->model_identifier, text);
+}
+
+void fmus_escape_percent(const char *text, char *out, size_t size)
+{
+    size_t i, j = 0;
+    if (!size)
+        return;
+    for (i = 0; text[i] && j + 2 < size; i++) {
+        if (text[i] == '%')
+            out[j++] = '%';
+        out[j++] = text[i];
+    }
+    out[j] = '\0';
 }

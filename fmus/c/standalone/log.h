@@ -28,6 +28,8 @@ void fmus_log_library(Instance *instance, int status, const char *category, cons
 /* Log the message `format` ... (printf: no floating conversions) as the shim does; FMUS_ERROR. */
 int fmus_refuse(Instance *instance, const char *format, ...);
 void fmus_log_to_stderr(const FmuTable *table, const char *format, ...);
+/* `text` with each '%' doubled (a printf format that prints `text`, for FMI 2.0's logger), into `out`. */
+void fmus_escape_percent(const char *text, char *out, size_t size);
 
 /* fmiXSetDebugLogging `function`: logging on or off, in the categories given (n 0: in all);
  * FMUS_OK, or the refusal of a NULL array or category. The categories are not checked against

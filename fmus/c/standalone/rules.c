@@ -4,7 +4,8 @@
 #include <math.h>
 #include <string.h>
 
-#include "text.h"
+#include "../common/pytext.h"
+#include "access.h"
 
 /* Whether the rule holds for the values: the library's comparisons (plant/validate.py), so that a
  * value that is no number fails as it does there (the setters never store one). */
@@ -34,29 +35,29 @@ static int holds(const FmuTable *table, const FmuRule *rule, const Snapshot *val
 }
 
 /* The value of the field `field` (its name without braces, `n` characters) of `rule`. */
-static void put_field(Text *t, const FmuTable *table, const FmuRule *rule, const Snapshot *values,
+static void put_field(FmusText *t, const FmuTable *table, const FmuRule *rule, const Snapshot *values,
                       const char *field, size_t n)
 {
 #define IS(name) (n == sizeof(name) - 1 && !strncmp(field, name, n))
     unsigned j;
     if (IS("name")) {
-        text_put(t, rule->name);
+        fmus_text_put(t, rule->name);
     } else if (IS("value")) {
-        text_value(t, table->variables[rule->vr].type, fmus_value(values, table, rule->vr));
+        fmus_put_value(t, table->variables[rule->vr].type, fmus_value(values, table, rule->vr));
     } else if (IS("i")) {
-        text_printf(t, "%u", rule->index);
+        fmus_text_printf(t, "%u", rule->index);
     } else if (IS("other")) {
-        text_put(t, rule->other_name ? rule->other_name : "");
+        fmus_text_put(t, rule->other_name ? rule->other_name : "");
     } else if (IS("other_value")) {
-        text_value(t, table->variables[rule->other].type, fmus_value(values, table, rule->other));
+        fmus_put_value(t, table->variables[rule->other].type, fmus_value(values, table, rule->other));
     } else if (IS("values")) {      /* a Python tuple: (a, b), (a,) */
-        text_put(t, "(");
+        fmus_text_put(t, "(");
         for (j = 0; j < rule->count; j++) {
             if (j)
-                text_put(t, ", ");
-            text_value(t, table->variables[rule->vr + j].type, fmus_value(values, table, rule->vr + j));
+                fmus_text_put(t, ", ");
+            fmus_put_value(t, table->variables[rule->vr + j].type, fmus_value(values, table, rule->vr + j));
         }
-        text_put(t, rule->count == 1 ? ",)" : ")");
+        fmus_text_put(t, rule->count == 1 ? ",)" : ")");
     }
 #undef IS
 }
@@ -68,21 +69,21 @@ int fmus_check_rules(const FmuTable *table, const Snapshot *values, char *why, s
         const FmuRule *rule = &table->rules[i];
         const char *p;
         char one[2] = {0, 0};
-        Text t;
+        FmusText t;
         if (holds(table, rule, values))
             continue;
-        text_init(&t, why, size);
+        fmus_text_init(&t, why, size);
         for (p = rule->message; *p; p++) {    /* str.format's fields and {{ }} */
             const char *close;
             if ((p[0] == '{' && p[1] == '{') || (p[0] == '}' && p[1] == '}')) {
                 one[0] = *p++;
-                text_put(&t, one);
+                fmus_text_put(&t, one);
             } else if (p[0] == '{' && (close = strchr(p, '}')) != NULL) {
                 put_field(&t, table, rule, values, p + 1, (size_t)(close - p - 1));
                 p = close;
             } else {
                 one[0] = *p;
-                text_put(&t, one);
+                fmus_text_put(&t, one);
             }
         }
         return 0;

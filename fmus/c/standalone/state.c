@@ -5,7 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "text.h"
+#include "../common/pytext.h"
 
 /* ---------------------------------------------------------------- states */
 
@@ -186,44 +186,44 @@ int fmus_deserialize(const Instance *instance, const unsigned char *bytes, size_
     size_t token = strlen(table->token), i, error;
     const unsigned char *p;
     Snapshot *s = &into->snapshot;
-    Text t;
-    text_init(&t, why, size);
+    FmusText t;
+    fmus_text_init(&t, why, size);
     if (n < HEADER || memcmp(bytes, MAGIC, 8) != 0) {
-        text_printf(&t, "the %lu bytes are no FMU state serialized by this FMU (%s)", (unsigned long)n,
-                    n < HEADER ? "too few for its header" : "they do not begin with \"" MAGIC "\"");
+        fmus_text_printf(&t, "the %lu bytes are no FMU state serialized by this FMU (%s)", (unsigned long)n,
+                         n < HEADER ? "too few for its header" : "they do not begin with \"" MAGIC "\"");
         return 0;
     }
     if (get_u32(bytes + 8) != FORMAT) {
-        text_printf(&t, "the FMU state is in the serialization format %lu; this FMU reads format %u",
-                    (unsigned long)get_u32(bytes + 8), FORMAT);
+        fmus_text_printf(&t, "the FMU state is in the serialization format %lu; this FMU reads format %u",
+                         (unsigned long)get_u32(bytes + 8), FORMAT);
         return 0;
     }
     if (get_u32(bytes + 12) != token || n < HEADER + token || memcmp(bytes + HEADER, table->token, token) != 0) {
         size_t length = get_u32(bytes + 12) < n - HEADER ? get_u32(bytes + 12) : n - HEADER;
-        text_printf(&t, "the FMU state is one of another FMU or build (token \"%.*s\"), not of this one (%s)",
-                    (int)(length < 200 ? length : 200), (const char *)bytes + HEADER, table->token);
+        fmus_text_printf(&t, "the FMU state is one of another FMU or build (token \"%.*s\"), not of this one (%s)",
+                         (int)(length < 200 ? length : 200), (const char *)bytes + HEADER, table->token);
         return 0;
     }
     p = bytes + HEADER + token;
     if (n < HEADER + token + 12 + 5 * 8 + 8 || get_u32(p) != table->n_variables ||
         get_u64(p + 4) != (uint64_t)table->size()) {
-        text_printf(&t, "the FMU state of %lu bytes is truncated or corrupt (its layout is not this FMU's)",
-                    (unsigned long)n);
+        fmus_text_printf(&t, "the FMU state of %lu bytes is truncated or corrupt (its layout is not this FMU's)",
+                         (unsigned long)n);
         return 0;
     }
     error = get_u32(p + 12 + 5 * 8 + 4);
     if (error >= FMUS_ERROR_SIZE || n != size_with(table, error)) {
-        text_printf(&t, "the FMU state has %lu bytes, a state of this FMU %lu (truncated or corrupt)",
-                    (unsigned long)n, (unsigned long)size_with(table, error < FMUS_ERROR_SIZE ? error : 0));
+        fmus_text_printf(&t, "the FMU state has %lu bytes, a state of this FMU %lu (truncated or corrupt)",
+                         (unsigned long)n, (unsigned long)size_with(table, error < FMUS_ERROR_SIZE ? error : 0));
         return 0;
     }
     for (i = 0; i < 4; i++)
         if (p[12 + 5 * 8 + i] > 1) {
-            text_put(&t, "the FMU state is corrupt (a flag is neither 0 nor 1)");
+            fmus_text_put(&t, "the FMU state is corrupt (a flag is neither 0 nor 1)");
             return 0;
         }
     if (memchr(p + 12 + 5 * 8 + 8, '\0', error) != NULL) {
-        text_put(&t, "the FMU state is corrupt (its error message holds a NUL)");
+        fmus_text_put(&t, "the FMU state is corrupt (its error message holds a NUL)");
         return 0;
     }
     p += 12;

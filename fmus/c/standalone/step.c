@@ -3,16 +3,16 @@
 
 #include <math.h>
 
-#include "text.h"
+#include "../common/pytext.h"
 
 /* The call as the messages name it. */
-static void put_call(Text *t, double point, double h)
+static void put_call(FmusText *t, double point, double h)
 {
-    text_put(t, "doStep(currentCommunicationPoint=");
-    text_real(t, point);
-    text_put(t, ", communicationStepSize=");
-    text_real(t, h);
-    text_put(t, ")");
+    fmus_text_put(t, "doStep(currentCommunicationPoint=");
+    fmus_text_float(t, point);
+    fmus_text_put(t, ", communicationStepSize=");
+    fmus_text_float(t, h);
+    fmus_text_put(t, ")");
 }
 
 /* A refused step: "doStep(...) <problem>" (no space before a problem that starts with ':'). */
@@ -20,17 +20,17 @@ static int refused(Instance *instance, double point, double h, const char *probl
                    double b, const char *end)
 {
     char message[FMUS_TEXT_SIZE];
-    Text t;
-    text_init(&t, message, sizeof message);
+    FmusText t;
+    fmus_text_init(&t, message, sizeof message);
     put_call(&t, point, h);
     if (problem[0] != ':')
-        text_put(&t, " ");
-    text_put(&t, problem);
-    text_real(&t, a);
-    text_put(&t, rest);
+        fmus_text_put(&t, " ");
+    fmus_text_put(&t, problem);
+    fmus_text_float(&t, a);
+    fmus_text_put(&t, rest);
     if (end) {
-        text_real(&t, b);
-        text_put(&t, end);
+        fmus_text_float(&t, b);
+        fmus_text_put(&t, end);
     }
     fmus_fail(instance, FMUS_ERROR, message);
     return 0;
@@ -60,26 +60,26 @@ int fmus_do_step(Instance *instance, double point, double h)
     double t = now->clock.time, end, at, span;
     char why[FMUS_TEXT_SIZE], call[512];
     Clock next;
-    Text text;
+    FmusText text;
     long bad;
     int code;
     if (now->has_error) {
         char message[FMUS_TEXT_SIZE];
-        text_init(&text, message, sizeof message);
+        fmus_text_init(&text, message, sizeof message);
         put_call(&text, point, h);
-        text_put(&text, " refused at t=");
-        text_real(&text, t);
-        text_put(&text, ": the instance is in the error state (");
-        text_put(&text, now->error);
-        text_put(&text, ")");
+        fmus_text_put(&text, " refused at t=");
+        fmus_text_float(&text, t);
+        fmus_text_put(&text, ": the instance is in the error state (");
+        fmus_text_put(&text, now->error);
+        fmus_text_put(&text, ")");
         fmus_fail(instance, FMUS_ERROR, message);
         return 0;
     }
     if (instance->phase != FMUS_STEP) {
         char problem[64];
-        Text p;
-        text_init(&p, problem, sizeof problem);
-        text_printf(&p, ": not allowed in %s Mode", fmus_phase_name(instance->phase));
+        FmusText p;
+        fmus_text_init(&p, problem, sizeof problem);
+        fmus_text_printf(&p, ": not allowed in %s Mode", fmus_phase_name(instance->phase));
         return refused(instance, point, h, "at t=", t, problem, 0.0, NULL);
     }
     if (!(h > 0.0 && h < INFINITY))
@@ -111,7 +111,7 @@ int fmus_do_step(Instance *instance, double point, double h)
     }
     if (code) {   /* reported at the step's start, where the FMU stays */
         int status = fmus_explain(instance, code, at, span, why, sizeof why);
-        text_init(&text, call, sizeof call);
+        fmus_text_init(&text, call, sizeof call);
         put_call(&text, point, h);
         fmus_fail_hook(instance, status, call, t, why);
         return 0;
@@ -122,7 +122,7 @@ int fmus_do_step(Instance *instance, double point, double h)
         return 1;
     }
     if ((bad = fmus_publish(instance)) >= 0) {   /* the step is taken; its outputs are an error */
-        text_init(&text, call, sizeof call);
+        fmus_text_init(&text, call, sizeof call);
         put_call(&text, point, h);
         fmus_fail_output(instance, call, bad, end);
         return 0;
