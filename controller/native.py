@@ -23,8 +23,8 @@ import struct
 from pathlib import Path
 from typing import Sequence
 
-from plant.compiled import load_once
-from plant.layout import Header, Layout, array, enum, parameter_layout, parameter_values
+from plant.compiled import DOUBLE, CompiledModel, ModelLibrary, load_once
+from plant.layout import Header, Layout, array, enum, parameter_layout
 
 from .fuzzy.rules import OUTPUT_TERMS, RULE_TABLE
 from .fuzzy.unit import FuzzyUnit
@@ -92,50 +92,26 @@ def constants(params: ControllerParameters) -> list[float]:
             + _output_set_terms(unit._lambda_set) + _output_set_terms(unit._gamma_set))
 
 
-_DOUBLE = ctypes.sizeof(ctypes.c_double)
-
-
-class NativeLibrary:
+class NativeLibrary(ModelLibrary):
     """The compiled library at ``path`` (``OSError`` if it cannot be loaded, ``ValueError`` if it is
-    of another version: its layouts are not this module's)."""
+    of another version: its layouts are not this module's): the model's functions
+    (:class:`~plant.compiled.ModelLibrary`) and the law's hot path, ``controller_law``."""
+
+    prefix, header = "controller", HEADER
+    parameters, inputs, consts, state = PARAMETERS, INPUTS, CONSTS, STATE
 
     def __init__(self, path: str | os.PathLike):
-        self.path = Path(path)
-        library = ctypes.CDLL(str(self.path))
-        library.controller_layout.restype = ctypes.c_uint
-        if library.controller_layout() != HEADER.checksum():
-            raise ValueError(f"{self.path}: its layouts are not those of {__name__} (a library of another version)")
-        library.controller_size.restype = ctypes.c_size_t
-        self.size = library.controller_size()
-        self.setup = library.controller_setup
-        self.setup.argtypes = (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int)
-        for name in ("controller_state", "controller_consts"):
-            getattr(library, name).restype = ctypes.c_void_p
-            getattr(library, name).argtypes = (ctypes.c_void_p,)
-        self.state_of, self.consts_of = library.controller_state, library.controller_consts
-        self.law = library.controller_law
-        self.law.argtypes = None   # ctypes arrays are passed as pointers, unchecked: the fast call
-        self.law.restype = ctypes.c_int
-        self.evaluate = library.controller_evaluate
-        self.evaluate.argtypes = (ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p)
-        self.advance = library.controller_advance
-        self.advance.argtypes = (ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_double,
-                                 ctypes.c_void_p, ctypes.c_void_p)
-        self.explain = library.controller_explain
-        self.explain.argtypes = (ctypes.c_void_p, ctypes.c_int, ctypes.c_double, ctypes.c_double, ctypes.c_void_p,
-                                 ctypes.POINTER(ctypes.c_int), ctypes.c_char_p, ctypes.c_size_t)
-        self.explain.restype = None
-        #: The addresses of the model's evaluate and advance (see :meth:`AdapterSlave.offer_native`).
-        self.evaluate_address = ctypes.cast(library.controller_evaluate, ctypes.c_void_p).value
-        self.advance_address = ctypes.cast(library.controller_advance, ctypes.c_void_p).value
+        super().__init__(path)
+        self.law = self.function("law")
 
     def controller(self, params: ControllerParameters) -> "NativeController":
         """The C model of ``params``, set up."""
         return NativeController(self, params)
 
 
-class NativeController:
-    """One C model of the controller (the struct of native.c), built by controller_setup.
+class NativeController(CompiledModel):
+    """One C model of the controller (the struct of native.c), built by controller_setup; its
+    :meth:`setup` again with the state kept when a tunable parameter changes.
 
     Attributes
     ----------
@@ -149,29 +125,11 @@ class NativeController:
     """
 
     def __init__(self, library: NativeLibrary, params: ControllerParameters):
-        self.library = library
-        self.memory = (ctypes.c_double * -(-library.size // _DOUBLE))()
-        self.address = ctypes.addressof(self.memory)
-        self.setup(params, keep_state=False)
-        self.state = self._view(library.state_of, STATE.size)
-        self.consts = self._view(library.consts_of, CONSTS.size)
+        super().__init__(library, params)
         self._io = (ctypes.c_double * LAW.size)()
         #: The law's hot path: ``law(theta_ref, omega_ref, theta, omega, u_eq_hat)`` gives the 30
         #: values of :meth:`SlidingModeLaw.evaluate_flat`, or None where Python raises.
         self.law = self._law()
-
-    def setup(self, params: ControllerParameters, keep_state: bool) -> None:
-        """controller_setup: the law of ``params``; with ``keep_state`` the state stays (a
-        tunable parameter changed between steps)."""
-        values = (ctypes.c_double * PARAMETERS.size)(*parameter_values(params))
-        code = self.library.setup(self.address, values, int(keep_state))
-        if code:
-            raise RuntimeError(f"{self.library.path}: controller_setup refused parameters Python took "
-                               f"({self.explain(code, 0.0, 0.0, [0.0] * INPUTS.size)[1]})")
-
-    def _view(self, address_of, n: int):
-        """The n doubles at ``address_of(struct)`` as an array that keeps the struct alive."""
-        return (ctypes.c_double * n).from_buffer(self.memory, address_of(self.address) - self.address)
 
     def _law(self):
         """The law's hot path as a closure over its few objects (no attribute look-ups per call):
@@ -179,7 +137,7 @@ class NativeController:
         io, model, call = self._io, self.memory, self.library.law
         pack = struct.Struct(f"={LAW.offset('u')}d").pack_into     # twice as fast as io[0:20] = ...
         unpack = struct.Struct(f"={N_FLAT}d").unpack_from           # and io[20:50] gives a list
-        offset = LAW.offset("u") * _DOUBLE
+        offset = LAW.offset("u") * DOUBLE
         rejected = (struct.error, TypeError, ValueError, OverflowError)
 
         def evaluate(theta_ref, omega_ref, theta, omega, u_eq_hat):
@@ -206,13 +164,6 @@ class NativeController:
         """controller_advance from t over h from the values of :meth:`evaluate` at t."""
         out = (ctypes.c_double * VALUES.size)(*values)
         return self.library.advance(self.address, t, h, t + h, None, out)
-
-    def explain(self, code: int, t: float, h: float, inputs: Sequence[float]) -> tuple[int, str]:
-        """(FMI status, "ExceptionType: message") of a failure ``code`` of evaluate or advance."""
-        status, text = ctypes.c_int(), ctypes.create_string_buffer(2048)
-        self.library.explain(self.address, code, t, h, (ctypes.c_double * INPUTS.size)(*inputs),
-                             ctypes.byref(status), text, len(text))
-        return status.value, text.value.decode()
 
 
 _found: list = []

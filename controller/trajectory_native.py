@@ -22,8 +22,8 @@ import os
 import struct
 from pathlib import Path
 
-from plant.compiled import load_once
-from plant.layout import Header, Layout, array, enum, parameter_layout, parameter_values
+from plant.compiled import DOUBLE, CompiledModel, ModelLibrary, load_once
+from plant.layout import Header, Layout, array, enum, parameter_layout
 
 from . import trajectory
 from .inverse_kinematics import _TWO_PI, SINGULARITY_TOLERANCE, WORKSPACE_TOLERANCE
@@ -63,44 +63,24 @@ HEADER = Header("controller/trajectory_layout.h",
                                                "singularity tolerance, 2 pi, workspace tolerance"),
 ], checksum_name="TRAJECTORY_LAYOUT")
 
-_DOUBLE = ctypes.sizeof(ctypes.c_double)
-
-
-class NativeLibrary:
+class NativeLibrary(ModelLibrary):
     """The compiled library at ``path`` (``OSError`` if it cannot be loaded, ``ValueError`` if it is
-    of another version: its layouts are not this module's)."""
+    of another version: its layouts are not this module's): the model's functions
+    (:class:`~plant.compiled.ModelLibrary`, no state) and the hot path, ``trajectory_reference``."""
+
+    prefix, header = "trajectory", HEADER
+    parameters, consts = PARAMETERS, CONSTS
 
     def __init__(self, path: str | os.PathLike):
-        self.path = Path(path)
-        library = ctypes.CDLL(str(self.path))
-        library.trajectory_layout.restype = ctypes.c_uint
-        if library.trajectory_layout() != HEADER.checksum():
-            raise ValueError(f"{self.path}: its layouts are not those of {__name__} (a library of another version)")
-        library.trajectory_size.restype = ctypes.c_size_t
-        self.size = library.trajectory_size()
-        self.setup = library.trajectory_setup
-        self.setup.argtypes = (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int)
-        library.trajectory_consts.restype = ctypes.c_void_p
-        library.trajectory_consts.argtypes = (ctypes.c_void_p,)
-        self.consts_of = library.trajectory_consts
-        self.reference = library.trajectory_reference
-        self.reference.argtypes = None   # ctypes arrays are passed as pointers, unchecked: the fast call
-        self.reference.restype = ctypes.c_int
-        self.evaluate = library.trajectory_evaluate
-        self.evaluate.argtypes = (ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p)
-        self.explain = library.trajectory_explain
-        self.explain.argtypes = (ctypes.c_void_p, ctypes.c_int, ctypes.c_double, ctypes.c_double, ctypes.c_void_p,
-                                 ctypes.POINTER(ctypes.c_int), ctypes.c_char_p, ctypes.c_size_t)
-        self.explain.restype = None
-        #: The address of the model's evaluate (see :meth:`AdapterSlave.offer_native`).
-        self.evaluate_address = ctypes.cast(library.trajectory_evaluate, ctypes.c_void_p).value
+        super().__init__(path)
+        self.reference = self.function("reference")
 
     def trajectory(self, params: TrajectoryParameters) -> "NativeTrajectory":
         """The C model of ``params``, set up."""
         return NativeTrajectory(self, params)
 
 
-class NativeTrajectory:
+class NativeTrajectory(CompiledModel):
     """One C model of the reference (the struct of trajectory_native.c), built by trajectory_setup.
 
     Attributes
@@ -112,14 +92,7 @@ class NativeTrajectory:
     """
 
     def __init__(self, library: NativeLibrary, params: TrajectoryParameters):
-        self.library = library
-        self.memory = (ctypes.c_double * -(-library.size // _DOUBLE))()
-        self.address = ctypes.addressof(self.memory)
-        values = (ctypes.c_double * PARAMETERS.size)(*parameter_values(params))
-        if library.setup(self.address, values, 0):
-            raise RuntimeError(f"{library.path}: trajectory_setup refused parameters Python took")
-        self.consts = (ctypes.c_double * CONSTS.size).from_buffer(self.memory,
-                                                                  library.consts_of(self.address) - self.address)
+        super().__init__(library, params)
         self._io = (ctypes.c_double * REFERENCE.size)()
         #: The hot path: ``reference(t)`` gives the 15 values of :meth:`Trajectory.evaluate_flat` at
         #: the float t (grip a bool), or None where Python raises.
@@ -131,7 +104,7 @@ class NativeTrajectory:
         io, model, call = self._io, self.memory, self.library.reference
         pack = struct.Struct("=d").pack_into
         unpack = struct.Struct(f"={N_FLAT - 1}d?").unpack_from   # the grip flag comes out as a bool
-        offset = REFERENCE.offset("theta") * _DOUBLE
+        offset = REFERENCE.offset("theta") * DOUBLE
 
         def reference(t):
             pack(io, 0, t)
@@ -145,12 +118,6 @@ class NativeTrajectory:
         """(code, values): trajectory_evaluate at t (code 0: evaluate_flat's values, grip 0.0 or 1.0)."""
         out = (ctypes.c_double * VALUES.size)()
         return self.library.evaluate(self.address, t, None, out), tuple(out)
-
-    def explain(self, code: int, t: float) -> tuple[int, str]:
-        """(FMI status, "ExceptionType: message") of a failure ``code`` of evaluate at t."""
-        status, text = ctypes.c_int(), ctypes.create_string_buffer(2048)
-        self.library.explain(self.address, code, t, 0.0, None, ctypes.byref(status), text, len(text))
-        return status.value, text.value.decode()
 
 
 _found: list = []

@@ -22,10 +22,10 @@ import struct
 from pathlib import Path
 from typing import Sequence
 
-from .compiled import load_once
+from .compiled import DOUBLE, CompiledModel, ModelLibrary, load_once
 from .dynamics import arms
 from .kinematics import arm_bases
-from .layout import Header, Layout, enum, parameter_layout, parameter_values
+from .layout import Header, Layout, enum, parameter_layout
 from .model import PlantOutputs, PlantState
 from .parameters import PlantParameters
 
@@ -71,54 +71,32 @@ def constants(params: PlantParameters) -> list[float]:
 
 _PIECE_IN = struct.Struct(f"{PIECE.offset('F')}d")   # x .. has_guess
 _X, _GUESS, _F = struct.Struct("8d"), struct.Struct("2d"), struct.Struct("4d")
-_DOUBLE = ctypes.sizeof(ctypes.c_double)
 
 
-class NativeLibrary:
+class NativeLibrary(ModelLibrary):
     """The compiled library at ``path`` (``OSError`` if it cannot be loaded, ``ValueError`` if it is
-    of another version: its layouts are not this module's)."""
+    of another version: its layouts are not this module's): the model's functions
+    (:class:`~plant.compiled.ModelLibrary`) and the plant's own, the RK4 pieces and forces of the
+    Python path and the noise rows."""
+
+    prefix, header = "plant", HEADER
+    parameters, inputs, consts, state = PARAMETERS, INPUTS, CONSTS, STATE
 
     def __init__(self, path: str | os.PathLike):
-        self.path = Path(path)
-        library = ctypes.CDLL(str(self.path))
-        library.plant_layout.restype = ctypes.c_uint
-        if library.plant_layout() != HEADER.checksum():
-            raise ValueError(f"{self.path}: its layouts are not those of {__name__} (a library of another version)")
-        library.plant_size.restype = ctypes.c_size_t
-        self.size = library.plant_size()
-        self.setup = library.plant_setup
-        self.setup.argtypes = (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int)
-        for name in ("plant_state", "plant_consts"):
-            getattr(library, name).restype = ctypes.c_void_p
-            getattr(library, name).argtypes = (ctypes.c_void_p,)
-        self.state_of, self.consts_of = library.plant_state, library.plant_consts
-        self.rk4_piece, self.forces = library.plant_rk4_piece, library.plant_forces
-        for f in (self.rk4_piece, self.forces):
-            f.argtypes = None   # ctypes arrays are passed as pointers, unchecked: the fast call
-            f.restype = ctypes.c_int
-        self.evaluate = library.plant_evaluate
-        self.evaluate.argtypes = (ctypes.c_void_p, ctypes.c_double, ctypes.c_void_p, ctypes.c_void_p)
-        self.advance = library.plant_advance
-        self.advance.argtypes = (ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_double,
-                                 ctypes.c_void_p, ctypes.c_void_p)
-        self.explain = library.plant_explain
-        self.explain.argtypes = (ctypes.c_void_p, ctypes.c_int, ctypes.c_double, ctypes.c_double, ctypes.c_void_p,
-                                 ctypes.POINTER(ctypes.c_int), ctypes.c_char_p, ctypes.c_size_t)
-        self.explain.restype = None
-        self.noise_row = library.plant_noise_row
-        self.noise_row.argtypes = (ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_void_p)
-        self.noise_row.restype = None
-        #: The addresses of the model's evaluate and of the advance for the pythonfmu shim (which
-        #: refuses non-finite outputs itself, see native.c), for :meth:`AdapterSlave.offer_native`.
-        self.evaluate_address = ctypes.cast(library.plant_evaluate, ctypes.c_void_p).value
-        self.shim_advance_address = ctypes.cast(library.plant_shim_advance, ctypes.c_void_p).value
+        super().__init__(path)
+        self.rk4_piece, self.forces = self.function("rk4_piece"), self.function("forces")
+        self.noise_row = self.function("noise_row", None, (ctypes.c_double, ctypes.c_double, ctypes.c_double,
+                                                           ctypes.c_void_p))
+        #: The address of the advance for the pythonfmu shim (which refuses non-finite outputs
+        #: itself, see native.c), for :meth:`AdapterSlave.offer_native`.
+        self.shim_advance_address = self.address("shim_advance")
 
     def plant(self, params: PlantParameters) -> "NativePlant":
         """The C model of ``params``, set up."""
         return NativePlant(self, params)
 
 
-class NativePlant:
+class NativePlant(CompiledModel):
     """One C model of the plant (the struct of native.c), built by plant_setup from ``params``.
 
     Attributes
@@ -133,21 +111,9 @@ class NativePlant:
     """
 
     def __init__(self, library: NativeLibrary, params: PlantParameters):
-        self.library = library
-        self.memory = (ctypes.c_double * -(-library.size // _DOUBLE))()
-        self.address = ctypes.addressof(self.memory)
-        code = library.setup(self.address, (ctypes.c_double * PARAMETERS.size)(*parameter_values(params)), 0)
-        if code:
-            raise RuntimeError(f"{library.path}: plant_setup refused parameters Python took "
-                               f"({self.explain(code, 0.0, 0.0, [0.0] * INPUTS.size)[1]})")
-        self.state = self._view(library.state_of, STATE.size)
-        self.consts = self._view(library.consts_of, CONSTS.size)
+        super().__init__(library, params)
         self._io = (ctypes.c_double * PIECE.size)()
         self._end = None   # (x_b, tau, mass, guess, F) of the last piece: F is computed with it
-
-    def _view(self, address_of, n: int):
-        """The n doubles at ``address_of(struct)`` as an array that keeps the struct alive."""
-        return (ctypes.c_double * n).from_buffer(self.memory, address_of(self.address) - self.address)
 
     # ---------------------------------------------------------------- the Python path's pieces
 
@@ -162,9 +128,9 @@ class NativePlant:
             self._end = None
             return None
         x_b = _X.unpack_from(io, 0)
-        guess_b = _GUESS.unpack_from(io, PIECE.offset("guess") * _DOUBLE) if io[PIECE.offset("has_guess")] else None
+        guess_b = _GUESS.unpack_from(io, PIECE.offset("guess") * DOUBLE) if io[PIECE.offset("has_guess")] else None
         self._end = None if not io[PIECE.offset("has_F")] else \
-            (x_b, tau, mass, guess_b, _F.unpack_from(io, PIECE.offset("F") * _DOUBLE))
+            (x_b, tau, mass, guess_b, _F.unpack_from(io, PIECE.offset("F") * DOUBLE))
         return x_b, guess_b
 
     def forces(self, x: Sequence[float], tau: Sequence[float], mass: float, guess=None):
@@ -180,7 +146,7 @@ class NativePlant:
                             *((0.0, 0.0, 0.0) if guess is None else (*guess, 1.0)))
         if self.library.forces(self.memory, io):
             return None
-        return _F.unpack_from(io, PIECE.offset("F") * _DOUBLE)
+        return _F.unpack_from(io, PIECE.offset("F") * DOUBLE)
 
     # ---------------------------------------------------------------- the model, driven from Python
 
@@ -194,13 +160,6 @@ class NativePlant:
         out = (ctypes.c_double * OUTPUTS.size)()
         inputs = (ctypes.c_double * INPUTS.size)(*u, 1.0 if grip else 0.0)
         return self.library.advance(self.address, t, h, end, inputs, out), tuple(out)
-
-    def explain(self, code: int, t: float, h: float, inputs: Sequence[float]) -> tuple[int, str]:
-        """(FMI status, "ExceptionType: message") of a failure ``code`` of evaluate or advance."""
-        status, text = ctypes.c_int(), ctypes.create_string_buffer(2048)
-        self.library.explain(self.address, code, t, h, (ctypes.c_double * INPUTS.size)(*inputs),
-                             ctypes.byref(status), text, len(text))
-        return status.value, text.value.decode()
 
 
 _found: list = []
