@@ -14,10 +14,8 @@
 
 #include <stdarg.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
-#include "../common/pytext.h"
 #include "access.h"
 #include "instance.h"
 #include "log.h"
@@ -106,7 +104,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     FMI2_ENTER(fmi2SetupExperiment);
     (void)toleranceDefined;
     (void)tolerance;
-    fmus_setup_experiment(instance, startTime, stopTimeDefined != fmi2False, stopTime);
+    fmus_setup_experiment(instance, "setupExperiment", startTime, stopTimeDefined != fmi2False, stopTime);
     return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 

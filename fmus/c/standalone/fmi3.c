@@ -12,12 +12,10 @@
  */
 #include "fmi3.h"
 
-#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 
-#include "../common/pytext.h"
 #include "log.h"
 #include "state_calls.h"
 #include "step.h"
@@ -127,17 +125,7 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefi
 {
     FMI3_ENTER(fmi3EnterInitializationMode);
     (void)toleranceDefined, (void)tolerance;
-    if (!isfinite(startTime)) {   /* else setupExperiment's message would name FMI 2.0's call */
-        char message[256];
-        FmusText t;
-        fmus_text_init(&t, message, sizeof message);
-        fmus_text_put(&t, "enterInitializationMode: startTime = ");
-        fmus_text_float(&t, startTime);
-        fmus_text_put(&t, " is not finite");
-        fmus_fail(instance, FMUS_ERROR, message);
-    } else {
-        fmus_setup_experiment(instance, startTime, stopTimeDefined, stopTime);
-    }
+    fmus_setup_experiment(instance, "enterInitializationMode", startTime, stopTimeDefined, stopTime);
     fmus_enter_initialization(instance);
     return (fmi3Status)fmus_leave(instance, FMUS_OK);
 }

@@ -171,14 +171,15 @@ int fmus_explain(Instance *instance, int code, double t, double h, char *text, s
 
 /* ---------------------------------------------------------------- the phases */
 
-void fmus_setup_experiment(Instance *instance, double start, int stop_defined, double stop)
+void fmus_setup_experiment(Instance *instance, const char *call, double start, int stop_defined, double stop)
 {
     Snapshot *now = &instance->now;
     if (!isfinite(start)) {
         char message[256];
         FmusText t;
         fmus_text_init(&t, message, sizeof message);
-        fmus_text_put(&t, "setupExperiment: startTime = ");
+        fmus_text_put(&t, call);
+        fmus_text_put(&t, ": startTime = ");
         fmus_text_float(&t, start);
         fmus_text_put(&t, " is not finite");
         fmus_fail(instance, FMUS_ERROR, message);

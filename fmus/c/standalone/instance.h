@@ -95,9 +95,11 @@ Instance *fmus_instance_of(const void *c);
 /* The instance of the handle for the FMI call `function`, its reported status cleared; NULL if
  * the handle is no live instance (said on stderr, naming the call, which returns an error). */
 Instance *fmus_enter(const void *c, const char *function);
-/* The start of the FMI call `name` on the handle `c`: its `instance`, or return `error`. */
-#define FMUS_ENTER(name, error)                                                \
-    Instance *instance = fmus_enter(c, #name);                                 \
+/* The start of the FMI call `name` on the handle `c`: its `instance`, or return `error`; _AS: of
+ * the call whose name is the string `function`. */
+#define FMUS_ENTER(name, error) FMUS_ENTER_AS(#name, error)
+#define FMUS_ENTER_AS(function, error)                                         \
+    Instance *instance = fmus_enter(c, function);                              \
     if (!instance)                                                             \
         return error
 /* The call's own status merged with the worst the layer reported during it. */
@@ -108,9 +110,9 @@ void fmus_instance_release(const void *c, const char *function);
 /* The Instantiated state again with the start values, as a new instance (fmiXReset). */
 void fmus_instance_reset(Instance *instance);
 
-/* The phases: setupExperiment (FMI 3.0: the start time of enterInitializationMode, checked
- * there), enter and exit Initialization Mode, terminate. */
-void fmus_setup_experiment(Instance *instance, double start, int stop_defined, double stop);
+/* The phases: setupExperiment (FMI 3.0: the times of enterInitializationMode), `call` in the
+ * message of a start that is not finite; enter and exit Initialization Mode, terminate. */
+void fmus_setup_experiment(Instance *instance, const char *call, double start, int stop_defined, double stop);
 void fmus_enter_initialization(Instance *instance);
 void fmus_exit_initialization(Instance *instance);
 void fmus_terminate(Instance *instance);

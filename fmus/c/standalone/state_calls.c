@@ -18,9 +18,7 @@ static State *checked_state(Instance *instance, const char *function, void *s)
 int fmus_get_state(void *c, const char *function, void **s)
 {
     State *state;
-    Instance *instance = fmus_enter(c, function);
-    if (!instance)
-        return FMUS_ERROR;
+    FMUS_ENTER_AS(function, FMUS_ERROR);
     if (!s)
         return fmus_refuse(instance, "%s: the pointer to the FMU state is NULL", function);
     if (*s) {                       /* FMI: the state given is overwritten */
@@ -38,9 +36,7 @@ int fmus_get_state(void *c, const char *function, void **s)
 int fmus_set_state(void *c, const char *function, void *s)
 {
     State *state;
-    Instance *instance = fmus_enter(c, function);
-    if (!instance)
-        return FMUS_ERROR;
+    FMUS_ENTER_AS(function, FMUS_ERROR);
     if (!(state = checked_state(instance, function, s)))
         return FMUS_ERROR;
     fmus_state_restore(instance, state);
@@ -50,9 +46,7 @@ int fmus_set_state(void *c, const char *function, void *s)
 int fmus_free_state(void *c, const char *function, void **s)
 {
     State *state;
-    Instance *instance = fmus_enter(c, function);
-    if (!instance)
-        return FMUS_ERROR;
+    FMUS_ENTER_AS(function, FMUS_ERROR);
     if (!s || !*s)
         return FMUS_OK;             /* FMI: freeing a NULL state does nothing */
     if (!(state = checked_state(instance, function, *s)))
@@ -65,9 +59,7 @@ int fmus_free_state(void *c, const char *function, void **s)
 int fmus_state_size(void *c, const char *function, void *s, size_t *size)
 {
     State *state;
-    Instance *instance = fmus_enter(c, function);
-    if (!instance)
-        return FMUS_ERROR;
+    FMUS_ENTER_AS(function, FMUS_ERROR);
     if (!size)
         return fmus_refuse(instance, "%s: the pointer to the size is NULL", function);
     if (!(state = checked_state(instance, function, s)))
@@ -81,9 +73,7 @@ int fmus_serialize_state(void *c, const char *function, const char *size_functio
 {
     State *state;
     size_t needed;
-    Instance *instance = fmus_enter(c, function);
-    if (!instance)
-        return FMUS_ERROR;
+    FMUS_ENTER_AS(function, FMUS_ERROR);
     if (!(state = checked_state(instance, function, s)))
         return FMUS_ERROR;
     needed = fmus_serialized_size(instance, state);
@@ -98,9 +88,7 @@ int fmus_deserialize_state(void *c, const char *function, const unsigned char *b
 {
     char why[FMUS_TEXT_SIZE];
     State *state;
-    Instance *instance = fmus_enter(c, function);
-    if (!instance)
-        return FMUS_ERROR;
+    FMUS_ENTER_AS(function, FMUS_ERROR);
     if (!s)
         return fmus_refuse(instance, "%s: the pointer to the FMU state is NULL", function);
     if (!bytes && size)
