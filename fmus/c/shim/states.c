@@ -49,6 +49,17 @@ static int keep_taken(Instance *instance, const char *function, void **s, State 
     return status;
 }
 
+/* The checks of GetFMUstate and DeSerializeFMUstate before the real call: FMUS_OK and in *reuse
+ * the live state *s to overwrite (NULL: a new one), or the refusal. */
+static int state_to_fill(Instance *instance, const char *function, void **s, State **reuse)
+{
+    if (!s)
+        return refuse(instance, "%s: the pointer to the FMU state is NULL", function);
+    if (*s && !(*reuse = checked_state(instance, function, *s)))
+        return FMUS_ERROR;
+    return FMUS_OK;
+}
+
 int get_state(void *c, const char *function, int (*f)(void *, void **), void **s)
 {
     Instance *instance = instance_of(c);
@@ -56,10 +67,8 @@ int get_state(void *c, const char *function, int (*f)(void *, void **), void **s
     State *reuse = NULL;
     int status;
     ADMIT(function, can_get_and_set_state, get_and_set_attribute);
-    if (!s)
-        return refuse(instance, "%s: the pointer to the FMU state is NULL", function);
-    if (*s && !(reuse = checked_state(instance, function, *s)))
-        return FMUS_ERROR;
+    if ((status = state_to_fill(instance, function, s, &reuse)) != FMUS_OK)
+        return status;
     WITH_REPORTED(status, status = f(instance->real, &taken));
     return keep_taken(instance, function, s, reuse, taken, status);
 }
@@ -125,10 +134,8 @@ int deserialize_state(void *c, const char *function, int (*f)(void *, const void
     State *reuse = NULL;
     int status;
     ADMIT(function, can_serialize_state, serialize_attribute);
-    if (!s)
-        return refuse(instance, "%s: the pointer to the FMU state is NULL", function);
-    if (*s && !(reuse = checked_state(instance, function, *s)))
-        return FMUS_ERROR;
+    if ((status = state_to_fill(instance, function, s, &reuse)) != FMUS_OK)
+        return status;
     WITH_REPORTED(status, status = f(instance->real, b, n, &taken));
     return keep_taken(instance, function, s, reuse, taken, status);
 }
