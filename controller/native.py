@@ -110,19 +110,11 @@ class NativeLibrary(ModelLibrary):
 
 
 class NativeController(CompiledModel):
-    """One C model of the controller (the struct of native.c), built by controller_setup; its
-    :meth:`setup` again with the state kept when a tunable parameter changes.
-
-    Attributes
-    ----------
-    state : ctypes array of 8 double
-        The model's state in the struct (ControllerState.pack's order), which evaluate and advance
-        read and write; the adapter keeps its ``ControllerState`` there (``PackedState``).
-    consts : ctypes array
-        The constants controller_setup built (:data:`CONSTS`).
-    address : int
-        The struct's address, for a caller in C.
-    """
+    """One C model of the controller (the struct of native.c), built by controller_setup
+    (:class:`~plant.compiled.CompiledModel`), its :meth:`setup` again with the state kept when a
+    tunable parameter changes: its ``state`` (:data:`STATE`, ControllerState.pack's order) is
+    where the adapter keeps its ``ControllerState`` (``PackedState``), its ``consts``
+    :data:`CONSTS`."""
 
     def __init__(self, library: NativeLibrary, params: ControllerParameters):
         super().__init__(library, params)

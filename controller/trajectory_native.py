@@ -81,15 +81,8 @@ class NativeLibrary(ModelLibrary):
 
 
 class NativeTrajectory(CompiledModel):
-    """One C model of the reference (the struct of trajectory_native.c), built by trajectory_setup.
-
-    Attributes
-    ----------
-    consts : ctypes array
-        The constants trajectory_setup built (:data:`CONSTS`).
-    address : int
-        The struct's address, for a caller in C.
-    """
+    """One C model of the reference (the struct of trajectory_native.c), built by trajectory_setup
+    (:class:`~plant.compiled.CompiledModel`), its ``consts`` :data:`CONSTS`."""
 
     def __init__(self, library: NativeLibrary, params: TrajectoryParameters):
         super().__init__(library, params)

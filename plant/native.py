@@ -97,18 +97,10 @@ class NativeLibrary(ModelLibrary):
 
 
 class NativePlant(CompiledModel):
-    """One C model of the plant (the struct of native.c), built by plant_setup from ``params``.
-
-    Attributes
-    ----------
-    state : ctypes array of 15 double
-        The model's state in the struct (PlantState.pack's order), which evaluate and advance read
-        and write; the adapter keeps its ``PlantState`` there (``PackedState``).
-    consts : ctypes array
-        The constants plant_setup built (:data:`CONSTS`).
-    address : int
-        The struct's address, for a caller in C.
-    """
+    """One C model of the plant (the struct of native.c), built by plant_setup from ``params``
+    (:class:`~plant.compiled.CompiledModel`): its ``state`` (:data:`STATE`, PlantState.pack's
+    order) is where the adapter keeps its ``PlantState`` (``PackedState``), its ``consts``
+    :data:`CONSTS`."""
 
     def __init__(self, library: NativeLibrary, params: PlantParameters):
         super().__init__(library, params)
