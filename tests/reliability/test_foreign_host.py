@@ -3,27 +3,20 @@
 Each case of ``raw_host.py`` runs on an FMU of each runtime (the plant's pythonfmu FMU; a
 standalone FMU, C only), extracted into a folder whose path has a space (so every URI is
 percent-encoded), in a process of its own: a crash is a failed case, not a crashed test run. A
-row gives what the case must observe, the message the FMU must log (through the host's logger;
-``{input}``, ``{integer}``... (careless_roles.ROLE) name the variables raw_host.Host uses, of the FMU at
-hand), and what
-the FMU must print on stderr when there is no instance to log through. Where the standalone FMU
-answers otherwise by design, the row's ``c`` says how: it reads nothing from resources/ (any
-resource location is accepted) and it can serialize its FMU state. OK = 0, ERROR = 3.
+row (careless_catalogue.Case) gives what the case must observe, the message the FMU must log
+(through the host's logger; ``{input}``, ``{integer}``... (careless_catalogue.ROLE) name the
+variables raw_host.Host uses, of the FMU at hand), and what the FMU must print on stderr when
+there is no instance to log through. Where the standalone FMU answers otherwise by design, the
+row's ``c`` says how: it reads nothing from resources/ (any resource location is accepted) and
+it can serialize its FMU state. OK = 0, ERROR = 3.
 """
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import NamedTuple
 
-import fmpy
 import pytest
 
-from careless_roles import ROLE, RUNTIMES, fill, roles
+from careless_catalogue import ROLE, RUNTIMES, Case, check, outcomes_of
 
 HOST = Path(__file__).with_name("raw_host.py")
 OK, ERROR = 0, 3
@@ -32,14 +25,6 @@ TERMINATED = "after fmi2Terminate: FMI 2.0 allows no set in the Terminated state
 FREED = "called with an instance that was freed (or is no instance of this FMU)"
 #: The standalone FMU's answer to a resource location the pythonfmu FMU refuses: it reads none.
 ANY_LOCATION = ({"instance": True}, None)
-
-
-class Case(NamedTuple):
-    name: str
-    observed: dict
-    log: str | None = None
-    stderr: str | None = None
-    c: tuple[dict, str | None] | None = None   # (observed, log) of the standalone FMU, where it differs
 
 
 CASES = [
@@ -112,24 +97,8 @@ CASES = [
 
 @pytest.fixture(scope="module")
 def outcomes(careless_host_fmu, tmp_path_factory):
-    """``outcomes(runtime)``: every case run once on the runtime's FMU, two at a time, each in its
-    own process; (the results by case, the roles of the FMU's variables)."""
-    cache = {}
-
-    def of(runtime: str):
-        if runtime not in cache:
-            folder = tmp_path_factory.mktemp("with space") / "fmu"
-            fmpy.extract(str(careless_host_fmu(runtime, 2)), unzipdir=str(folder))
-
-            def run(case: Case) -> subprocess.CompletedProcess:
-                return subprocess.run([sys.executable, str(HOST), str(folder), case.name], capture_output=True,
-                                      text=True, timeout=120)
-
-            with ThreadPoolExecutor(max_workers=max(os.cpu_count() or 1, 2)) as pool:
-                cache[runtime] = dict(zip((c.name for c in CASES), pool.map(run, CASES))), roles(folder)
-        return cache[runtime]
-
-    return of
+    """``outcomes(runtime)``: every case run once on the runtime's FMI 2.0 FMU (outcomes_of)."""
+    return outcomes_of(HOST, 2, CASES, careless_host_fmu, tmp_path_factory)
 
 
 def test_the_catalogue_covers_every_case_of_the_host():
@@ -141,16 +110,4 @@ def test_the_catalogue_covers_every_case_of_the_host():
 @pytest.mark.parametrize("runtime", RUNTIMES)
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
 def test_a_foreign_host_gets_an_answer_not_a_crash(outcomes, case, runtime):
-    results, names = outcomes(runtime)
-    process = results[case.name]
-    assert process.returncode == 0, f"exit status {process.returncode}\n{process.stderr[-3000:]}"
-    observed = json.loads(process.stdout)
-    log = "\n".join(text for _, text in observed.pop("log"))
-    expected, message = case.c if runtime == "c" and case.c else (case.observed, case.log)
-    assert observed == expected, log
-    if message is None:
-        assert log == ""
-    else:
-        assert fill(message, names) in log
-    if case.stderr is not None:
-        assert case.stderr in process.stderr
+    check(outcomes, case, runtime)

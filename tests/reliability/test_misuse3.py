@@ -3,28 +3,21 @@
 test_foreign_host.py for FMI 3.0: each case of ``raw_host3.py`` (raw_host.py's cases on the FMI
 3.0 API, and FMI 3.0's own) runs on an FMI 3.0 FMU of each runtime (the plant's pythonfmu FMU, a
 standalone FMU), extracted into a folder whose path has a space, in a process of its own: a crash
-is a failed case, not a crashed test run. A row gives what the case must observe, the message
-the FMU must log (through the host's logMessage; careless_roles.ROLE names the variables of the FMU at
-hand), and what the FMU must print on stderr when there is no instance to log through. Where FMI
-3.0's answer differs from FMI 2.0's (a plain resource path is FMI 3.0's form; logMessage may be
-NULL), the row says so; where the standalone FMU's does (it reads nothing from resources/, it can
-serialize its FMU state), the row's ``c``. OK = 0, ERROR = 3.
+is a failed case, not a crashed test run. A row (careless_catalogue.Case) gives what the case
+must observe, the message the FMU must log (through the host's logMessage; careless_catalogue.ROLE
+names the variables of the FMU at hand), and what the FMU must print on stderr when there is no
+instance to log through. Where FMI 3.0's answer differs from FMI 2.0's (a plain resource path is
+FMI 3.0's form; logMessage may be NULL), the row says so; where the standalone FMU's does (it
+reads nothing from resources/, it can serialize its FMU state), the row's ``c``. OK = 0, ERROR = 3.
 """
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import NamedTuple
 
-import fmpy
 import pytest
 
 import raw_host3
-from careless_roles import ROLE, RUNTIMES, fill, roles
+from careless_catalogue import ROLE, RUNTIMES, Case, check, outcomes_of
 
 HOST = Path(__file__).with_name("raw_host3.py")
 OK, ERROR = 0, 3
@@ -41,14 +34,6 @@ FALSE3 = [False] * 3
 
 #: The standalone FMU's answer to a resource path the pythonfmu FMU refuses: it reads none.
 ANY_LOCATION = ({"instance": True}, None)
-
-
-class Case(NamedTuple):
-    name: str
-    observed: dict
-    log: str | None = None
-    stderr: str | None = None
-    c: tuple[dict, str | None] | None = None   # (observed, log) of the standalone FMU, where it differs
 
 
 CASES = [
@@ -178,24 +163,8 @@ CASES = [
 
 @pytest.fixture(scope="module")
 def outcomes(careless_host_fmu, tmp_path_factory):
-    """``outcomes(runtime)``: every case run once on the runtime's FMI 3.0 FMU, two at a time, each
-    in its own process; (the results by case, the roles of the FMU's variables)."""
-    cache = {}
-
-    def of(runtime: str):
-        if runtime not in cache:
-            folder = tmp_path_factory.mktemp("with space") / "fmu"
-            fmpy.extract(str(careless_host_fmu(runtime, 3)), unzipdir=str(folder))
-
-            def run(case: Case) -> subprocess.CompletedProcess:
-                return subprocess.run([sys.executable, str(HOST), str(folder), case.name], capture_output=True,
-                                      text=True, timeout=120)
-
-            with ThreadPoolExecutor(max_workers=max(os.cpu_count() or 1, 2)) as pool:
-                cache[runtime] = dict(zip((c.name for c in CASES), pool.map(run, CASES))), roles(folder)
-        return cache[runtime]
-
-    return of
+    """``outcomes(runtime)``: every case run once on the runtime's FMI 3.0 FMU (outcomes_of)."""
+    return outcomes_of(HOST, 3, CASES, careless_host_fmu, tmp_path_factory)
 
 
 def test_the_catalogue_covers_every_case_of_both_hosts():
@@ -205,16 +174,4 @@ def test_the_catalogue_covers_every_case_of_both_hosts():
 @pytest.mark.parametrize("runtime", RUNTIMES)
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
 def test_a_careless_fmi3_host_gets_an_answer_not_a_crash(outcomes, case, runtime):
-    results, names = outcomes(runtime)
-    process = results[case.name]
-    assert process.returncode == 0, f"exit status {process.returncode}\n{process.stderr[-3000:]}"
-    observed = json.loads(process.stdout)
-    log = "\n".join(text for _, text in observed.pop("log"))
-    expected, message = case.c if runtime == "c" and case.c else (case.observed, case.log)
-    assert observed == expected, log
-    if message is None:
-        assert log == ""
-    else:
-        assert fill(message, names) in log
-    if case.stderr is not None:
-        assert case.stderr in process.stderr
+    check(outcomes, case, runtime)
