@@ -20,20 +20,16 @@ from controller.fuzzy.defuzz import EmptyOutputSetError
 from controller.native import CONSTS, N_FLAT, OUTPUT_SET, NativeLibrary
 from controller.sampled import ControllerState, SampledController
 from controller.sliding_mode import ControllerParameters, SlidingModeLaw
-from fmus.packaging.native import compile_library
+from twins import compiled_twin
 
 _FLAT = struct.Struct(f"={N_FLAT}d")
 
 
 @pytest.fixture(scope="module")
 def library(tmp_path_factory) -> NativeLibrary:
-    data = compile_library(native_module.LIBRARY.with_name("native.c"))
-    if data is None:
-        pytest.skip("controller/native.c cannot be compiled here (no C compiler, or not 64-bit "
-                    "Linux): the native law is not built, the Python path is tested elsewhere")
-    path = tmp_path_factory.mktemp("controller_native") / "libnative.so"
-    path.write_bytes(data)
-    return NativeLibrary(path)
+    return compiled_twin(native_module, tmp_path_factory, "controller/native.c cannot be compiled here (no C "
+                         "compiler, or not 64-bit Linux): the native law is not built, the Python path is "
+                         "tested elsewhere")
 
 
 def bits(values) -> bytes:

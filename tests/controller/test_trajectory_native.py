@@ -19,7 +19,7 @@ import pytest
 from controller import trajectory_native as native_module
 from controller.trajectory import FLAT_ORDER, GRIP_TIME_TOLERANCE, Trajectory, TrajectoryParameters
 from controller.trajectory_native import N_FLAT, NativeLibrary
-from fmus.packaging.native import compile_library
+from twins import compiled_twin
 
 _FLAT = struct.Struct("=14d?")
 DEFAULTS = TrajectoryParameters()
@@ -27,14 +27,9 @@ DEFAULTS = TrajectoryParameters()
 
 @pytest.fixture(scope="module")
 def library(tmp_path_factory) -> NativeLibrary:
-    data = compile_library(native_module.LIBRARY.with_name("trajectory_native.c"))
-    if data is None:
-        pytest.skip("controller/trajectory_native.c cannot be compiled here (no C compiler, or not "
-                    "64-bit Linux): the native trajectory is not built, the Python path is tested "
-                    "elsewhere")
-    path = tmp_path_factory.mktemp("trajectory_native") / "libtrajectory_native.so"
-    path.write_bytes(data)
-    return NativeLibrary(path)
+    return compiled_twin(native_module, tmp_path_factory, "controller/trajectory_native.c cannot be compiled "
+                         "here (no C compiler, or not 64-bit Linux): the native trajectory is not built, the "
+                         "Python path is tested elsewhere")
 
 
 def bits(values) -> bytes:

@@ -13,8 +13,8 @@ from controller.native import NativeLibrary
 from controller.sampled import ControllerState
 from controller.sliding_mode import ControllerParameters, SlidingModeLaw
 from fmus.controller_fmu import MimoFsmcController
-from fmus.packaging.native import compile_library
 from plant.layout import parameter_values
+from twins import compiled_twin, python_slave
 
 ERROR = 3
 FSMC, SMC = ControllerParameters(), ControllerParameters(fuzzy=False)
@@ -24,27 +24,14 @@ NEAR = [0.1, 2.0, 3.0, -2.1, 0.5, -0.2, 0.1, 0.3, 0.09, 2.01, 3.005, -2.1, 0.4, 
 
 @pytest.fixture(scope="module")
 def library(tmp_path_factory) -> NativeLibrary:
-    data = compile_library(native.LIBRARY.with_name("native.c"))
-    if data is None:
-        pytest.skip("no C compiler here")
-    path = tmp_path_factory.mktemp("controller_c") / "libnative.so"
-    path.write_bytes(data)
-    return NativeLibrary(path)
+    return compiled_twin(native, tmp_path_factory)
 
 
 @pytest.fixture
 def python_adapter(monkeypatch):
     """``make(params)``: a MimoFsmcController on its Python path (no compiled law), set up."""
     monkeypatch.setattr(native, "find", lambda: None)
-
-    def make(params: ControllerParameters) -> MimoFsmcController:
-        slave = MimoFsmcController(instance_name="python")
-        for name, value in zip(native.PARAMETERS.names(), parameter_values(params)):
-            slave.values[slave.ref(name)] = bool(value) if name == "fuzzy" else value
-        slave.setup_model()
-        return slave
-
-    return make
+    return lambda params: python_slave(MimoFsmcController, native, params)
 
 
 def _python(slave, state, t, h, inputs):

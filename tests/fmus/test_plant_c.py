@@ -5,17 +5,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 
 import pytest
 
 from controller.trajectory import Trajectory, TrajectoryParameters
-from fmus.packaging.native import compile_library
 from fmus.plant_fmu import DualArmPlant
 from plant import native
 from plant.layout import parameter_values
 from plant.model import DualArmModel, PlantState
 from plant.parameters import PlantParameters
+from twins import compiled_twin, python_slave
 
 DISCARD, ERROR = 2, 3
 STUCK = (-0.0814, 2.5297, 3.2228, -2.5298, -0.087, -0.096, 0.086, 0.094)   # no force solution (test_dynamics)
@@ -23,27 +22,14 @@ STUCK = (-0.0814, 2.5297, 3.2228, -2.5298, -0.087, -0.096, 0.086, 0.094)   # no 
 
 @pytest.fixture(scope="module")
 def library(tmp_path_factory) -> native.NativeLibrary:
-    data = compile_library(Path(native.__file__).with_suffix(".c"))
-    if data is None:
-        pytest.skip("no C compiler here")
-    path = tmp_path_factory.mktemp("plant_c") / "libnative.so"
-    path.write_bytes(data)
-    return native.NativeLibrary(path)
+    return compiled_twin(native, tmp_path_factory)
 
 
 @pytest.fixture
 def python_adapter(monkeypatch):
     """``make(params)``: a DualArmPlant on its Python path (no compiled plant), set up."""
     monkeypatch.setattr(native, "find", lambda: None)
-
-    def make(params: PlantParameters) -> DualArmPlant:
-        slave = DualArmPlant(instance_name="python")
-        for name, value in zip(native.PARAMETERS.names(), parameter_values(params)):
-            slave.values[slave.ref(name)] = int(value) if name == "noise_seed" else value
-        slave.setup_model()
-        return slave
-
-    return make
+    return lambda params: python_slave(DualArmPlant, native, params)
 
 
 def _python_advance(slave, state, t, h, end, u, grip):

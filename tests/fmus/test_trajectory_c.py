@@ -13,9 +13,8 @@ import pytest
 from controller import trajectory_native as native
 from controller.trajectory import Trajectory, TrajectoryParameters
 from controller.trajectory_native import NativeLibrary
-from fmus.packaging.native import compile_library
 from fmus.trajectory_fmu import LoadTrajectory
-from plant.layout import parameter_values
+from twins import compiled_twin, python_slave
 
 ERROR = 3
 DEFAULTS = TrajectoryParameters()
@@ -23,12 +22,7 @@ DEFAULTS = TrajectoryParameters()
 
 @pytest.fixture(scope="module")
 def library(tmp_path_factory) -> NativeLibrary:
-    data = compile_library(native.LIBRARY.with_name("trajectory_native.c"))
-    if data is None:
-        pytest.skip("no C compiler here")
-    path = tmp_path_factory.mktemp("trajectory_c") / "libtrajectory_native.so"
-    path.write_bytes(data)
-    return NativeLibrary(path)
+    return compiled_twin(native, tmp_path_factory)
 
 
 @pytest.fixture
@@ -38,10 +32,7 @@ def python_adapter(monkeypatch):
     monkeypatch.setattr(native, "find", lambda: None)
 
     def outputs(params: TrajectoryParameters, t: float):
-        slave = LoadTrajectory(instance_name="python")
-        for name, value in zip(native.PARAMETERS.names(), parameter_values(params)):
-            slave.values[slave.ref(name)] = value
-        slave.setup_model()
+        slave = python_slave(LoadTrajectory, native, params)
         slave._time = t
         try:
             slave.compute_outputs()

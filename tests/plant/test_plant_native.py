@@ -2,7 +2,6 @@
 model's contract and its failures: tests/fmus/test_plant_c.py)."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,21 +9,16 @@ import pytest
 from controller.sampled import ControllerState, SampledController
 from controller.sliding_mode import ControllerParameters
 from controller.trajectory import Trajectory, TrajectoryParameters
-from fmus.packaging.native import compile_library
 from plant import native
 from plant.dynamics import ForceSolveError
 from plant.model import DualArmModel
 from plant.parameters import PlantParameters
+from twins import compiled_twin
 
 
 @pytest.fixture(scope="module")
 def library(tmp_path_factory) -> native.NativeLibrary:
-    data = compile_library(Path(native.__file__).with_suffix(".c"))
-    if data is None:
-        pytest.skip("no C compiler here: the plant runs its Python path only")
-    path = tmp_path_factory.mktemp("native") / "libnative.so"
-    path.write_bytes(data)
-    return native.NativeLibrary(path)
+    return compiled_twin(native, tmp_path_factory, "no C compiler here: the plant runs its Python path only")
 
 
 def _closed_loop(model: DualArmModel, steps: int, h: float = 1e-3):
