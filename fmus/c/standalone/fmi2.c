@@ -6,21 +6,24 @@
  * the adapter base's behaviour (the layer's units), and pythonfmu's answers to what it does not
  * implement. Where the pythonfmu FMU would crash (a NULL array, a NULL category) this one
  * refuses the call with a message. What differs by design: the FMU state can be serialized
- * (fmi2_states.c, with the other FMU state functions), the resource location is not used
+ * (state_calls.c, with the other FMU state functions), the resource location is not used
  * (nothing is read from resources/), and fmi2GetRealStatus's fmi2LastSuccessfulTime is the end
  * of the last step taken.
  */
-#include "fmi2.h"
+#include "fmi2Functions.h"
 
 #include <stdarg.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "access.h"
+#include "instance.h"
 #include "log.h"
+#include "state_calls.h"
 #include "step.h"
-#include "text.h"
+
+/* The start of the FMI call `name` on the handle `c`: its `instance`, or return fmi2Error. */
+#define FMI2_ENTER(name) FMUS_ENTER(name, fmi2Error)
 
 /* ---------------------------------------------------------------- the host's logger */
 
@@ -42,27 +45,8 @@ static void log_to(const fmi2CallbackFunctions *functions, const char *name, con
         fmus_log_to_stderr(&fmus_table, "%s", text);
         return;
     }
-    text_escape_percent(text, escaped, sizeof escaped);
+    fmus_escape_percent(text, escaped, sizeof escaped);
     functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError", escaped);
-}
-
-/* ---------------------------------------------------------------- calls on an instance */
-
-Instance *fmus_fmi2_live(fmi2Component c)
-{
-    return fmus_handle_object(&fmus_handles, c, FMUS_LIVE_INSTANCE);
-}
-
-fmi2Status fmus_fmi2_not_an_instance(const char *function, fmi2Component c)
-{
-    fmus_log_to_stderr(&fmus_table, "%s called with %s", function,
-                       c ? "an instance that was freed (or is no instance of this FMU)" : "no instance (NULL)");
-    return fmi2Error;
-}
-
-fmi2Status fmus_fmi2_leave(const Instance *instance, int status)
-{
-    return (fmi2Status)(instance->reported > status && status < FMUS_FATAL ? instance->reported : status);
 }
 
 /* ---------------------------------------------------------------- life cycle */
@@ -95,10 +79,6 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
     instance = fmus_instance_new(&fmus_table, 2, instanceName, loggingOn != fmi2False, emit,
                                  (void (*)(void))functions->logger, functions->componentEnvironment);
-    if (instance && !(instance->handle = fmus_handle_new(&fmus_handles, FMUS_LIVE_INSTANCE, instance))) {
-        fmus_instance_free(instance);
-        instance = NULL;
-    }
     if (!instance) {
         log_to(functions, name, "fmi2Instantiate: out of memory");
         return NULL;
@@ -108,28 +88,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 
 void fmi2FreeInstance(fmi2Component c)
 {
-    Instance *instance = fmus_fmi2_live(c);
-    if (!c)
-        return;
-    if (!instance) {
-        fmus_fmi2_not_an_instance("fmi2FreeInstance", c);
-        return;
-    }
-    fmus_handle_free(&fmus_handles, instance->handle);
-    fmus_instance_free(instance);
+    fmus_instance_release(c, "fmi2FreeInstance");
 }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[])
 {
-    size_t i;
     FMI2_ENTER(fmi2SetDebugLogging);
-    for (i = 0; i < nCategories && categories && categories[i]; i++)
-        ;
-    if (i < nCategories)
-        return (fmi2Status)fmus_refuse(instance, "fmi2SetDebugLogging: categories (or one of them) is NULL");
-    fmus_set_debug_logging(instance, loggingOn != fmi2False, nCategories, categories);
-    return fmi2OK;
+    return (fmi2Status)fmus_set_debug_logging(instance, "fmi2SetDebugLogging", loggingOn, nCategories, categories);
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
@@ -138,36 +104,36 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     FMI2_ENTER(fmi2SetupExperiment);
     (void)toleranceDefined;
     (void)tolerance;
-    fmus_setup_experiment(instance, startTime, stopTimeDefined != fmi2False, stopTime);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    fmus_setup_experiment(instance, "setupExperiment", startTime, stopTimeDefined != fmi2False, stopTime);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
     FMI2_ENTER(fmi2EnterInitializationMode);
     fmus_enter_initialization(instance);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
     FMI2_ENTER(fmi2ExitInitializationMode);
     fmus_exit_initialization(instance);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2Terminate(fmi2Component c)
 {
     FMI2_ENTER(fmi2Terminate);
     fmus_terminate(instance);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2Reset(fmi2Component c)
 {
     FMI2_ENTER(fmi2Reset);
     fmus_instance_reset(instance);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 /* ---------------------------------------------------------------- getters and setters */
@@ -182,7 +148,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     FMI2_ENTER(fmi2GetReal);
     ARRAYS(fmi2GetReal, vr, nvr, value);
     fmus_get(instance, FMUS_REAL, vr, nvr, value, NULL, nvr);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
@@ -190,7 +156,7 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     FMI2_ENTER(fmi2GetInteger);
     ARRAYS(fmi2GetInteger, vr, nvr, value);
     fmus_get(instance, FMUS_INTEGER, vr, nvr, NULL, value, nvr);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
@@ -198,7 +164,7 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     FMI2_ENTER(fmi2GetBoolean);
     ARRAYS(fmi2GetBoolean, vr, nvr, value);
     fmus_get(instance, FMUS_BOOLEAN, vr, nvr, NULL, value, nvr);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
@@ -206,7 +172,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     FMI2_ENTER(fmi2SetReal);
     ARRAYS(fmi2SetReal, vr, nvr, value);
     fmus_set(instance, FMUS_REAL, vr, nvr, value, NULL);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
@@ -214,7 +180,7 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     FMI2_ENTER(fmi2SetInteger);
     ARRAYS(fmi2SetInteger, vr, nvr, value);
     fmus_set(instance, FMUS_INTEGER, vr, nvr, NULL, value);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
@@ -222,25 +188,7 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     FMI2_ENTER(fmi2SetBoolean);
     ARRAYS(fmi2SetBoolean, vr, nvr, value);
     fmus_set(instance, FMUS_BOOLEAN, vr, nvr, NULL, value);
-    return fmus_fmi2_leave(instance, FMUS_OK);
-}
-
-/* A get or set of String variables, which these FMUs have none of (versions.py's _no_such_type). */
-static void no_strings(Instance *instance, const char *call, const fmi2ValueReference vr[], size_t nvr)
-{
-    char message[FMUS_TEXT_SIZE];
-    size_t i;
-    Text t;
-    if (!nvr)
-        return;
-    text_init(&t, message, sizeof message);
-    text_printf(&t, "%s: value references [", call);
-    for (i = 0; i < nvr; i++)
-        text_printf(&t, "%s%ld", i ? ", " : "", fmus_python_vr(vr[i]));
-    text_put(&t, "] at t=");
-    text_real(&t, instance->now.clock.time);
-    text_put(&t, ": this FMU has no String variables");
-    fmus_fail(instance, FMUS_ERROR, message);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
@@ -248,21 +196,21 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     size_t i;
     FMI2_ENTER(fmi2GetString);
     ARRAYS(fmi2GetString, vr, nvr, value);
-    no_strings(instance, "getString", vr, nvr);
+    fmus_no_such_type(instance, "getString", "String", vr, nvr);
     for (i = 0; i < nvr; i++)
         value[i] = "";
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
 {
     FMI2_ENTER(fmi2SetString);
     ARRAYS(fmi2SetString, vr, nvr, value);
-    no_strings(instance, "setString", vr, nvr);
-    return fmus_fmi2_leave(instance, FMUS_OK);
+    fmus_no_such_type(instance, "setString", "String", vr, nvr);
+    return (fmi2Status)fmus_leave(instance, FMUS_OK);
 }
 
-/* ---------------------------------------------------------------- stepping and its status */
+/* ---------------------------------------------------------------- doStep */
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                       fmi2Boolean noSetFMUStatePriorToCurrentFMUState)
@@ -274,52 +222,51 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     /* pythonfmu: fmi2Discard for a step not taken, the worse status reported with it */
     instance->last_successful_time = done ? currentCommunicationPoint + communicationStepSize
                                           : currentCommunicationPoint;
-    return fmus_fmi2_leave(instance, done ? FMUS_OK : FMUS_DISCARD);
+    return (fmi2Status)fmus_leave(instance, done ? FMUS_OK : FMUS_DISCARD);
 }
+
+/* ---------------------------------------------------------------- FMU states (state_calls.c) */
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s)
+{
+    return (fmi2Status)fmus_get_state(c, "fmi2GetFMUstate", s);
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
+{
+    return (fmi2Status)fmus_set_state(c, "fmi2SetFMUstate", s);
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
+{
+    return (fmi2Status)fmus_free_state(c, "fmi2FreeFMUstate", s);
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *size)
+{
+    return (fmi2Status)fmus_state_size(c, "fmi2SerializedFMUstateSize", s, size);
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte serializedState[], size_t size)
+{
+    return (fmi2Status)fmus_serialize_state(c, "fmi2SerializeFMUstate", "fmi2SerializedFMUstateSize", s,
+                                            (unsigned char *)serializedState, size);
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+                                   fmi2FMUstate *s)
+{
+    return (fmi2Status)fmus_deserialize_state(c, "fmi2DeSerializeFMUstate", (const unsigned char *)serializedState,
+                                              size, s);
+}
+
+/* ---------------------------------------------------------------- the status, and what pythonfmu does not implement */
 
 /* pythonfmu's answer to a function it does not implement: `status`, with its message. */
 static fmi2Status not_supported(Instance *instance, int status, const char *category, const char *message)
 {
     fmus_log_library(instance, status, category, message);
     return (fmi2Status)status;
-}
-
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
-                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
-                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
-{
-    FMI2_ENTER(fmi2GetDirectionalDerivative);
-    (void)vUnknown_ref, (void)nUnknown, (void)vKnown_ref, (void)nKnown, (void)dvKnown, (void)dvUnknown;
-    return not_supported(instance, FMUS_ERROR, "cppfmu", "FMI function not supported: fmi2GetDirectionalDerivative");
-}
-
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                       const fmi2Integer order[], const fmi2Real value[])
-{
-    FMI2_ENTER(fmi2SetRealInputDerivatives);
-    (void)vr, (void)nvr, (void)order, (void)value;
-    return not_supported(instance, FMUS_ERROR, "cppfmu", "FMI function not supported: fmi2SetRealInputDerivatives");
-}
-
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                        const fmi2Integer order[], fmi2Real value[])
-{
-    FMI2_ENTER(fmi2GetRealOutputDerivatives);
-    (void)vr, (void)nvr, (void)order, (void)value;
-    return not_supported(instance, FMUS_ERROR, "cppfmu", "FMI function not supported: fmi2GetRealOutputDerivatives");
-}
-
-fmi2Status fmi2CancelStep(fmi2Component c)
-{
-    FMI2_ENTER(fmi2CancelStep);
-    return not_supported(instance, FMUS_ERROR, "", "FMI function not supported: fmi2CancelStep");
-}
-
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
-{
-    FMI2_ENTER(fmi2GetStatus);
-    (void)s, (void)value;
-    return not_supported(instance, FMUS_ERROR, "", "FMI function not supported: fmi2GetStatus");
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
@@ -331,13 +278,6 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
         return (fmi2Status)fmus_refuse(instance, "fmi2GetRealStatus: the pointer to the value is NULL");
     *value = instance->last_successful_time;
     return fmi2OK;
-}
-
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
-{
-    FMI2_ENTER(fmi2GetIntegerStatus);
-    (void)s, (void)value;
-    return not_supported(instance, FMUS_DISCARD, "", "FMI function not supported: fmi2GetIntegerStatus");
 }
 
 /* These FMUs never ask to end the simulation (fmus/c/shim/fmi2_shim.c): a discarded step is a
@@ -353,9 +293,29 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
     return fmi2OK;
 }
 
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
-{
-    FMI2_ENTER(fmi2GetStringStatus);
-    (void)s, (void)value;
-    return not_supported(instance, FMUS_DISCARD, "", "FMI function not supported: fmi2GetStringStatus");
-}
+/* A function pythonfmu does not implement at all: `status`, in `category` (its arguments unread). */
+#define NOT_SUPPORTED(name, parameters, status, category)                      \
+    fmi2Status name parameters                                                 \
+    {                                                                          \
+        FMI2_ENTER(name);                                                      \
+        return not_supported(instance, status, category, "FMI function not supported: " #name); \
+    }
+
+#if defined(__GNUC__)
+#pragma GCC diagnostic ignored "-Wunused-parameter"   /* the unimplemented functions' parameters */
+#endif
+
+NOT_SUPPORTED(fmi2GetDirectionalDerivative,
+              (fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+               const fmi2ValueReference vKnown_ref[], size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[]),
+              FMUS_ERROR, "cppfmu")
+NOT_SUPPORTED(fmi2SetRealInputDerivatives,
+              (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[],
+               const fmi2Real value[]), FMUS_ERROR, "cppfmu")
+NOT_SUPPORTED(fmi2GetRealOutputDerivatives,
+              (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[],
+               fmi2Real value[]), FMUS_ERROR, "cppfmu")
+NOT_SUPPORTED(fmi2CancelStep, (fmi2Component c), FMUS_ERROR, "")
+NOT_SUPPORTED(fmi2GetStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Status *value), FMUS_ERROR, "")
+NOT_SUPPORTED(fmi2GetIntegerStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Integer *value), FMUS_DISCARD, "")
+NOT_SUPPORTED(fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind s, fmi2String *value), FMUS_DISCARD, "")

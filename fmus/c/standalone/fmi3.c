@@ -12,15 +12,13 @@
  */
 #include "fmi3.h"
 
-#include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "log.h"
-#include "state.h"
+#include "state_calls.h"
 #include "step.h"
-#include "text.h"
 
 /* ---------------------------------------------------------------- the host's logger */
 
@@ -41,23 +39,6 @@ static void log_to(fmi3LogMessageCallback logMessage, fmi3InstanceEnvironment en
     vsnprintf(text, sizeof text, format, args);
     va_end(args);
     logMessage(environment, fmi3Error, "logStatusError", text);
-}
-
-Instance *fmus_fmi3_live(fmi3Instance c)
-{
-    return fmus_handle_object(&fmus_handles, c, FMUS_LIVE_INSTANCE);
-}
-
-fmi3Status fmus_fmi3_not_an_instance(const char *function, fmi3Instance c)
-{
-    fmus_log_to_stderr(&fmus_table, "%s called with %s", function,
-                       c ? "an instance that was freed (or is no instance of this FMU)" : "no instance (NULL)");
-    return fmi3Error;
-}
-
-fmi3Status fmus_fmi3_leave(const Instance *instance, int status)
-{
-    return (fmi3Status)(instance->reported > status && status < FMUS_FATAL ? instance->reported : status);
 }
 
 /* ---------------------------------------------------------------- instantiation */
@@ -94,10 +75,6 @@ fmi3Instance fmi3InstantiateCoSimulation(
     }
     instance = fmus_instance_new(&fmus_table, 3, instanceName, loggingOn, emit, (void (*)(void))logMessage,
                                  instanceEnvironment);
-    if (instance && !(instance->handle = fmus_handle_new(&fmus_handles, FMUS_LIVE_INSTANCE, instance))) {
-        fmus_instance_free(instance);
-        instance = NULL;
-    }
     if (!instance) {
         log_to(logMessage, instanceEnvironment, "fmi3InstantiateCoSimulation: out of memory");
         return NULL;
@@ -131,15 +108,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(
 
 void fmi3FreeInstance(fmi3Instance c)
 {
-    Instance *instance = fmus_fmi3_live(c);
-    if (!c)
-        return;
-    if (!instance) {
-        fmus_fmi3_not_an_instance("fmi3FreeInstance", c);
-        return;
-    }
-    fmus_handle_free(&fmus_handles, instance->handle);
-    fmus_instance_free(instance);
+    fmus_instance_release(c, "fmi3FreeInstance");
 }
 
 /* ---------------------------------------------------------------- life cycle */
@@ -147,14 +116,8 @@ void fmi3FreeInstance(fmi3Instance c)
 fmi3Status fmi3SetDebugLogging(fmi3Instance c, fmi3Boolean loggingOn, size_t nCategories,
                                const fmi3String categories[])
 {
-    size_t i;
     FMI3_ENTER(fmi3SetDebugLogging);
-    for (i = 0; i < nCategories && categories && categories[i]; i++)
-        ;
-    if (i < nCategories)
-        return (fmi3Status)fmus_refuse(instance, "fmi3SetDebugLogging: categories (or one of them) is NULL");
-    fmus_set_debug_logging(instance, loggingOn, nCategories, categories);
-    return fmi3OK;
+    return (fmi3Status)fmus_set_debug_logging(instance, "fmi3SetDebugLogging", loggingOn, nCategories, categories);
 }
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
@@ -162,40 +125,30 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean toleranceDefi
 {
     FMI3_ENTER(fmi3EnterInitializationMode);
     (void)toleranceDefined, (void)tolerance;
-    if (!isfinite(startTime)) {   /* else setupExperiment's message would name FMI 2.0's call */
-        char message[256];
-        Text t;
-        text_init(&t, message, sizeof message);
-        text_put(&t, "enterInitializationMode: startTime = ");
-        text_real(&t, startTime);
-        text_put(&t, " is not finite");
-        fmus_fail(instance, FMUS_ERROR, message);
-    } else {
-        fmus_setup_experiment(instance, startTime, stopTimeDefined, stopTime);
-    }
+    fmus_setup_experiment(instance, "enterInitializationMode", startTime, stopTimeDefined, stopTime);
     fmus_enter_initialization(instance);
-    return fmus_fmi3_leave(instance, FMUS_OK);
+    return (fmi3Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance c)
 {
     FMI3_ENTER(fmi3ExitInitializationMode);
     fmus_exit_initialization(instance);
-    return fmus_fmi3_leave(instance, FMUS_OK);
+    return (fmi3Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi3Status fmi3Terminate(fmi3Instance c)
 {
     FMI3_ENTER(fmi3Terminate);
     fmus_terminate(instance);
-    return fmus_fmi3_leave(instance, FMUS_OK);
+    return (fmi3Status)fmus_leave(instance, FMUS_OK);
 }
 
 fmi3Status fmi3Reset(fmi3Instance c)
 {
     FMI3_ENTER(fmi3Reset);
     fmus_instance_reset(instance);
-    return fmus_fmi3_leave(instance, FMUS_OK);
+    return (fmi3Status)fmus_leave(instance, FMUS_OK);
 }
 
 #define NO_STRUCTURAL "this FMU has no structural parameters (FMI 3.0 allows configuration mode only for an " \
@@ -255,113 +208,42 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 currentCommunicationPoint, fmi
     *eventHandlingNeeded = *terminateSimulation = *earlyReturn = fmi3False;
     done = fmus_do_step(instance, currentCommunicationPoint, communicationStepSize);
     *lastSuccessfulTime = done ? currentCommunicationPoint + communicationStepSize : currentCommunicationPoint;
-    return fmus_fmi3_leave(instance, done ? FMUS_OK : FMUS_DISCARD);
+    return (fmi3Status)fmus_leave(instance, done ? FMUS_OK : FMUS_DISCARD);
 }
 
-/* ---------------------------------------------------------------- FMU states */
-
-static State *checked_state(Instance *instance, const char *function, fmi3FMUState s)
-{
-    State *state = fmus_state_of(s);
-    if (!s)
-        fmus_refuse(instance, "%s: the FMU state is NULL", function);
-    else if (!state)
-        fmus_refuse(instance, "%s: the FMU state was freed (or is no FMU state of this FMU)", function);
-    return state;
-}
+/* ---------------------------------------------------------------- FMU states (state_calls.c) */
 
 fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *s)
 {
-    State *state;
-    FMI3_ENTER(fmi3GetFMUState);
-    if (!s)
-        return (fmi3Status)fmus_refuse(instance, "fmi3GetFMUState: the pointer to the FMU state is NULL");
-    if (*s) {                       /* FMI: the state given is overwritten */
-        if (!(state = checked_state(instance, "fmi3GetFMUState", *s)))
-            return fmi3Error;
-        fmus_state_retake(instance, state);
-        return fmi3OK;
-    }
-    if (!(state = fmus_state_take(instance)))
-        return (fmi3Status)fmus_refuse(instance, "fmi3GetFMUState: out of memory");
-    *s = state->handle;
-    return fmi3OK;
+    return (fmi3Status)fmus_get_state(c, "fmi3GetFMUState", s);
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState s)
 {
-    State *state;
-    FMI3_ENTER(fmi3SetFMUState);
-    if (!(state = checked_state(instance, "fmi3SetFMUState", s)))
-        return fmi3Error;
-    fmus_state_restore(instance, state);
-    return fmus_fmi3_leave(instance, FMUS_OK);
+    return (fmi3Status)fmus_set_state(c, "fmi3SetFMUState", s);
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *s)
 {
-    State *state;
-    FMI3_ENTER(fmi3FreeFMUState);
-    if (!s || !*s)
-        return fmi3OK;              /* FMI: freeing a NULL state does nothing */
-    if (!(state = checked_state(instance, "fmi3FreeFMUState", *s)))
-        return fmi3Error;
-    fmus_state_free(state);
-    *s = NULL;
-    return fmi3OK;
+    return (fmi3Status)fmus_free_state(c, "fmi3FreeFMUState", s);
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState s, size_t *size)
 {
-    State *state;
-    FMI3_ENTER(fmi3SerializedFMUStateSize);
-    if (!size)
-        return (fmi3Status)fmus_refuse(instance, "fmi3SerializedFMUStateSize: the pointer to the size is NULL");
-    if (!(state = checked_state(instance, "fmi3SerializedFMUStateSize", s)))
-        return fmi3Error;
-    *size = fmus_serialized_size(instance, state);
-    return fmi3OK;
+    return (fmi3Status)fmus_state_size(c, "fmi3SerializedFMUStateSize", s, size);
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState s, fmi3Byte serializedState[], size_t size)
 {
-    State *state;
-    size_t needed;
-    FMI3_ENTER(fmi3SerializeFMUState);
-    if (!(state = checked_state(instance, "fmi3SerializeFMUState", s)))
-        return fmi3Error;
-    needed = fmus_serialized_size(instance, state);
-    if (size < needed || !serializedState)
-        return (fmi3Status)fmus_refuse(instance, "fmi3SerializeFMUState: the buffer (%lu bytes%s) cannot hold the "
-                                       "state (%lu bytes, fmi3SerializedFMUStateSize)", (unsigned long)size,
-                                       serializedState ? "" : ", NULL", (unsigned long)needed);
-    fmus_serialize(instance, state, serializedState);
-    return fmi3OK;
+    return (fmi3Status)fmus_serialize_state(c, "fmi3SerializeFMUState", "fmi3SerializedFMUStateSize", s,
+                                            serializedState, size);
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState *s)
 {
-    char why[FMUS_TEXT_SIZE];
-    State *state;
-    FMI3_ENTER(fmi3DeserializeFMUState);
-    if (!serializedState && size)
+    Instance *instance = fmus_instance_of(c);
+    if (instance && !serializedState && size)   /* FMI 3.0's shim checks the buffer first */
         return (fmi3Status)fmus_refuse(instance, "fmi3DeserializeFMUState: serializedState is NULL");
-    if (!s)
-        return (fmi3Status)fmus_refuse(instance, "fmi3DeserializeFMUState: the pointer to the FMU state is NULL");
-    if (*s) {
-        if (!(state = checked_state(instance, "fmi3DeserializeFMUState", *s)))
-            return fmi3Error;
-        if (!fmus_deserialize(instance, serializedState, size, state, why, sizeof why))
-            return (fmi3Status)fmus_refuse(instance, "fmi3DeserializeFMUState: %s", why);
-        return fmi3OK;
-    }
-    if (!(state = fmus_state_take(instance)))
-        return (fmi3Status)fmus_refuse(instance, "fmi3DeserializeFMUState: out of memory");
-    if (!fmus_deserialize(instance, serializedState, size, state, why, sizeof why)) {
-        fmus_state_free(state);
-        return (fmi3Status)fmus_refuse(instance, "fmi3DeserializeFMUState: %s", why);
-    }
-    *s = state->handle;
-    return fmi3OK;
+    return (fmi3Status)fmus_deserialize_state(c, "fmi3DeserializeFMUState", serializedState, size, s);
 }

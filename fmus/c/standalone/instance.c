@@ -6,10 +6,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../common/pytext.h"
 #include "log.h"
 #include "rules.h"
 #include "state.h"
-#include "text.h"
 
 FmusRegistry fmus_handles = FMUS_REGISTRY_INIT;
 
@@ -47,9 +47,14 @@ Instance *fmus_instance_new(const FmuTable *table, int version, const char *name
         return NULL;
     }
     strcpy(instance->name, name);
-    fmus_set_debug_logging(instance, logging_on, 0, NULL);
+    instance->logging_on = logging_on != 0;
+    instance->all_categories = 1;           /* no categories given yet: every one is logged */
     instance->last_successful_time = NAN;   /* pythonfmu's, before the first step */
     fmus_instance_reset(instance);
+    if (!(instance->handle = fmus_handle_new(&fmus_handles, FMUS_LIVE_INSTANCE, instance))) {
+        fmus_instance_free(instance);
+        return NULL;
+    }
     return instance;
 }
 
@@ -57,6 +62,7 @@ void fmus_instance_free(Instance *instance)
 {
     if (!instance)
         return;
+    fmus_handle_free(&fmus_handles, instance->handle);
     fmus_states_free_all(instance);
     free(instance->name);
     free(instance->category_on);
@@ -70,6 +76,36 @@ void fmus_instance_free(Instance *instance)
     free(instance->in);
     free(instance->out);
     free(instance);
+}
+
+/* ---------------------------------------------------------------- the calls on a handle */
+
+Instance *fmus_instance_of(const void *c)
+{
+    return fmus_handle_object(&fmus_handles, c, FMUS_LIVE_INSTANCE);
+}
+
+Instance *fmus_enter(const void *c, const char *function)
+{
+    Instance *instance = fmus_instance_of(c);
+    if (!instance) {
+        fmus_log_to_stderr(&fmus_table, "%s called with %s", function,
+                           c ? "an instance that was freed (or is no instance of this FMU)" : "no instance (NULL)");
+        return NULL;
+    }
+    instance->reported = FMUS_OK;
+    return instance;
+}
+
+int fmus_leave(const Instance *instance, int status)
+{
+    return instance->reported > status && status < FMUS_FATAL ? instance->reported : status;
+}
+
+void fmus_instance_release(const void *c, const char *function)
+{
+    if (c)
+        fmus_instance_free(fmus_enter(c, function));
 }
 
 void fmus_instance_reset(Instance *instance)
@@ -105,9 +141,9 @@ void fmus_fail(Instance *instance, int status, const char *message)
     if (status > instance->reported)
         instance->reported = status;
     if (!now->has_error) {
-        Text t;
-        text_init(&t, now->error, sizeof now->error);
-        text_put(&t, message);
+        FmusText t;
+        fmus_text_init(&t, now->error, sizeof now->error);
+        fmus_text_put(&t, message);
         now->has_error = 1;
     }
 }
@@ -115,13 +151,13 @@ void fmus_fail(Instance *instance, int status, const char *message)
 void fmus_fail_hook(Instance *instance, int status, const char *what, double t, const char *exception)
 {
     char message[FMUS_TEXT_SIZE];
-    Text text;
-    text_init(&text, message, sizeof message);
-    text_put(&text, what);
-    text_put(&text, " failed at t=");
-    text_real(&text, t);
-    text_put(&text, ": ");
-    text_put(&text, exception);
+    FmusText text;
+    fmus_text_init(&text, message, sizeof message);
+    fmus_text_put(&text, what);
+    fmus_text_put(&text, " failed at t=");
+    fmus_text_float(&text, t);
+    fmus_text_put(&text, ": ");
+    fmus_text_put(&text, exception);
     fmus_fail(instance, status, message);
 }
 
@@ -135,16 +171,17 @@ int fmus_explain(Instance *instance, int code, double t, double h, char *text, s
 
 /* ---------------------------------------------------------------- the phases */
 
-void fmus_setup_experiment(Instance *instance, double start, int stop_defined, double stop)
+void fmus_setup_experiment(Instance *instance, const char *call, double start, int stop_defined, double stop)
 {
     Snapshot *now = &instance->now;
     if (!isfinite(start)) {
         char message[256];
-        Text t;
-        text_init(&t, message, sizeof message);
-        text_put(&t, "setupExperiment: startTime = ");
-        text_real(&t, start);
-        text_put(&t, " is not finite");
+        FmusText t;
+        fmus_text_init(&t, message, sizeof message);
+        fmus_text_put(&t, call);
+        fmus_text_put(&t, ": startTime = ");
+        fmus_text_float(&t, start);
+        fmus_text_put(&t, " is not finite");
         fmus_fail(instance, FMUS_ERROR, message);
         return;
     }
@@ -167,13 +204,13 @@ void fmus_exit_initialization(Instance *instance)
     instance->phase = FMUS_STEP;
     if (now->has_error) {
         char message[FMUS_TEXT_SIZE];
-        Text t;
-        text_init(&t, message, sizeof message);
-        text_put(&t, "exitInitializationMode at t=");
-        text_real(&t, now->clock.time);
-        text_put(&t, ": the instance is in the error state (");
-        text_put(&t, now->error);
-        text_put(&t, ")");
+        FmusText t;
+        fmus_text_init(&t, message, sizeof message);
+        fmus_text_put(&t, "exitInitializationMode at t=");
+        fmus_text_float(&t, now->clock.time);
+        fmus_text_put(&t, ": the instance is in the error state (");
+        fmus_text_put(&t, now->error);
+        fmus_text_put(&t, ")");
         fmus_fail(instance, FMUS_ERROR, message);
         return;
     }
@@ -240,13 +277,13 @@ long fmus_publish(Instance *instance)
 void fmus_fail_output(Instance *instance, const char *call, long vr, double t)
 {
     char message[FMUS_TEXT_SIZE];
-    Text text;
-    text_init(&text, message, sizeof message);
-    text_printf(&text, "%s: output %s = ", call, instance->table->variables[vr].name);
-    text_real(&text, instance->now.reals[vr]);
-    text_put(&text, " at t=");
-    text_real(&text, t);
-    text_put(&text, " is not a finite number");
+    FmusText text;
+    fmus_text_init(&text, message, sizeof message);
+    fmus_text_printf(&text, "%s: output %s = ", call, instance->table->variables[vr].name);
+    fmus_text_float(&text, instance->now.reals[vr]);
+    fmus_text_put(&text, " at t=");
+    fmus_text_float(&text, t);
+    fmus_text_put(&text, " is not a finite number");
     fmus_fail(instance, FMUS_ERROR, message);
 }
 

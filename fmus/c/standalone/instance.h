@@ -9,8 +9,9 @@
  *
  * The units of the layer each own one concept: this one the instance and its phases, the model's
  * set-up and the refresh of the outputs; access.c the getters and setters; step.c doStep; state.c
- * FMU states and their bytes; rules.c the parameter rules; log.c the messages; fmi2.c and fmi3.c
- * the FMI functions of each version. Every failure goes through fmus_fail, which logs the message
+ * FMU states and their bytes, state_calls.c the FMI functions on them; rules.c the parameter
+ * rules; log.c the messages; fmi2.c and fmi3.c (+ fmi3_values.c) the FMI functions of each
+ * version, on these units. Every failure goes through fmus_fail, which logs the message
  * as the adapter base does, enters the error state and raises the status the FMI call returns
  * (Instance.reported, the shim's fmus_report_status).
  */
@@ -81,17 +82,37 @@ typedef struct Instance {
 /* The handles of this library's instances and FMU states (the only global state). */
 extern FmusRegistry fmus_handles;
 
-/* A new instance of `table` for FMI `version` in its Instantiated state, or NULL (out of memory). */
+/* A new instance of `table` for FMI `version` in its Instantiated state, with its handle, or
+ * NULL (out of memory). */
 Instance *fmus_instance_new(const FmuTable *table, int version, const char *name, int logging_on, Emit emit,
                             void (*logger)(void), void *environment);
-/* Free the instance and the FMU states left (not its handle: the caller frees that). */
+/* Free the instance, its handle and the FMU states left. */
 void fmus_instance_free(Instance *instance);
+
+/* The calls of both FMI versions on a host's handle `c`. */
+/* The live instance of the handle, or NULL. */
+Instance *fmus_instance_of(const void *c);
+/* The instance of the handle for the FMI call `function`, its reported status cleared; NULL if
+ * the handle is no live instance (said on stderr, naming the call, which returns an error). */
+Instance *fmus_enter(const void *c, const char *function);
+/* The start of the FMI call `name` on the handle `c`: its `instance`, or return `error`; _AS: of
+ * the call whose name is the string `function`. */
+#define FMUS_ENTER(name, error) FMUS_ENTER_AS(#name, error)
+#define FMUS_ENTER_AS(function, error)                                         \
+    Instance *instance = fmus_enter(c, function);                              \
+    if (!instance)                                                             \
+        return error
+/* The call's own status merged with the worst the layer reported during it. */
+int fmus_leave(const Instance *instance, int status);
+/* fmiXFreeInstance `function`: nothing for NULL, the refusal on stderr for a handle that is no
+ * live instance, else the instance freed. */
+void fmus_instance_release(const void *c, const char *function);
 /* The Instantiated state again with the start values, as a new instance (fmiXReset). */
 void fmus_instance_reset(Instance *instance);
 
-/* The phases: setupExperiment (FMI 3.0: the start time of enterInitializationMode, checked
- * there), enter and exit Initialization Mode, terminate. */
-void fmus_setup_experiment(Instance *instance, double start, int stop_defined, double stop);
+/* The phases: setupExperiment (FMI 3.0: the times of enterInitializationMode), `call` in the
+ * message of a start that is not finite; enter and exit Initialization Mode, terminate. */
+void fmus_setup_experiment(Instance *instance, const char *call, double start, int stop_defined, double stop);
 void fmus_enter_initialization(Instance *instance);
 void fmus_exit_initialization(Instance *instance);
 void fmus_terminate(Instance *instance);

@@ -28,10 +28,14 @@ void fmus_log_library(Instance *instance, int status, const char *category, cons
 /* Log the message `format` ... (printf: no floating conversions) as the shim does; FMUS_ERROR. */
 int fmus_refuse(Instance *instance, const char *format, ...);
 void fmus_log_to_stderr(const FmuTable *table, const char *format, ...);
+/* `text` with each '%' doubled (a printf format that prints `text`, for FMI 2.0's logger), into `out`. */
+void fmus_escape_percent(const char *text, char *out, size_t size);
 
-/* fmiXSetDebugLogging: logging on or off, in the categories given (n 0: in all). The
- * categories are not checked against the table: pythonfmu accepts any name, and logs none
- * of its messages in a category it does not know. */
-void fmus_set_debug_logging(Instance *instance, int on, size_t n, const char *const categories[]);
+/* fmiXSetDebugLogging `function`: logging on or off, in the categories given (n 0: in all);
+ * FMUS_OK, or the refusal of a NULL array or category. The categories are not checked against
+ * the table: pythonfmu accepts any name, and logs none of its messages in a category it does
+ * not know. */
+int fmus_set_debug_logging(Instance *instance, const char *function, int on, size_t n,
+                           const char *const categories[]);
 
 #endif /* FMUS_STANDALONE_LOG_H */
