@@ -5,6 +5,10 @@
 #ifndef PLANT_DYNAMICS_H
 #define PLANT_DYNAMICS_H
 
+#include "../fmus/c/common/platform.h"
+
+FMUS_INTERNAL_BEGIN
+
 /* What the dynamics raise in Python */
 enum {
     DYNAMICS_OK = 0,
@@ -35,5 +39,7 @@ int dynamics_forces(const double *c, double *io, DynamicsFailure *failure);
 /* Python's x ** 2 (libm's pow: it differs from x * x in the last bit for about one x in a
  * thousand): DYNAMICS_OVERFLOW where a finite x squares to an infinity. */
 int dynamics_square(double x, double *square);
+
+FMUS_INTERNAL_END
 
 #endif /* PLANT_DYNAMICS_H */

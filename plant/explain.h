@@ -6,9 +6,13 @@
 
 #include "../fmus/c/common/platform.h"
 
+FMUS_INTERNAL_BEGIN
+
 /* model.h's <p>_explain: after plant_setup, plant_evaluate or plant_advance returned `code`, the
  * status and the "<exception type>: <message>" Python gives in that case. */
 FMUS_MODEL_EXPORT void plant_explain(const void *model, int code, double t, double h, const double *in, int *status,
                                      char *text, size_t size);
+
+FMUS_INTERNAL_END
 
 #endif /* PLANT_EXPLAIN_H */

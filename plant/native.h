@@ -7,6 +7,9 @@
 
 #include "dynamics.h"
 #include "native_layout.h"
+#include "../fmus/c/common/platform.h"
+
+FMUS_INTERNAL_BEGIN
 
 /* What fails beyond the dynamics (dynamics.h's codes) */
 enum {
@@ -29,5 +32,7 @@ typedef struct {
         double substeps;                /* PLANT_LONG_STEP */
     } failure;
 } Plant;
+
+FMUS_INTERNAL_END
 
 #endif /* PLANT_NATIVE_H */

@@ -5,8 +5,12 @@
 
 #include "../fmus/c/common/platform.h"
 
+FMUS_INTERNAL_BEGIN
+
 /* Row j (an integral j >= 0) of the noise of `seed` (an integral seed >= 0) and `std` into row:
  * NoiseTorque.row(j) of plant/noise.py. */
 FMUS_MODEL_EXPORT void plant_noise_row(double seed, double std, double j, double row[4]);
+
+FMUS_INTERNAL_END
 
 #endif /* PLANT_NOISE_H */

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from fmus.packaging.native import compile_library
+from fmus.packaging.native import compile_twin
 from fmus.runtime.store import KIND_REAL
 from plant.layout import parameter_values
 
@@ -17,7 +17,7 @@ def compiled_twin(module, tmp_path_factory, skip: str = "no C compiler here"):
     """``module.NativeLibrary`` of the C beside the twin's module (``native.c`` beside
     ``native.py``), compiled into a temporary folder; the test skipped with ``skip`` where it
     cannot be compiled here."""
-    data = compile_library(Path(module.__file__).with_suffix(".c"))
+    data = compile_twin(Path(module.__file__).with_suffix(".c"))
     if data is None:
         pytest.skip(skip)
     path = tmp_path_factory.mktemp(module.__name__.replace(".", "_")) / module.LIBRARY.name

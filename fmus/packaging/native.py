@@ -28,8 +28,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
 
-__all__ = ["Target", "TARGETS", "LINUX", "WINDOWS", "compiler", "native_supported", "fmi_headers",
-           "compile_library", "companion_units", "library_name", "native_libraries"]
+__all__ = ["Target", "TARGETS", "LINUX", "WINDOWS", "TWIN_DEFINES", "compiler", "native_supported", "fmi_headers",
+           "compile_library", "compile_twin", "companion_units", "library_name", "native_libraries"]
 
 #: Flags of every library: optimised, only the exported symbols visible, and no floating-point
 #: contraction (a fused multiply-add would round differently from Python).
@@ -186,13 +186,23 @@ def library_name(module_file: str) -> str:
     return f"{folder}/lib{name[:-3]}.so" if folder else f"lib{name[:-3]}.so"
 
 
-@functools.lru_cache(maxsize=None)
-def _compiled(source: Path, stamps: tuple) -> bytes | None:
-    units, headers = _sources(source)
+#: A twin's build: its model functions exported (FMUS_MODEL_EXPORT, fmus/c/common/platform.h), for ctypes.
+TWIN_DEFINES = ("-DFMUS_TWIN",)
+
+
+def compile_twin(source: str | os.PathLike) -> bytes | None:
+    """The native twin of the C file ``source`` (with its companions, :func:`companion_units`), or
+    None where it cannot be compiled here."""
+    units, headers = _sources(Path(source).resolve())
     root = Path(os.path.commonpath([path.parent for path in (*units, *headers)]))
     files = {path.relative_to(root).as_posix(): path for path in (*units, *headers)}
-    return compile_library(files, [unit.relative_to(root).as_posix() for unit in units], libraries=("-lm",),
-                           what=source.name)
+    return compile_library(files, [unit.relative_to(root).as_posix() for unit in units], defines=TWIN_DEFINES,
+                           libraries=("-lm",), what=Path(source).name)
+
+
+@functools.lru_cache(maxsize=None)
+def _compiled(source: Path, stamps: tuple) -> bytes | None:
+    return compile_twin(source)
 
 
 def native_libraries(embedded: Mapping[str, Path], enabled: bool = True) -> dict[str, bytes]:

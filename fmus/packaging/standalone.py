@@ -54,9 +54,9 @@ _VERSION_UNITS = {2: ("fmi2.c",), 3: ("fmi3.c", "fmi3_values.c")}
 BINARY_FOLDERS = {2: ("linux64", "win64"), 3: ("x86_64-linux", "x86_64-windows")}
 #: The Debian package of each target's compiler.
 COMPILER_PACKAGES = {LINUX.name: "gcc", WINDOWS.name: "gcc-mingw-w64-x86-64"}
-#: What every unit is compiled with besides fmus.packaging.native's flags: C99 (the sources' language),
-#: and the standalone build's definition (the models' functions are not exported).
-_DEFINES = ("-std=c99", "-DFMUS_STANDALONE=1")
+#: What every unit is compiled with besides fmus.packaging.native's flags: C99 (the sources' language).
+#: Nothing else is needed: the C itself hides all but FMI's functions (fmus/c/common/platform.h).
+_DEFINES = ("-std=c99",)
 _LOCAL_INCLUDE = re.compile(rb'^\s*#\s*include\s+"([^"]+)"', re.MULTILINE)
 
 
@@ -119,7 +119,7 @@ def _description(cls, fmi: int, sources: list[str]) -> tuple[bytes, str]:
 
 
 def _build_description(model_identifier: str, units: list[str]) -> bytes:
-    """FMI 3.0's sources/buildDescription.xml: the units, C99, FMUS_STANDALONE, libm."""
+    """FMI 3.0's sources/buildDescription.xml: the units, C99, libm."""
     root = Element("fmiBuildDescription", {"fmiVersion": "3.0"})
     configuration = SubElement(root, "BuildConfiguration", {
         "modelIdentifier": model_identifier,
@@ -128,9 +128,6 @@ def _build_description(model_identifier: str, units: list[str]) -> bytes:
     sources = SubElement(configuration, "SourceFileSet", {"language": "C99"})
     for unit in units:
         SubElement(sources, "SourceFile", {"name": unit})
-    SubElement(sources, "PreprocessorDefinition", {
-        "name": "FMUS_STANDALONE", "value": "1",
-        "description": "export only the FMI functions (the models' functions stay hidden)"})
     SubElement(configuration, "Library", {"name": "m", "external": "true",
                                           "description": "the C math library (libm, where it is a library of its own)"})
     indent(root, space="  ")

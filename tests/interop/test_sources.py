@@ -32,10 +32,10 @@ pytestmark = [pytest.mark.interop, pytest.mark.slow]
 
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "other-tools.md"
 #: The page's command, run in ``sources/`` with FMI_HEADERS and BINARY set.
-COMMAND = ("cc -std=c99 -O2 -ffp-contract=off -fvisibility=hidden -shared -fPIC -DFMUS_STANDALONE=1 "
+COMMAND = ("cc -std=c99 -O2 -ffp-contract=off -shared -fPIC "
            "-I\"$FMI_HEADERS\" $(find . -name '*.c') -lm -o \"$BINARY\"")
 #: The page's FMPy call, on the unzipped FMU (``folder``).
-FLAGS = "-ffp-contract=off -fvisibility=hidden -DFMUS_STANDALONE=1"   # FMI 2.0's SourceFiles has no definitions
+FLAGS = "-ffp-contract=off"   # no contraction into fused multiply-adds, which round otherwise
 FMPY_CALL = f'build_platform_binary(folder, cmake_options={{"CMAKE_C_FLAGS:STRING": "{FLAGS}"}})'
 FOLDERS = {2: "linux64", 3: "x86_64-linux"}
 
@@ -120,9 +120,10 @@ def test_the_fmus_compiled_from_their_sources_give_the_shipped_numbers_bit_for_b
 
 
 def test_the_rebuilt_binaries_export_only_the_fmi_functions_as_the_shipped_ones(rebuilt):
-    """-fvisibility=hidden: without it every function and the table of the FMU would be exported
-    too, and a host that loads two such FMUs with RTLD_GLOBAL binds the second one's calls to the
-    first one's (docs/other-tools.md)."""
+    """With no visibility flag (the page's command, FMPy's cmake build): the C hides all but FMI's
+    functions itself (fmus/c/common/platform.h); exported, the layer's functions and the FMU's table
+    would let a host that loads two FMUs with RTLD_GLOBAL bind the second one's calls to the first
+    one's."""
     for model, (ours, shipped) in rebuilt[1].items():
         assert ours == shipped and all(name.startswith(("fmi2", "fmi3")) for name in ours), model
         assert len(ours) in (34, 75), model   # every FMI 2.0 or FMI 3.0 function
@@ -147,29 +148,23 @@ for library, guid in libraries:
 """
 
 
-def test_without_hidden_visibility_two_fmus_loaded_globally_mix_up(standalone_fmus, tmp_path):
-    """Why the page's command has -fvisibility=hidden: without it the plant's binary exports the
-    layer's functions and its table, and the trajectory, loaded after it with RTLD_GLOBAL (in a
-    process of its own: it would do the same to this one's FMUs), runs the plant's code and table
-    and refuses its own GUID. The shipped binaries (hidden) instantiate side by side."""
+def test_two_fmus_compiled_from_their_sources_with_no_visibility_flag_live_in_one_global_scope(standalone_fmus,
+                                                                                               tmp_path):
+    """The page's command has no visibility flag and needs none: the plant's and the trajectory's
+    binaries so built, loaded with RTLD_GLOBAL into one process (a process of its own), each
+    instantiate with their own GUID: neither takes the other's layer or table."""
     import sys
 
-    arguments, shipped = [], []
+    arguments = []
     for model in ("DualArmPlant", "LoadTrajectory"):
         folder = _unzip(standalone_fmus[model, 2], tmp_path / model)
         guid = re.search(r'guid="([^"]+)"', (folder / "modelDescription.xml").read_text()).group(1)
-        shipped += [str(folder / "shipped.so"), guid]
-        (folder / "shipped.so").write_bytes((folder / "binaries" / "linux64" / f"{model}.so").read_bytes())
-        done = subprocess.run(["bash", "-c", COMMAND.replace(" -fvisibility=hidden", "")], cwd=folder / "sources",
+        done = subprocess.run(["bash", "-c", COMMAND], cwd=folder / "sources",
                               env={"PATH": "/usr/bin:/bin", "FMI_HEADERS": str(native.fmi_headers()),
-                                   "BINARY": "../visible.so"}, capture_output=True, text=True, timeout=300)
+                                   "BINARY": "../rebuilt.so"}, capture_output=True, text=True, timeout=300)
         assert done.returncode == 0, done.stderr
-        arguments += [str(folder / "visible.so"), guid]
-    plant_guid, trajectory_guid = arguments[1], arguments[3]
+        arguments += [str(folder / "rebuilt.so"), guid]
     done = subprocess.run([sys.executable, "-c", GLOBAL_HOST, *arguments], capture_output=True, text=True, timeout=60)
-    assert done.stdout.splitlines()[0] == "instance" and done.stdout.splitlines()[-1] == "NULL", done.stdout + done.stderr
-    assert f'fmuGUID "{trajectory_guid}" is not this FMU\'s GUID "{plant_guid}"' in done.stdout
-    done = subprocess.run([sys.executable, "-c", GLOBAL_HOST, *shipped], capture_output=True, text=True, timeout=60)
     assert done.stdout.split() == ["instance", "instance"], done.stdout + done.stderr
 
 

@@ -2,9 +2,15 @@
  * and macOS, mingw-w64 and MSVC.
  *
  *   FMUS_EXPORT            a function of the library's interface (the FMI functions, the shim's)
- *   FMUS_MODEL_EXPORT      a model function the pythonfmu FMUs' twins load with ctypes; in a
- *                          standalone FMU (FMUS_STANDALONE defined) hidden, so that only FMI's
- *                          functions are exported and two FMUs in one process cannot interpose
+ *   FMUS_MODEL_EXPORT      a model function the pythonfmu FMUs' twins load with ctypes: exported
+ *                          where FMUS_TWIN is defined (the twin's build), else hidden, so that a
+ *                          standalone FMU exports only FMI's functions
+ *   FMUS_INTERNAL_BEGIN, FMUS_INTERNAL_END
+ *                          around the declarations of a header: what they declare is hidden (gcc
+ *                          and clang on ELF and Mach-O), so that a standalone FMU built from its
+ *                          sources with any flags exports only FMI's functions, and two FMUs a
+ *                          host loads into one global scope cannot take each other's functions;
+ *                          a DLL exports only what is marked dllexport anyway
  *   FmusMutex, FMUS_MUTEX_INIT, fmus_lock, fmus_unlock
  *                          a mutex with static initialisation: pthread on POSIX, an SRWLOCK on
  *                          Windows (KERNEL32 only: no winpthread)
@@ -47,10 +53,20 @@ typedef pthread_mutex_t FmusMutex;
 #define FMUS_THREAD_LOCAL __thread
 #endif
 
-#ifdef FMUS_STANDALONE
-#define FMUS_MODEL_EXPORT
+#if defined(__GNUC__) && !defined(_WIN32)
+#define FMUS_HIDDEN __attribute__((visibility("hidden")))
+#define FMUS_INTERNAL_BEGIN _Pragma("GCC visibility push(hidden)")
+#define FMUS_INTERNAL_END _Pragma("GCC visibility pop")
 #else
+#define FMUS_HIDDEN
+#define FMUS_INTERNAL_BEGIN
+#define FMUS_INTERNAL_END
+#endif
+
+#ifdef FMUS_TWIN
 #define FMUS_MODEL_EXPORT FMUS_EXPORT
+#else
+#define FMUS_MODEL_EXPORT FMUS_HIDDEN
 #endif
 
 #endif /* FMUS_COMMON_PLATFORM_H */

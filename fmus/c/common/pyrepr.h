@@ -10,10 +10,16 @@
 #ifndef FMUS_COMMON_PYREPR_H
 #define FMUS_COMMON_PYREPR_H
 
+#include "platform.h"
+
+FMUS_INTERNAL_BEGIN
+
 /* Enough for every double's repr and its NUL ("-2.2250738585072014e-308" is 24 characters). */
 #define FMUS_REPR_SIZE 32
 
 /* repr(x) in `text`; returns `text`. */
 char *fmus_repr_double(double x, char text[FMUS_REPR_SIZE]);
+
+FMUS_INTERNAL_END
 
 #endif /* FMUS_COMMON_PYREPR_H */

@@ -11,6 +11,9 @@
 #define FMUS_COMMON_PYTEXT_H
 
 #include <stddef.h>
+#include "platform.h"
+
+FMUS_INTERNAL_BEGIN
 
 typedef struct {
     char *text;
@@ -28,5 +31,7 @@ void fmus_text_bool(FmusText *t, int b);                         /* True, False 
 void fmus_text_tuple(FmusText *t, const double *x, size_t n);    /* (0.5, 1.0), (2.0,) */
 void fmus_text_list(FmusText *t, const double *x, size_t n);     /* [0.0, 0.5] */
 void fmus_text_repr(FmusText *t, const char *s);                 /* repr(s) of a str (UTF-8 kept as it is) */
+
+FMUS_INTERNAL_END
 
 #endif /* FMUS_COMMON_PYTEXT_H */

@@ -17,6 +17,8 @@
 
 #include "platform.h"
 
+FMUS_INTERNAL_BEGIN
+
 /* The magic of a live handle of each kind, and of a freed one */
 #define FMUS_LIVE_INSTANCE 0x494d5546u   /* "FUMI" */
 #define FMUS_LIVE_STATE 0x53554d46u      /* "FMUS" */
@@ -47,5 +49,7 @@ void fmus_handle_free(FmusRegistry *registry, FmusHandle *handle);
 
 /* The object of `handle` if it is a live handle of kind `magic` of `registry`, else NULL. */
 void *fmus_handle_object(const FmusRegistry *registry, const void *handle, unsigned magic);
+
+FMUS_INTERNAL_END
 
 #endif /* FMUS_COMMON_REGISTRY_H */

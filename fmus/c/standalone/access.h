@@ -16,6 +16,9 @@
 
 #include "../common/pytext.h"
 #include "instance.h"
+#include "../common/platform.h"
+
+FMUS_INTERNAL_BEGIN
 
 /* The values of the n variables vr of `type` (FMUS_REAL into reals, FMUS_INTEGER and
  * FMUS_BOOLEAN into ints, a Boolean as 0 or 1); only the first n_values are written. */
@@ -34,5 +37,7 @@ void fmus_put_value(FmusText *t, int type, double value);
 long fmus_python_vr(unsigned vr);
 /* The name of the `kind` ("get" or "set") call of `type` in the instance's FMI version. */
 const char *fmus_call_name(const Instance *instance, const char *kind, int type);
+
+FMUS_INTERNAL_END
 
 #endif /* FMUS_STANDALONE_ACCESS_H */

@@ -7,8 +7,13 @@
 #include "fmi3Functions.h"
 
 #include "instance.h"
+#include "../common/platform.h"
+
+FMUS_INTERNAL_BEGIN
 
 /* The start of the FMI call `name` on the handle `c`: its `instance`, or return fmi3Error. */
 #define FMI3_ENTER(name) FMUS_ENTER(name, fmi3Error)
+
+FMUS_INTERNAL_END
 
 #endif /* FMUS_STANDALONE_FMI3_H */

@@ -22,6 +22,9 @@
 
 #include "../common/registry.h"
 #include "model.h"
+#include "../common/platform.h"
+
+FMUS_INTERNAL_BEGIN
 
 /* The phases (fmus/runtime/phases.py) */
 enum { FMUS_INSTANTIATED, FMUS_INITIALIZATION, FMUS_STEP, FMUS_TERMINATED };
@@ -143,5 +146,7 @@ void fmus_fail_hook(Instance *instance, int status, const char *what, double t, 
 const char *fmus_phase_name(int phase);
 /* The value of variable vr as a double (Integer and Boolean ones too). */
 double fmus_value(const Snapshot *s, const FmuTable *table, unsigned vr);
+
+FMUS_INTERNAL_END
 
 #endif /* FMUS_STANDALONE_INSTANCE_H */

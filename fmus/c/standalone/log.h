@@ -19,6 +19,9 @@
 #include <stddef.h>
 
 #include "instance.h"
+#include "../common/platform.h"
+
+FMUS_INTERNAL_BEGIN
 
 /* How many category names an instance keeps a flag of (Instance.category_on). */
 size_t fmus_log_names(const FmuTable *table);
@@ -37,5 +40,7 @@ void fmus_escape_percent(const char *text, char *out, size_t size);
  * not know. */
 int fmus_set_debug_logging(Instance *instance, const char *function, int on, size_t n,
                            const char *const categories[]);
+
+FMUS_INTERNAL_END
 
 #endif /* FMUS_STANDALONE_LOG_H */

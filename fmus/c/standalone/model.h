@@ -42,7 +42,7 @@
  * nothing but scratch memory the model keeps to explain the failure.
  *
  * A model's functions are declared FMUS_MODEL_EXPORT (fmus/c/common/platform.h): the pythonfmu
- * FMUs' twins find them with ctypes, a standalone FMU (compiled with FMUS_STANDALONE) exports
+ * FMUs' twins (compiled with FMUS_TWIN) find them with ctypes, a standalone FMU exports
  * only FMI's functions.
  */
 #ifndef FMUS_STANDALONE_MODEL_H
@@ -52,6 +52,8 @@
 
 #include "../common/platform.h"
 #include "../common/status.h"       /* FMUS_OK .. FMUS_FATAL, the statuses of explain */
+
+FMUS_INTERNAL_BEGIN
 
 enum { FMUS_REAL, FMUS_INTEGER, FMUS_BOOLEAN };                       /* Float64, Int32, Boolean */
 enum { FMUS_PARAMETER, FMUS_INPUT, FMUS_OUTPUT };                     /* causality */
@@ -126,5 +128,7 @@ typedef struct {
 
 /* The FMU's table, generated into its sources. */
 extern const FmuTable fmus_table;
+
+FMUS_INTERNAL_END
 
 #endif /* FMUS_STANDALONE_MODEL_H */

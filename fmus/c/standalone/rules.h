@@ -7,9 +7,14 @@
 #include <stddef.h>
 
 #include "instance.h"
+#include "../common/platform.h"
+
+FMUS_INTERNAL_BEGIN
 
 /* 1 if the parameter values in `values` satisfy every rule of `table`; else 0 and the first
  * failing rule's message, its fields filled in, in `why`. */
 int fmus_check_rules(const FmuTable *table, const Snapshot *values, char *why, size_t size);
+
+FMUS_INTERNAL_END
 
 #endif /* FMUS_STANDALONE_RULES_H */

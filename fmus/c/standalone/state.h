@@ -18,6 +18,9 @@
 #include <stddef.h>
 
 #include "instance.h"
+#include "../common/platform.h"
+
+FMUS_INTERNAL_BEGIN
 
 typedef struct State {
     FmusHandle *handle;             /* the host's */
@@ -47,5 +50,7 @@ void fmus_serialize(const Instance *instance, const State *state, unsigned char 
  * ("the 12 bytes ... "), `into` unchanged. */
 int fmus_deserialize(const Instance *instance, const unsigned char *bytes, size_t n, State *into, char *why,
                      size_t size);
+
+FMUS_INTERNAL_END
 
 #endif /* FMUS_STANDALONE_STATE_H */

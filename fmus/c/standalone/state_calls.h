@@ -6,6 +6,9 @@
 #define FMUS_STANDALONE_STATE_CALLS_H
 
 #include <stddef.h>
+#include "../common/platform.h"
+
+FMUS_INTERNAL_BEGIN
 
 /* The state of the instance now in *s: a new one, or the state *s overwritten (FMI lets a host
  * pass one to reuse). */
@@ -19,5 +22,7 @@ int fmus_serialize_state(void *c, const char *function, const char *size_functio
                          unsigned char *bytes, size_t size);
 /* The state of the `size` bytes in *s: a new one, or the state *s overwritten. */
 int fmus_deserialize_state(void *c, const char *function, const unsigned char *bytes, size_t size, void **s);
+
+FMUS_INTERNAL_END
 
 #endif /* FMUS_STANDALONE_STATE_CALLS_H */

@@ -12,8 +12,13 @@
 #define FMUS_STANDALONE_STEP_H
 
 #include "instance.h"
+#include "../common/platform.h"
+
+FMUS_INTERNAL_BEGIN
 
 /* 1 if the step from `point` by h was taken, else 0 (the failure logged and reported). */
 int fmus_do_step(Instance *instance, double point, double h);
+
+FMUS_INTERNAL_END
 
 #endif /* FMUS_STANDALONE_STEP_H */

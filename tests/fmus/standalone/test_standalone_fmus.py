@@ -104,7 +104,7 @@ def test_the_sources_are_complete_and_clean_c99(unzipped, fmi, tmp_path):
     for windows in (False, True):
         for unit in units:
             compile_c(tmp_path / "unit.o", [sources / unit], windows=windows,
-                      flags=(*STRICT, "-c", f"-I{headers}", "-DFMUS_STANDALONE=1"))
+                      flags=(*STRICT, "-c", f"-I{headers}"))
 
 
 def _simulate(folder: Path, fmi: int) -> list:
