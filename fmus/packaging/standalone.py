@@ -143,8 +143,9 @@ def _no_compiler(target: Target, what: str) -> StandaloneBuildError:
 
 def _compiled(files: dict[str, bytes], units: list[str], target: Target, what: str) -> bytes:
     # a shared library links with undefined symbols where a DLL does not: a model function the
-    # table names and the model's C lacks is an error here too, not at the host's dlopen
-    link = ("-Wl,--no-undefined",) if target is LINUX else ()
+    # table names and the model's C lacks is an error here too, not at the host's dlopen; the
+    # shipped Linux binary takes libm's functions of the versions older glibcs have too (platform.h)
+    link = ("-Wl,--no-undefined", "-DFMUS_PORTABLE_GLIBC") if target is LINUX else ()
     binary = compile_library(files, units, defines=(*_DEFINES, f"-I{fmi_headers()}", *link), libraries=("-lm",),
                              target=target, what=what)
     if binary is None:

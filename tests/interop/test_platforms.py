@@ -3,8 +3,9 @@ builds and its table of capability flags say: the libraries the shipped binaries
 glibc symbol versions they take, the Windows DLLs' imports, and the flags of the modelDescriptions.
 
 The standalone FMUs' Linux binary links libc and libm only, and its newest glibc symbol is
-GLIBC_2.29 (libm's ``exp`` and ``pow``): it loads on glibc 2.29 or newer. The pythonfmu FMUs' shim takes
-GLIBC_2.34 symbols. The standalone Windows DLL imports KERNEL32.dll and msvcrt.dll only; the
+GLIBC_2.14 (``memcpy``; libm's ``exp`` and ``pow`` are taken in the version every glibc has, not the
+GLIBC_2.29 one, fmus/c/common/platform.h): it loads on glibc 2.14 or newer. The pythonfmu FMUs' shim
+takes GLIBC_2.34 symbols. The standalone Windows DLL imports KERNEL32.dll and msvcrt.dll only; the
 pythonfmu FMI 2.0 FMU's win64 DLL is pythonfmu's own, which imports python3.dll.
 """
 from __future__ import annotations
@@ -60,15 +61,15 @@ def _imports(dll: Path) -> list[str]:
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
-def test_the_standalone_linux_binary_needs_libc_and_libm_of_glibc_2_29(standalone_fmus, fmu_dir, fmi, tmp_path):
-    newest = set()
+def test_the_standalone_linux_binary_needs_libc_and_libm_of_glibc_2_14(standalone_fmus, fmu_dir, fmi, tmp_path):
+    math = set()
     for name in FMUS:
         library = _binary(standalone_fmus[name, fmi], f"binaries/{LINUX[fmi]}/{name}.so", tmp_path)
-        assert _glibc(library) == (["libc.so.6", "libm.so.6"], (2, 29)), name
+        assert _glibc(library) == (["libc.so.6", "libm.so.6"], (2, 14)), name
         symbols = subprocess.run([_tool("objdump", "binutils"), "-T", str(library)], capture_output=True,
                                  text=True, check=True).stdout
-        newest |= set(re.findall(r"\(GLIBC_2\.29\)\s+(\w+)$", symbols, re.M))
-    assert newest == {"exp", "pow"}   # libm's, of their 2.29 versions
+        math |= set(re.findall(r"\(GLIBC_2\.2\.5\)\s+(exp|pow)$", symbols, re.M))
+    assert math == {"exp", "pow"}   # libm's, of the version glibc 2.2.5 introduced
     shim = _binary(fmu_dir / fmu_file_name("DualArmPlant", 2), "binaries/linux64/DualArmPlant.so", tmp_path)
     assert _glibc(shim)[1] == (2, 34)
 

@@ -5,6 +5,11 @@
  *   FMUS_MODEL_EXPORT      a model function the pythonfmu FMUs' twins load with ctypes: exported
  *                          where FMUS_TWIN is defined (the twin's build), else hidden, so that a
  *                          standalone FMU exports only FMI's functions
+ *   FMUS_PORTABLE_GLIBC    (the shipped Linux binary of a standalone FMU, linked with libm) exp and
+ *                          pow of the symbol version every glibc since 2.2.5 has, not the one
+ *                          glibc 2.29 added (the same functions there, without the old error
+ *                          handling's wrapper): the binary loads on glibc 2.14 and newer (RHEL 7
+ *                          and 8, Debian 10), not 2.29 and newer only
  *   FMUS_INTERNAL_BEGIN, FMUS_INTERNAL_END
  *                          around the declarations of a header: what they declare is hidden (gcc
  *                          and clang on ELF and Mach-O), so that a standalone FMU built from its
@@ -61,6 +66,11 @@ typedef pthread_mutex_t FmusMutex;
 #define FMUS_HIDDEN
 #define FMUS_INTERNAL_BEGIN
 #define FMUS_INTERNAL_END
+#endif
+
+#if defined(FMUS_PORTABLE_GLIBC) && defined(__GLIBC__) && defined(__x86_64__)
+__asm__(".symver exp,exp@GLIBC_2.2.5");
+__asm__(".symver pow,pow@GLIBC_2.2.5");
 #endif
 
 #ifdef FMUS_TWIN
