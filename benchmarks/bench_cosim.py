@@ -1,40 +1,73 @@
-"""Benchmark of the co-simulation master: prints its figures (no assertions).
+"""Benchmark of the co-simulation master and of the FMUs' two runtimes: prints its figures (no assertions).
 
     python benchmarks/bench_cosim.py [--stop 6] [--step 0.001] [--repeat 3]
 
-Builds the three FMUs into a temporary folder, then co-simulates the closed loop (the paper's
-default scenario, noise on) with Gauss-Seidel and the default recorder (every output of every
-FMU, as ``dualarm simulate`` records them), for MIMO-FSMC and SMC. For each controller it prints
+Builds the three FMUs into a temporary folder in both runtimes, pythonfmu's (``NAME.fmu``,
+``NAME-fmi3.fmu``) and the standalone C (``NAME-c.fmu``, ``NAME-c-fmi3.fmu``), and prints the
+figures of the two side by side (the runs of the two interleaved, the best of ``--repeat`` kept):
 
-- the wall time split into set-up (extract + load + instantiate + initialize, i.e.
-  ``Execution.initialize``), stepping (``Execution.run``), and close (terminate + free);
-- the real-time factor (simulated seconds / wall seconds) of the stepping and end to end
-  (system description + set-up + stepping + close), with timing instrumentation off: the
-  headline figures, best of ``--repeat`` runs, the first of them in brackets (the very first
-  run of the process, MIMO-FSMC's, also pays for the first imports inside the FMUs);
-- what writing the CSV result file costs on top (``dualarm simulate`` writes it);
-- ``--repeat`` more runs with ``Execution(timing=True)``, the fastest shown: the time spent
-  inside each FMU's FMI calls (doStep, get, set) against the master's own time (exchange
-  bookkeeping, observers) and the timing's own cost;
-- the same FMUs stepped by ecos (the ecospy engine, if installed) in this process, MIMO-FSMC,
-  recording nothing: the ratio of its stepping wall time to ours (which records everything);
-- the floor: the cost of one call into an FMU that computes nothing (``trivial_slave.py``,
-  built like the project's FMUs, its doStep taken by its entry point; and once built without
-  its C twin, its doStep entering Python), called as the master calls, so the report shows how
-  close to the limit the FMUs are;
-- the same closed loop of the FMI 3.0 builds of the FMUs (``NAME-fmi3.fmu``): its stepping
-  real-time factor beside the FMI 2.0 one, best of ``--repeat`` runs each;
+- the closed loop (the paper's default scenario, noise on) with Gauss-Seidel and the default
+  recorder (every output of every FMU, as ``dualarm simulate`` records them), for MIMO-FSMC and
+  SMC, FMI 2.0. For each controller and runtime:
+
+  - the wall time split into system description, set-up (extract + load + instantiate +
+    initialize, i.e. ``Execution.initialize``), stepping (``Execution.run``) and close (terminate
+    + free), and the stepping per communication step;
+  - the real-time factor (simulated seconds / wall seconds) of the stepping and end to end
+    (system description + set-up + stepping + close), with timing instrumentation off: the
+    headline figures, best of ``--repeat`` runs, the first of them in brackets (the very first
+    run of the process, MIMO-FSMC's, also pays for the first imports inside the FMUs and, of each
+    runtime, for loading its binaries);
+  - what writing the CSV result file costs on top (``dualarm simulate`` writes it);
+  - ``--repeat`` more runs with ``Execution(timing=True)``, the fastest shown: the time spent
+    inside each FMU's FMI calls (doStep, get, set) against the master's own time (exchange
+    bookkeeping, observers) and the timing's own cost, per communication step;
+  - the same FMUs stepped by ecos (the ecospy engine, if installed) in this process, MIMO-FSMC,
+    recording nothing: the ratio of its stepping wall time to ours (which records everything);
+
+- the same closed loop of the FMI 3.0 builds: its stepping per step and real-time factor beside
+  the FMI 2.0 one, both runtimes, best of ``--repeat`` runs each;
+- setting up the three FMUs (each kind: pythonfmu and standalone, FMI 2.0 and 3.0), the FMUs
+  extracted and their modelDescriptions read beforehand, in two parts summed over the three:
+  *load* (the binary loaded) and *set-up* (instantiate through exitInitializationMode: FMI 2.0
+  fmi2Instantiate, fmi2SetupExperiment, fmi2EnterInitializationMode, fmi2ExitInitializationMode;
+  FMI 3.0 fmi3InstantiateCoSimulation, fmi3EnterInitializationMode, fmi3ExitInitializationMode;
+  the inputs at their start values), measured by two hosts:
+
+  - fmpy (``fmpy_set_up.py``), whose load is ``FMU2Slave(...)``/``FMU3Slave(...)``: dlopen and
+    fmpy's binding of every FMI function, mostly fmpy's own Python; in this process (after the
+    runs above: best of ``--repeat`` rounds) and in fresh processes that import only fmpy before
+    (``--repeat`` of them: the best and the median);
+  - a small C host (``c/host.c``, compiled here), whose load is dlopen and dlsym of the functions
+    it calls: each run a fresh process with no Python of its own (a pythonfmu FMU starts the
+    build's), ``--repeat`` of them (the best and the median); in each, 20 rounds more of freeing
+    and setting up the three again (the median), then 2000 doSteps of each FMU alone (the median
+    of one: the FMU's own doStep, no Python host in the way);
+
+- one MIMO-FSMC run end to end in a fresh process (``--fresh``) of each runtime, the fastest of
+  ``--repeat`` processes each;
 - ``dualarm simulate --controller both`` with the built FMUs, figures included, each run in a
-  fresh process (``--repeat`` of them): the best and the median wall time.
+  fresh process (``--repeat`` of them, the runtimes interleaved): the best and the median wall time;
+- the floor: the cost of one call into an FMU that computes nothing (``trivial_slave.py``,
+  built like the project's pythonfmu FMUs, its doStep taken by its entry point; and once built
+  without its C twin, its doStep entering Python), called as the master calls, so the report
+  shows how close to the limit the FMUs are.
+
+The files are read from the page cache: a fresh process loads no file from disk.
 
 ``--fresh`` instead prints only the end-to-end figure of one MIMO-FSMC run in a fresh process
-(the figure that counts a first run's imports and library loads).
+(the figure that counts a first run's imports and library loads), of the FMUs in ``--fmus``
+(``--runtime``; without ``--fmus`` it builds them first, in that process).
 """
 from __future__ import annotations
 
 import argparse
 import ctypes
+import json
+import os
 import platform
+import re
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -44,19 +77,27 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from fmus.packaging import build_all, build_fmu  # noqa: E402
-from orchestration.dualarm.closed_loop import closed_loop  # noqa: E402
+from fmus.packaging.names import fmu_file_name  # noqa: E402
+from fmus.packaging.native import fmi_headers  # noqa: E402
+from fmpy_set_up import set_up_rounds  # noqa: E402
+from orchestration.dualarm.closed_loop import INSTANCES, closed_loop  # noqa: E402
 from orchestration.master import Execution, TimeSeriesRecorder  # noqa: E402
 
 CONTROLLERS = ("fsmc", "smc")
+RUNTIMES = ("python", "c")
+#: How the report names each runtime, and the file name of its FMI 2.0 FMUs.
+LABELS = {"python": "pythonfmu", "c": "standalone"}
 HERE = Path(__file__).resolve().parent
+#: The C host's rounds of setting the FMUs up again, and its doSteps of each FMU, in each process.
+HOST_ROUNDS, HOST_STEPS = 20, 2000
 
 
 def run_once(fmu_dir: Path, controller: str, stop: float, step: float, timing: bool = False,
-             fmi: int = 2) -> dict:
-    """One co-simulation of the FMI ``fmi`` FMUs, timed phase by phase."""
+             fmi: int = 2, runtime: str = "python") -> dict:
+    """One co-simulation of the FMI ``fmi`` FMUs of ``runtime``, timed phase by phase."""
     clock = time.perf_counter
     started = clock()
-    system = closed_loop(fmu_dir, controller, fmi=fmi)
+    system = closed_loop(fmu_dir, controller, fmi=fmi, runtime=runtime)
     recorder = TimeSeriesRecorder()  # all outputs, like `dualarm simulate`
     execution = Execution(system, 0.0, step, "gauss-seidel", [recorder], stop=stop, timing=timing)
     described = clock()
@@ -83,15 +124,25 @@ def run_once(fmu_dir: Path, controller: str, stop: float, step: float, timing: b
     }
 
 
-def ecos_stepping(fmu_dir: Path, stop: float, step: float) -> float | None:
-    """Wall time of ecos stepping the MIMO-FSMC closed loop (nothing recorded), or None without
-    ecospy (the project's [test] extra; its library needs Debian's libtbb12)."""
+def interleaved(repeat: int, run, runtimes=RUNTIMES) -> dict[str, list]:
+    """``run(runtime)`` ``repeat`` times for each runtime, the runtimes taking turns (so that a
+    change of the machine's load falls on both): runtime -> the results in order."""
+    runs = {runtime: [] for runtime in runtimes}
+    for _ in range(max(repeat, 1)):
+        for runtime in runtimes:
+            runs[runtime].append(run(runtime))
+    return runs
+
+
+def ecos_stepping(fmu_dir: Path, stop: float, step: float, runtime: str = "python") -> float | None:
+    """Wall time of ecos stepping the MIMO-FSMC closed loop of ``runtime``'s FMUs (nothing
+    recorded), or None without ecospy (the project's [test] extra; its library needs Debian's libtbb12)."""
     try:
         import ecospy
     except (ImportError, OSError):
         return None
     ecospy.EcosLib.set_log_level("warn")
-    system = closed_loop(fmu_dir, "fsmc")
+    system = closed_loop(fmu_dir, "fsmc", runtime=runtime)
     structure = ecospy.EcosSimulationStructure()
     for component in system.components():
         structure.add_model(component.name, str(component.fmu_path))
@@ -162,100 +213,311 @@ def _calls_into(path: Path, calls: int) -> dict[str, float]:
     return times
 
 
-def simulate_command(fmu_dir: Path, out: Path, repeat: int) -> list[float]:
-    """Wall seconds of ``dualarm simulate --controller both --fmus fmu_dir`` (figures included),
-    each in a fresh process, as a user runs it."""
-    walls = []
-    for i in range(repeat):
-        command = [sys.executable, "-m", "orchestration.dualarm", "simulate", "--controller", "both",
-                   "--fmus", str(fmu_dir), "--out", str(out / f"run{i}")]
-        started = time.perf_counter()
-        subprocess.run(command, capture_output=True, check=True, cwd=HERE.parent)
-        walls.append(time.perf_counter() - started)
-    return walls
+# ------------------------------------------------------------------ setting the FMUs up
+
+class Extracted:
+    """The three FMUs of one kind (FMI version, runtime), extracted once into ``out``: what a host
+    needs to load them (folder, modelIdentifier, token, the binary, the resource location)."""
+
+    def __init__(self, fmu_dir: Path, fmi: int, runtime: str, out: Path):
+        from fmpy import extract, read_model_description
+
+        self.fmi, self.runtime, self.fmus = fmi, runtime, []
+        for name, model in INSTANCES.items():
+            path = fmu_dir / fmu_file_name(model, fmi, runtime)
+            folder = Path(extract(str(path), unzipdir=str(out / path.stem)))
+            md = read_model_description(str(folder))
+            identifier = md.coSimulation.modelIdentifier
+            binary = folder / "binaries" / ("linux64" if fmi == 2 else "x86_64-linux") / f"{identifier}.so"
+            resources = "-" if runtime == "c" else (
+                (folder / "resources").as_uri() if fmi == 2 else f"{folder / 'resources'}{os.sep}")
+            self.fmus.append((name, str(folder), identifier, md.guid, str(binary), resources))
+
+    @property
+    def label(self) -> str:
+        return f"{LABELS[self.runtime]} FMI {self.fmi}.0 ({fmu_file_name('NAME', self.fmi, self.runtime)})"
+
+    def fmpy_arguments(self) -> list[tuple[str, str, str]]:
+        return [(folder, identifier, token) for _, folder, identifier, token, _, _ in self.fmus]
+
+    def host_arguments(self) -> list[str]:
+        return [a for name, _, _, token, binary, resources in self.fmus for a in (name, binary, token, resources)]
 
 
-def fresh_end_to_end(stop: float, step: float) -> None:
-    """One MIMO-FSMC run, system description to close, timed in this (fresh) process."""
+def compile_host(out: Path) -> Path:
+    """The benchmark's C host (``c/host.c``), compiled into ``out`` with the system compiler."""
+    from fmus.packaging.native import compiler
+
+    cc = compiler()
+    if cc is None:
+        raise RuntimeError("no C compiler (Debian package gcc): the standalone FMUs need one to be built too")
+    out.mkdir(parents=True, exist_ok=True)
+    host = out / "host"
+    subprocess.run([*cc.split(), "-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-Werror",
+                    f"-I{fmi_headers()}", "-o", str(host), str(HERE / "c" / "host.c"), "-ldl"], check=True)
+    return host
+
+
+def host_run(host: Path, kind: Extracted, step: float) -> dict:
+    """One run of the C host (a fresh process) on the three FMUs of ``kind``: its figures in seconds
+    (``load``, ``set-up``: the three together at the process's first; ``again``: the median round
+    after; ``step``: per FMU, one doStep)."""
+    result = subprocess.run([str(host), str(kind.fmi), str(HOST_ROUNDS), str(HOST_STEPS), repr(step),
+                             *kind.host_arguments()], capture_output=True, text=True, check=True)
+    figures: dict = {"load": 0.0, "set-up": 0.0, "step": {}}
+    for line in result.stdout.splitlines():
+        words = line.split()
+        if not words:
+            continue
+        if words[0] == "load":
+            figures["load"] += float(words[2])
+        elif words[0] in ("instantiate", "initialize"):
+            figures["set-up"] += float(words[2])
+        elif words[0] == "all":
+            figures["again"] = float(words[1])
+        elif words[0] == "step":
+            figures["step"][words[1]] = float(words[2])
+    return figures
+
+
+def fmpy_fresh(kind: Extracted) -> tuple[float, float]:
+    """(load, set-up) of the three FMUs of ``kind`` in a fresh process that imports only fmpy
+    first (``fmpy_set_up.py``), in seconds."""
+    arguments = [a for fmu in kind.fmpy_arguments() for a in fmu]
+    result = subprocess.run([sys.executable, str(HERE / "fmpy_set_up.py"), str(kind.fmi), "0", *arguments],
+                            capture_output=True, text=True, check=True)
+    first = json.loads(result.stdout)["first"]
+    return sum(load for load, _ in first), sum(set_up for _, set_up in first)
+
+
+def fmpy_here(kind: Extracted, repeat: int) -> tuple[float, float]:
+    """(load, set-up) of the three FMUs of ``kind`` in this process: the fastest of ``repeat`` rounds."""
+    rounds = set_up_rounds(kind.fmi, kind.fmpy_arguments(), max(repeat, 1))
+    sums = [(sum(load for load, _ in r), sum(set_up for _, set_up in r)) for r in rounds]
+    return min(sums, key=sum)
+
+
+def _ms(seconds: float) -> str:
+    return f"{1e3 * seconds:8.3f}"
+
+
+def report_set_up(fmu_dir: Path, out: Path, repeat: int, step: float) -> dict:
+    """Set the three FMUs of each kind up in fmpy (this process, fresh processes) and in the C host
+    (fresh processes); print the figures. Returns (fmi, runtime) -> the C host's doSteps (the best
+    of each FMU's medians)."""
+    host = compile_host(out)
+    kinds = [Extracted(fmu_dir, fmi, runtime, out / f"fmi{fmi}-{runtime}") for fmi in (2, 3) for runtime in RUNTIMES]
+    repeat = max(repeat, 1)
+    print("\nsetting up the three FMUs (extracted, their modelDescriptions read), in ms, summed over the three:")
+    print("  load: fmpy's FMU2Slave(...)/FMU3Slave(...) (dlopen and fmpy's binding of every FMI function), "
+          "or the C host's dlopen and dlsym;")
+    print("  set-up: instantiate through exitInitializationMode (FMI 2.0: with fmi2SetupExperiment), "
+          "the inputs at their start values;")
+    print(f"  fresh: the first in a fresh process, best [median] of {repeat}; fmpy's imports only fmpy before; "
+          f"the C host has no Python (a pythonfmu FMU starts its own)")
+    steps = {}
+    for kind in kinds:
+        here = fmpy_here(kind, repeat)
+        fresh_fmpy = [fmpy_fresh(kind) for _ in range(repeat)]
+        fresh_host = [host_run(host, kind, step) for _ in range(repeat)]
+        print(f"  {kind.label}")
+        print(f"    fmpy, this process       load {_ms(here[0])}  set-up {_ms(here[1])}  together "
+              f"{_ms(sum(here))}   (best of {repeat} rounds)")
+        best = min(fresh_fmpy, key=sum)
+        print(f"    fmpy, a fresh process    load {_ms(best[0])}  set-up {_ms(best[1])}  together "
+              f"{_ms(sum(best))}   [{_ms(statistics.median(map(sum, fresh_fmpy))).strip()}]")
+        best = min(fresh_host, key=lambda f: f["load"] + f["set-up"])
+        print(f"    C host, a fresh process  load {_ms(best['load'])}  set-up {_ms(best['set-up'])}  together "
+              f"{_ms(best['load'] + best['set-up'])}   "
+              f"[{_ms(statistics.median(f['load'] + f['set-up'] for f in fresh_host)).strip()}]")
+        print(f"    C host, again                           set-up "
+              f"{_ms(min(f['again'] for f in fresh_host))}   (the median of {HOST_ROUNDS} rounds after the first, "
+              f"the best process's)")
+        steps[kind.fmi, kind.runtime] = {name: min(f["step"][name] for f in fresh_host) for name in INSTANCES}
+    print(f"  one doStep of each FMU alone in the C host, us (the median of {HOST_STEPS}, inputs at their start "
+          f"values, best of {repeat} processes):")
+    for kind in kinds:
+        print(f"    {kind.label:36s} " + ", ".join(f"{name} {1e6 * s:.2f}"
+                                                   for name, s in steps[kind.fmi, kind.runtime].items()))
+    return steps
+
+
+# ------------------------------------------------------------------ the closed loop
+
+def timing_rows(report) -> dict[str, tuple[float, float, float | None]]:
+    """A timing report's rows: name -> (us/step, share of the stepping, calls/step or None)."""
+    rows = {name: (report.per_step_us(seconds), seconds / report.wall, report.calls[name] / report.steps)
+            for name, seconds in report.fmu.items()}
+    for name, seconds in (("master (own time)", report.master), ("timing (its own cost)", report.instrumentation),
+                          ("total", report.wall)):
+        rows[name] = (report.per_step_us(seconds), seconds / report.wall, None)
+    return rows
+
+
+def report_loop(fmu_dir: Path, controller: str, args) -> dict[str, float]:
+    """The closed loop of ``controller`` in both runtimes (FMI 2.0), side by side; returns runtime
+    -> the best stepping wall time."""
+    runs = interleaved(args.repeat, lambda r: run_once(fmu_dir, controller, args.stop, args.step, runtime=r))
+    best = {r: min(runs[r], key=lambda run: run["total"]) for r in RUNTIMES}
+    first = {r: runs[r][0] for r in RUNTIMES}
+    stepping = {r: min(run["step"] for run in runs[r]) for r in RUNTIMES}
+    any_run = best["python"]
+    sim, steps = any_run["simulated"], any_run["rows"] - 1
+    print(f"\n{controller}: {any_run['rows']} rows x {any_run['columns']} columns; timing instrumentation off; "
+          f"best of {len(runs['python'])} runs [first run], the runtimes' runs interleaved")
+    print(f"  {'':20s}{LABELS['python'] + ' (NAME.fmu)':>25s}{LABELS['c'] + ' (NAME-c.fmu)':>25s}")
+
+    def line(label, value, note=""):
+        cells = "".join(f" {value(best[r]):>12s} [{value(first[r]):>9s}]" for r in RUNTIMES)
+        print(f"  {label:20s}{cells}   {note}".rstrip())
+
+    for label, key, note in (
+        ("system description", "describe", "(read the modelDescriptions, connect, check)"),
+        ("set-up", "setup", "(extract, load, instantiate, initialize)"),
+        ("stepping", "step", ""),
+        ("close", "close", "(terminate, free)"),
+        ("end to end", "total", ""),
+    ):
+        line(label, lambda run, key=key: f"{run[key]:.3f} s", note)
+    line("stepping per step", lambda run: f"{1e6 * run['step'] / steps:.1f} us")
+    line("real-time factor", lambda run: f"{sim / run['step']:.2f}", "stepping")
+    line("", lambda run: f"{sim / run['total']:.2f}", "end to end")
+    line("CSV result file", lambda run: f"{run['csv']:.3f} s", "more")
+    line("", lambda run: f"{sim / (run['total'] + run['csv']):.2f}", "real-time factor, end to end with it")
+    timed_runs = interleaved(args.repeat, lambda r: run_once(fmu_dir, controller, args.stop, args.step, timing=True,
+                                                             runtime=r))
+    timed = {r: min(timed_runs[r], key=lambda run: run["step"]) for r in RUNTIMES}
+    print(f"  with timing=True (best of {len(timed_runs['python'])} each): stepping "
+          + ", ".join(f"{LABELS[r]} {timed[r]['step']:.3f} s (real-time factor {sim / timed[r]['step']:.2f})"
+                      for r in RUNTIMES) + "; where the stepping time went:")
+    rows = {r: timing_rows(timed[r]["timing"]) for r in RUNTIMES}
+    print(f"    {'':22s}" + "".join(f" {LABELS[r]:>29s}" for r in RUNTIMES))
+    print(f"    {'':22s}" + "".join(f" {'us/step':>10s} {'share':>7s} {'calls/step':>10s}" for _ in RUNTIMES))
+    for name in rows["python"]:
+        cells = ""
+        for r in RUNTIMES:
+            us, share, calls = rows[r][name]
+            cells += f" {us:10.2f} {100 * share:6.1f}% {'' if calls is None else f'{calls:.1f}':>10s}"
+        print(f"    {name:22s}{cells}".rstrip())
+    for r in RUNTIMES:
+        for name, (solves, mean, most) in timed[r]["timing"].loops.items():
+            print(f"    {LABELS[r]}: algebraic loop {name}: {solves} solves, iterations {mean:.2f} on average, "
+                  f"{most} at most")
+    if controller == "fsmc":
+        ecos = {r: ecos_stepping(fmu_dir, args.stop, args.step, r) for r in RUNTIMES}
+        print("  ecos stepping (ecospy not installed)" if ecos["python"] is None else
+              "  ecos stepping the same FMUs (recording nothing): "
+              + ", ".join(f"{LABELS[r]} {ecos[r]:.3f} s, {ecos[r] / stepping[r]:.2f} x ours" for r in RUNTIMES))
+    return stepping
+
+
+def report_fmi3(fmu_dir: Path, args, stepping2: dict) -> None:
+    """The FMI 3.0 closed loops' stepping beside the FMI 2.0 ones, both runtimes."""
+    steps = round(args.stop / args.step)
+    print(f"\nFMI 3.0 builds (NAME-fmi3.fmu, NAME-c-fmi3.fmu): stepping per step (real-time factor), "
+          f"best of {max(args.repeat, 1)} runs each, the runtimes' runs interleaved")
+    for controller in CONTROLLERS:
+        runs = interleaved(args.repeat, lambda r: run_once(fmu_dir, controller, args.stop, args.step, fmi=3,
+                                                           runtime=r)["step"])
+        cells = []
+        for fmi, stepping in ((3, {r: min(runs[r]) for r in RUNTIMES}), (2, stepping2[controller])):
+            cells.append(f"FMI {fmi}.0 " + ", ".join(
+                f"{LABELS[r]} {1e6 * stepping[r] / steps:.1f} us ({args.stop / stepping[r]:.2f})" for r in RUNTIMES))
+        print(f"  {controller}: " + "; ".join(cells))
+
+
+# ------------------------------------------------------------------ fresh processes
+
+def simulate_command(fmu_dir: Path, out: Path, runtime: str = "python") -> float:
+    """Wall seconds of ``dualarm simulate --controller both --fmus fmu_dir --runtime runtime``
+    (figures included, written into the new folder ``out``) in a fresh process, as a user runs it."""
+    command = [sys.executable, "-m", "orchestration.dualarm", "simulate", "--controller", "both",
+               "--fmus", str(fmu_dir), "--runtime", runtime, "--out", str(out)]
+    started = time.perf_counter()
+    subprocess.run(command, capture_output=True, check=True, cwd=HERE.parent)
+    return time.perf_counter() - started
+
+
+#: How fresh_end_to_end's line gives its end-to-end seconds.
+END_TO_END = re.compile(r"end to end ([0-9.]+) s")
+
+
+def fresh_process(fmu_dir: Path, args, runtime: str) -> str:
+    """The line of ``--fresh`` on the FMUs of ``runtime`` in ``fmu_dir``, run in a fresh process."""
+    fresh = subprocess.run([sys.executable, __file__, "--fresh", "--stop", str(args.stop), "--step", str(args.step),
+                            "--fmus", str(fmu_dir), "--runtime", runtime], capture_output=True, text=True, check=True)
+    return fresh.stdout.strip()
+
+
+def fresh_end_to_end(stop: float, step: float, fmu_dir: Path | None, runtime: str) -> None:
+    """One MIMO-FSMC run, system description to close, timed in this (fresh) process, of the FMUs
+    in ``fmu_dir`` (built first, here, if None)."""
     with tempfile.TemporaryDirectory() as tmp:
-        build_all(Path(tmp))
-        run = run_once(Path(tmp), "fsmc", stop, step)
-    print(f"fresh process, fsmc: end to end {run['total']:.3f} s, real-time factor "
-          f"{run['simulated'] / run['total']:.2f} (stepping {run['simulated'] / run['step']:.2f})")
+        if fmu_dir is None:
+            fmu_dir = Path(tmp)
+            build_all(fmu_dir, runtime=runtime)
+        run = run_once(fmu_dir, "fsmc", stop, step, runtime=runtime)
+    print(f"fresh process, fsmc, {LABELS[runtime]}: end to end {run['total']:.3f} s, real-time factor "
+          f"{run['simulated'] / run['total']:.2f} (stepping {run['simulated'] / run['step']:.2f}; "
+          f"set-up {run['setup']:.3f} s)")
+
+
+def build(fmu_dir: Path) -> None:
+    """The three FMUs of the four kinds into ``fmu_dir``, the build times printed."""
+    times = {}
+    for fmi in (2, 3):
+        for runtime in ("c", "python"):   # the standalone first: a pythonfmu build stages copies of the library
+            before = time.perf_counter()
+            build_all(fmu_dir, fmi=fmi, runtime=runtime)
+            times[fmi, runtime] = time.perf_counter() - before
+    print("  building the three FMUs: " + ", ".join(
+        f"FMI {fmi}.0 " + " and ".join(f"{LABELS[r]} {times[fmi, r]:.1f} s" for r in RUNTIMES) for fmi in (2, 3)))
 
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--stop", type=float, default=6.0, help="stop time [s] (default 6)")
     parser.add_argument("--step", type=float, default=1e-3, help="communication step [s] (default 0.001)")
-    parser.add_argument("--repeat", type=int, default=3, help="untimed runs per controller, best kept (default 3)")
+    parser.add_argument("--repeat", type=int, default=3, help="runs per controller and runtime, fresh processes per figure, set-up rounds: "
+                             "best kept (default 3)")
     parser.add_argument("--fresh", action="store_true", help="only one MIMO-FSMC run in this fresh process")
+    parser.add_argument("--fmus", type=Path, help="with --fresh: the folder of the built FMUs (default: build them)")
+    parser.add_argument("--runtime", choices=RUNTIMES, default="python",
+                        help="with --fresh: the FMUs' runtime (default python)")
     args = parser.parse_args(argv)
     if args.fresh:
-        fresh_end_to_end(args.stop, args.step)
+        fresh_end_to_end(args.stop, args.step, args.fmus, args.runtime)
         return
 
     print(f"co-simulation benchmark: {args.stop:g} s at h = {args.step * 1e3:g} ms, gauss-seidel, "
-          f"noise on, all outputs recorded")
+          f"noise on, all outputs recorded; the pythonfmu FMUs and the standalone (C) FMUs side by side")
     print(f"  Python {platform.python_version()} on {platform.machine()}, "
-          f"{len(__import__('os').sched_getaffinity(0))} CPU(s)")
+          f"{len(os.sched_getaffinity(0))} CPU(s), load average {os.getloadavg()[0]:.2f} at the start")
     with tempfile.TemporaryDirectory() as tmp:
-        before = time.perf_counter()
         fmu_dir = Path(tmp)
-        build_all(fmu_dir)
-        print(f"  building the three FMUs: {time.perf_counter() - before:.2f} s")
-        best_stepping = {}
-        for controller in CONTROLLERS:
-            runs = [run_once(fmu_dir, controller, args.stop, args.step) for _ in range(max(args.repeat, 1))]
-            best = min(runs, key=lambda r: r["total"])
-            best_stepping[controller] = min(r["step"] for r in runs)
-            sim = best["simulated"]
-            print(f"\n{controller}: {best['rows']} rows x {best['columns']} columns; "
-                  f"timing instrumentation off; best of {len(runs)} runs [first run]")
-            first = runs[0]
-            for label, key, note in (
-                ("system description", "describe", "(read the modelDescriptions, connect, check)"),
-                ("set-up", "setup", "(extract, load, instantiate, initialize)"),
-                ("stepping", "step", f"({1e6 * best['step'] / (best['rows'] - 1):.0f} us/step)"),
-                ("close", "close", "(terminate, free)"),
-                ("end to end", "total", ""),
-            ):
-                print(f"  {label:20s} {best[key]:7.3f} s  [{first[key]:7.3f} s]   {note}")
-            print(f"  real-time factor     stepping {sim / best['step']:5.2f} [{sim / first['step']:5.2f}]   "
-                  f"end to end {sim / best['total']:5.2f} [{sim / first['total']:5.2f}]")
-            print(f"  CSV result file      {best['csv']:7.3f} s more; end to end with it: real-time factor "
-                  f"{sim / (best['total'] + best['csv']):5.2f} [{sim / (first['total'] + first['csv']):5.2f}]")
-            timed = min((run_once(fmu_dir, controller, args.stop, args.step, timing=True) for _ in runs),
-                        key=lambda r: r["step"])
-            print(f"  with timing=True (best of {len(runs)}): stepping {timed['step']:.3f} s "
-                  f"(real-time factor {sim / timed['step']:.2f}); where the stepping time went:")
-            print("    " + str(timed["timing"]).replace("\n", "\n    "))
-            if controller == "fsmc":
-                ecos = ecos_stepping(fmu_dir, args.stop, args.step)
-                print("  ecos stepping (ecospy not installed)" if ecos is None else
-                      f"  ecos stepping the same FMUs (recording nothing): {ecos:.3f} s, "
-                      f"{ecos / best['step']:.2f} x ours")
-        before = time.perf_counter()
-        build_all(fmu_dir, fmi=3)
-        print(f"\nFMI 3.0 builds of the three FMUs: {time.perf_counter() - before:.2f} s to build")
-        for controller in CONTROLLERS:
-            stepping = min(run_once(fmu_dir, controller, args.stop, args.step, fmi=3)["step"]
-                           for _ in range(max(args.repeat, 1)))
-            print(f"  {controller}: stepping real-time factor FMI 3.0 {args.stop / stepping:5.2f}, "
-                  f"FMI 2.0 {args.stop / best_stepping[controller]:5.2f} (best of {max(args.repeat, 1)} each)")
-        fresh = subprocess.run([sys.executable, __file__, "--fresh", "--stop", str(args.stop),
-                                "--step", str(args.step)], capture_output=True, text=True, check=True)
-        print(f"\n{fresh.stdout.strip()}")
-        walls = sorted(simulate_command(fmu_dir, fmu_dir / "simulate", max(args.repeat, 1)))
-        print(f"dualarm simulate --controller both (built FMUs, figures included, a fresh process each): "
-              f"best {walls[0]:.2f} s, median {walls[len(walls) // 2]:.2f} s of {len(walls)}")
+        build(fmu_dir)
+        stepping = {controller: report_loop(fmu_dir, controller, args) for controller in CONTROLLERS}
+        report_fmi3(fmu_dir, args, stepping)
+        report_set_up(fmu_dir, fmu_dir / "set-up", args.repeat, args.step)
+        fresh = interleaved(args.repeat, lambda r: fresh_process(fmu_dir, args, r))
+        print(f"\none MIMO-FSMC run in a fresh process, the fastest of {len(fresh['python'])} each (--fresh):")
+        for runtime in RUNTIMES:
+            print(f"  {min(fresh[runtime], key=lambda line: float(END_TO_END.search(line).group(1)))}")
+        outs = iter(range(10 ** 6))
+        walls = interleaved(args.repeat, lambda r: simulate_command(fmu_dir, fmu_dir / f"simulate-{next(outs)}", r))
+        print("dualarm simulate --controller both (built FMUs, figures included, a fresh process each, "
+              "the runtimes interleaved): " + "; ".join(
+                  f"{LABELS[r]} best {min(walls[r]):.2f} s, median {statistics.median(walls[r]):.2f} s "
+                  f"of {len(walls[r])}" for r in RUNTIMES))
         floor = call_floor(fmu_dir / "floor")
         print("\nfloor, one call into an FMU that computes nothing (trivial_slave.py), as the master calls: "
               + ", ".join(f"{name} {us:.2f} us" for name, us in floor.items()))
         per_step = floor["doStep"] * 3 + floor["getReal x8"] * 4 + floor["setReal x4"] * 3
+        steps = round(args.stop / args.step)
         print(f"  the closed loop's 3 doSteps, 4 gets and 3 sets at that cost: {per_step:.1f} us per step "
-              f"(real-time factor {1e6 * args.step / per_step:.0f}); "
-              f"ours: {1e6 * best_stepping['fsmc'] / round(args.stop / args.step):.1f} us (fsmc)")
+              f"(real-time factor {1e6 * args.step / per_step:.0f}); ours (fsmc): "
+              + ", ".join(f"{LABELS[r]} {1e6 * stepping['fsmc'][r] / steps:.1f} us" for r in RUNTIMES))
+    print(f"\nload average {os.getloadavg()[0]:.2f} at the end")
 
 
 if __name__ == "__main__":
