@@ -29,7 +29,10 @@ test-fast: venv
 	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -m "not slow"
 
+# The benchmarks print their figures; bench_cosim.py builds the FMUs of both runtimes (the
+# standalone ones need gcc and mingw-w64, which system-deps.sh installs) and a small C host.
 bench: venv
+	bash scripts/system-deps.sh
 	$(BIN)/python benchmarks/bench_core.py
 	$(BIN)/python benchmarks/bench_cosim.py
 
