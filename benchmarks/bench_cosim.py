@@ -67,6 +67,7 @@ import json
 import os
 import platform
 import re
+import resource
 import statistics
 import subprocess
 import sys
@@ -364,7 +365,8 @@ def report_loop(fmu_dir: Path, controller: str, args) -> dict[str, float]:
     any_run = best["python"]
     sim, steps = any_run["simulated"], any_run["rows"] - 1
     print(f"\n{controller}: {any_run['rows']} rows x {any_run['columns']} columns; timing instrumentation off; "
-          f"best of {len(runs['python'])} runs [first run], the runtimes' runs interleaved")
+          f"best of {len(runs['python'])} runs (the fastest end to end) [the first run], the runtimes' runs "
+          f"interleaved")
     print(f"  {'':20s}{LABELS['python'] + ' (NAME.fmu)':>25s}{LABELS['c'] + ' (NAME-c.fmu)':>25s}")
 
     def line(label, value, note=""):
@@ -404,10 +406,11 @@ def report_loop(fmu_dir: Path, controller: str, args) -> dict[str, float]:
             print(f"    {LABELS[r]}: algebraic loop {name}: {solves} solves, iterations {mean:.2f} on average, "
                   f"{most} at most")
     if controller == "fsmc":
-        ecos = {r: ecos_stepping(fmu_dir, args.stop, args.step, r) for r in RUNTIMES}
-        print("  ecos stepping (ecospy not installed)" if ecos["python"] is None else
-              "  ecos stepping the same FMUs (recording nothing): "
-              + ", ".join(f"{LABELS[r]} {ecos[r]:.3f} s, {ecos[r] / stepping[r]:.2f} x ours" for r in RUNTIMES))
+        ecos = interleaved(args.repeat, lambda r: ecos_stepping(fmu_dir, args.stop, args.step, r))
+        print("  ecos stepping (ecospy not installed)" if None in ecos["python"] else
+              f"  ecos stepping the same FMUs (recording nothing; best of {len(ecos['python'])}): "
+              + ", ".join(f"{LABELS[r]} {min(ecos[r]):.3f} s, {min(ecos[r]) / stepping[r]:.2f} x ours"
+                          for r in RUNTIMES))
     return stepping
 
 
@@ -428,14 +431,18 @@ def report_fmi3(fmu_dir: Path, args, stepping2: dict) -> None:
 
 # ------------------------------------------------------------------ fresh processes
 
-def simulate_command(fmu_dir: Path, out: Path, runtime: str = "python") -> float:
-    """Wall seconds of ``dualarm simulate --controller both --fmus fmu_dir --runtime runtime``
-    (figures included, written into the new folder ``out``) in a fresh process, as a user runs it."""
+def simulate_command(fmu_dir: Path, out: Path, runtime: str = "python") -> tuple[float, float]:
+    """Wall seconds and CPU seconds (user and system, its figure workers' included) of ``dualarm
+    simulate --controller both --fmus fmu_dir --runtime runtime`` (figures included, written into
+    the new folder ``out``) in a fresh process, as a user runs it."""
     command = [sys.executable, "-m", "orchestration.dualarm", "simulate", "--controller", "both",
                "--fmus", str(fmu_dir), "--runtime", runtime, "--out", str(out)]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started = time.perf_counter()
     subprocess.run(command, capture_output=True, check=True, cwd=HERE.parent)
-    return time.perf_counter() - started
+    wall = time.perf_counter() - started
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
 
 
 #: How fresh_end_to_end's line gives its end-to-end seconds.
@@ -506,9 +513,12 @@ def main(argv=None) -> None:
         outs = iter(range(10 ** 6))
         walls = interleaved(args.repeat, lambda r: simulate_command(fmu_dir, fmu_dir / f"simulate-{next(outs)}", r))
         print("dualarm simulate --controller both (built FMUs, figures included, a fresh process each, "
-              "the runtimes interleaved): " + "; ".join(
-                  f"{LABELS[r]} best {min(walls[r]):.2f} s, median {statistics.median(walls[r]):.2f} s "
-                  f"of {len(walls[r])}" for r in RUNTIMES))
+              "the runtimes interleaved), wall time (CPU time):")
+        for r in RUNTIMES:
+            best = min(walls[r])
+            median = sorted(walls[r])[(len(walls[r]) - 1) // 2]
+            print(f"  {LABELS[r]:10s} best {best[0]:.2f} s ({best[1]:.2f} s), median {median[0]:.2f} s "
+                  f"({median[1]:.2f} s) of {len(walls[r])}")
         floor = call_floor(fmu_dir / "floor")
         print("\nfloor, one call into an FMU that computes nothing (trivial_slave.py), as the master calls: "
               + ", ".join(f"{name} {us:.2f} us" for name, us in floor.items()))
