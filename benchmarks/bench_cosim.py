@@ -291,11 +291,10 @@ def fmpy_fresh(kind: Extracted) -> tuple[float, float]:
     return sum(load for load, _ in first), sum(set_up for _, set_up in first)
 
 
-def fmpy_here(kind: Extracted, repeat: int) -> tuple[float, float]:
-    """(load, set-up) of the three FMUs of ``kind`` in this process: the fastest of ``repeat`` rounds."""
-    rounds = set_up_rounds(kind.fmi, kind.fmpy_arguments(), max(repeat, 1))
-    sums = [(sum(load for load, _ in r), sum(set_up for _, set_up in r)) for r in rounds]
-    return min(sums, key=sum)
+def fmpy_here(kind: Extracted) -> tuple[float, float]:
+    """(load, set-up) of the three FMUs of ``kind`` in this process, in seconds: one round."""
+    figures, = set_up_rounds(kind.fmi, kind.fmpy_arguments(), 1)
+    return sum(load for load, _ in figures), sum(set_up for _, set_up in figures)
 
 
 def _ms(seconds: float) -> str:
@@ -316,11 +315,16 @@ def report_set_up(fmu_dir: Path, out: Path, repeat: int, step: float) -> dict:
           "the inputs at their start values;")
     print(f"  fresh: the first in a fresh process, best [median] of {repeat}; fmpy's imports only fmpy before; "
           f"the C host has no Python (a pythonfmu FMU starts its own)")
+    figures = {kind.label: ([], [], []) for kind in kinds}   # fmpy here, fmpy fresh, the C host
+    for _ in range(repeat):     # the kinds take turns, so that a change of the machine's speed falls on all
+        for kind in kinds:
+            for measured, measure in zip(figures[kind.label], (fmpy_here, fmpy_fresh,
+                                                               lambda k: host_run(host, k, step))):
+                measured.append(measure(kind))
     steps = {}
     for kind in kinds:
-        here = fmpy_here(kind, repeat)
-        fresh_fmpy = [fmpy_fresh(kind) for _ in range(repeat)]
-        fresh_host = [host_run(host, kind, step) for _ in range(repeat)]
+        in_process, fresh_fmpy, fresh_host = figures[kind.label]
+        here = min(in_process, key=sum)
         print(f"  {kind.label}")
         print(f"    fmpy, this process       load {_ms(here[0])}  set-up {_ms(here[1])}  together "
               f"{_ms(sum(here))}   (best of {repeat} rounds)")
