@@ -13,8 +13,8 @@ from pathlib import Path
 from fmus.packaging import build_all
 from orchestration.master import Execution, TimeSeriesRecorder, write_result
 from orchestration.master import cli as master_cli
-from orchestration.master.cli import (MAX_STEPS, check_run, configure_logging, exit_status, positive,
-                                      progress_observers, run_command, stopped_early)
+from orchestration.master.cli import (MAX_STEPS, add_isolation_arguments, check_run, configure_logging, exit_status,
+                                      isolation_options, positive, progress_observers, run_command, stopped_early)
 
 from . import monolithic
 from .closed_loop import closed_loop, plant_parameters
@@ -95,6 +95,7 @@ def cmd_build(args) -> int:
 
 def cmd_simulate(args) -> int:
     _check_run(args)
+    isolation = isolation_options(args)
     settings = parse_settings(args.settings)
     fmu_dir = args.fmus if args.fmus is not None else _build(args.out / "fmus", (args.fmi,), (args.runtime,))
     results, summaries = {}, []
@@ -111,7 +112,7 @@ def cmd_simulate(args) -> int:
             stopped = None
             try:
                 with Execution(system, 0.0, args.step, args.algorithm, [recorder, *progress_observers()],
-                               stop=args.stop) as execution:
+                               stop=args.stop, **isolation) as execution:
                     execution.run(args.stop)
             except (Exception, KeyboardInterrupt) as exc:
                 stopped = exc
@@ -173,6 +174,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fmus", type=Path, default=None,
                    help="folder with the three .fmu files (default: build them into OUT/fmus)")
     add_fmu_kind_arguments(p)
+    add_isolation_arguments(p)
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("export-ssp", help="write the closed loop as an SSP 1.0 package for other FMI tools")

@@ -42,7 +42,7 @@ from .system import System
 from .values import parse_text
 
 __all__ = ["PROG", "MAX_STEPS", "DEFAULT_STOP", "add_arguments", "build_parser", "run", "main", "run_command",
-           "configure_logging", "positive", "positive_int", "check_run", "stopped_early", "exit_status", "progress_observers",
+           "configure_logging", "positive", "positive_int", "add_isolation_arguments", "isolation_options", "check_run", "stopped_early", "exit_status", "progress_observers",
            "default_experiment"]
 
 PROG = "python -m orchestration.master"
@@ -251,6 +251,25 @@ def _execution_options(args: argparse.Namespace) -> dict:
     return options
 
 
+def add_isolation_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--isolate`` and ``--step-timeout S``: every FMU in a process of its own (:mod:`.proxy`)."""
+    group = parser.add_argument_group("FMUs out of process")
+    group.add_argument("--isolate", action="store_true",
+                       help="run each FMU in a process of its own: a crash, abort or exit of an FMU is then an "
+                            "error naming it, the rows are kept, and SIGTERM stops the run at once "
+                            "(costs a round trip between processes per FMI call)")
+    group.add_argument("--step-timeout", type=positive, default=None, metavar="S",
+                       help="with --isolate: kill an FMU whose doStep takes longer than S seconds (an error "
+                            "naming it; default: no limit)")
+
+
+def isolation_options(args: argparse.Namespace) -> dict:
+    """The keyword arguments of Execution that :func:`add_isolation_arguments`'s options set."""
+    if args.step_timeout is not None and not args.isolate:
+        raise ValueError("--step-timeout bounds the steps of FMUs out of process: give --isolate too")
+    return {"isolate": True, "step_timeout": args.step_timeout} if args.isolate else {}
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add SYSTEM and the options of a run to ``parser``; :func:`run` runs what it parses."""
     parser.add_argument("system", type=Path, metavar="SYSTEM",
@@ -288,6 +307,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     loops.add_argument("--loop-relaxation", type=positive, default=None, metavar="W",
                        help=f"relaxation factor of the fixed-point iteration, in (0, 2) "
                             f"(default {LoopSettings.relaxation:g})")
+    add_isolation_arguments(parser)
     # SUPPRESS: a subcommand's default must not overwrite a -v given before it (dualarm -v cosim)
     parser.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
                         help="log debug messages (the FMUs' messages included)")
@@ -317,7 +337,7 @@ def run(args: argparse.Namespace) -> int:
     stop = args.stop if args.stop is not None else (default_stop if default_stop is not None else DEFAULT_STOP)
     check_run(stop, args.step, args.max_steps, start)
     assignments = _assignments(args.settings)
-    options = _execution_options(args)
+    options = {**_execution_options(args), **isolation_options(args)}
 
     system = read_ssp(path) if path.suffix.lower() == ".ssp" else read_ssd(path)
     _apply_settings(system, assignments)

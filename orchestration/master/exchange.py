@@ -202,9 +202,13 @@ def _compile_call(instance, kind: str, storage: str, vrs: Sequence[int], slots: 
     range of the same C type. A set from ``values`` of another storage (a mixed connection)
     converts them as numpy casts (a Float64 to a Float32 rounds to nearest)."""
     fmi = instance.fmi
+    function = (fmi.get if kind == "get" else fmi.set)(storage)
+    if instance.isolated:   # in the FMU's process
+        call = instance.fmu.compiled_transfer(kind, function, storage, vrs, slots, values)
+        return timed_call(call, instance.timer) if timed else call
     n = c_size_t(len(vrs))
     c_vrs = (c_uint * len(vrs))(*vrs)
-    call = _fmi(instance, (fmi.get if kind == "get" else fmi.set)(storage), timed)
+    call = _fmi(instance, function, timed)
     component = c_void_p(instance.fmu.component)
     count = (n,) if fmi.counts_values else ()  # FMI 3.0: nValues, = nValueReferences for scalars
     if storage == "str":
@@ -310,6 +314,8 @@ def compile_do_steps(instances: Iterable[Any], timed: bool, ended: list | None =
     actions = []
     for instance in instances:
         fmi = instance.fmi
+        if fmi.step_results:
+            instance.step_results = StepResults()
         action = _do_step(instance, timed)
         if fmi.step_results:
             action = _checked_step(instance, action, [] if ended is None else ended)
@@ -319,7 +325,12 @@ def compile_do_steps(instances: Iterable[Any], timed: bool, ended: list | None =
 
 def _do_step(instance, timed: bool) -> Callable:
     """``do_step(t, h, noSetFMUStatePriorToCurrentPoint, *outputs)``: the instance's doStep, its
-    arguments put into C-typed objects made once (``outputs``: fmi3DoStep's four pointers)."""
+    arguments put into C-typed objects made once (``outputs``: fmi3DoStep's four pointers); an
+    isolated instance's in its process, into its ``step_results``."""
+    if instance.isolated:
+        step = instance.fmu.compiled_do_step(instance.fmi.do_step, instance.step_results)
+        step = timed_call(step, instance.timer) if timed else step
+        return lambda t, h, no_set_prior, *outputs: step(t, h, no_set_prior)
     call = _fmi(instance, instance.fmi.do_step, timed)
     component = c_void_p(instance.fmu.component)
     boolean = STORAGES[instance.fmi.storages["Boolean"]].ctype   # fmi2Boolean or fmi3Boolean
@@ -340,7 +351,7 @@ def _checked_step(instance, call: Callable, ended: list) -> Callable:
     :class:`CosimulationError`, the master using neither event mode nor early return (it
     instantiates with eventModeUsed = earlyReturnAllowed = false). A discarded step raises in
     ``call`` (fmpy), the results kept for :meth:`~.instance.FmuInstance.asks_to_end`."""
-    results = instance.step_results = StepResults()
+    results = instance.step_results
     outputs = results.references()
     event, terminate, early = results.event_handling_needed, results.terminate_simulation, results.early_return
     name = instance.name

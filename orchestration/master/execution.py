@@ -28,7 +28,7 @@ import logging
 import math
 import time as _time
 import weakref
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Collection, Sequence
 
 from fmpy.fmi1 import FMICallException
 
@@ -48,6 +48,24 @@ from .timing import TimingReport, cost_per_call
 __all__ = ["Execution"]
 
 logger = logging.getLogger(__name__)
+
+
+def _isolated(system: System, isolate: bool | Collection[str], step_timeout: float | None) -> set[str]:
+    """The names of the instances to run out of process (ValueError for an unknown one)."""
+    names = [c.name for c in system.components()]
+    if step_timeout is not None and not (math.isfinite(step_timeout) and step_timeout > 0):
+        raise ValueError(f"step_timeout must be finite and > 0, got {step_timeout!r}")
+    if isinstance(isolate, bool):
+        chosen = set(names) if isolate else set()
+    else:
+        chosen = set(isolate)
+        unknown = sorted(chosen.difference(names))
+        if unknown:
+            raise ValueError(f"isolate names no instance {', '.join(map(repr, unknown))} of the system "
+                             f"(its instances: {', '.join(names)})")
+    if step_timeout is not None and not chosen:
+        raise ValueError("step_timeout bounds the steps of FMUs out of process: isolate them too")
+    return chosen
 
 
 class Execution:
@@ -89,6 +107,14 @@ class Execution:
         them, forward no message at all, errors included, when it is off).
     message_limit : int, optional
         How many recent log messages are kept per instance for error reports.
+    isolate : bool or collection of str, optional
+        Run every FMU (True) or the FMUs of these instances each in a process of its own
+        (:mod:`.proxy`): a crash, an abort or an exit of the FMU is then a CosimulationError
+        that names how its process ended, and the master carries on (it writes the rows and
+        cleans up). Default: none (the FMUs are loaded into this process).
+    step_timeout : float, optional
+        With ``isolate``: the seconds an isolated FMU's doStep may take; a longer one kills its
+        process and is a CosimulationError. Default: no limit.
 
     Raises
     ------
@@ -128,6 +154,8 @@ class Execution:
         timing: bool = False,
         logging_on: bool = True,
         message_limit: int = 50,
+        isolate: bool | Collection[str] = False,
+        step_timeout: float | None = None,
     ):
         start, step = float(start), float(step)
         if not math.isfinite(start):
@@ -171,7 +199,11 @@ class Execution:
                           self.network.sources)
         self.signals = Signals.in_read_order(self._step_transfers, self.network.reads, system)
         warn_unconnected(system)
-        self._instances = Instances((c.name, FmuInstance(c, message_limit)) for c in system.components())
+        isolated = _isolated(system, isolate, step_timeout)
+        self._instances = Instances((c.name, FmuInstance(c, message_limit, c.name in isolated, step_timeout))
+                                    for c in system.components())
+        #: Every FMU is out of process: a signal may stop a run at once, even inside a call.
+        self.isolated = bool(isolated) and len(isolated) == len(self._instances)
         if self.stepper is not None:
             self.stepper.check(self._instances.values())
         self._finalizer = weakref.finalize(self, close_all, list(self._instances.values()))
@@ -317,7 +349,7 @@ class Execution:
             stop_step, stop_time = None, stop
         error: BaseException | None = None
         try:
-            with deferred_interrupt() as interrupted:
+            with deferred_interrupt(immediate=self.isolated) as interrupted:
                 if self._state == "created":
                     self.initialize()
                 run = RunInfo(self.start, self.step_size, self._k, stop_step, self.time, stop_time)

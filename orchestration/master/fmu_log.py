@@ -34,7 +34,7 @@ from fmpy.fmi3 import fmi3LogMessageCallback
 
 from .errors import STATUS_NAMES
 
-__all__ = ["FmuLog", "fmu_logger"]
+__all__ = ["FmuLog", "fmu_logger", "shortened", "MESSAGE_LIMIT"]
 
 logger = logging.getLogger(__name__)
 fmu_logger = logging.getLogger("orchestration.master.fmu")
@@ -45,8 +45,19 @@ _TARGETS: "weakref.WeakValueDictionary[int, FmuLog]" = weakref.WeakValueDictiona
 _ENVIRONMENTS = itertools.count(1)
 
 
+#: The characters of one FMU message that are kept (logged, and quoted in error reports).
+MESSAGE_LIMIT = 4000
+
+
 def _text(raw: bytes | None) -> str:
     return raw.decode("utf-8", "replace") if raw else ""
+
+
+def shortened(text: str) -> str:
+    """``text``, cut to :data:`MESSAGE_LIMIT` characters with a note of what was cut."""
+    if len(text) <= MESSAGE_LIMIT:
+        return text
+    return f"{text[:MESSAGE_LIMIT]}... ({len(text) - MESSAGE_LIMIT} more characters)"
 
 
 def _dispatch(environment, instance_name, status, category, message) -> None:
@@ -57,7 +68,7 @@ def _dispatch(environment, instance_name, status, category, message) -> None:
         else:
             label = STATUS_NAMES.get(status, status)
             fmu_logger.log(_LEVELS.get(status, logging.ERROR), "%s: [%s] %s",
-                           _text(instance_name) or "?", label, _text(message))
+                           _text(instance_name) or "?", label, shortened(_text(message)))
     except Exception:
         pass
 
@@ -85,7 +96,7 @@ class FmuLog:
         self._environment = next(_ENVIRONMENTS)
 
     def record(self, status: int, category: bytes | None, message: bytes | None) -> None:
-        text, cat = _text(message), _text(category)
+        text, cat = shortened(_text(message)), _text(category)
         label = STATUS_NAMES.get(status, str(status))
         self.messages.append(f"[{label}] {cat + ': ' if cat else ''}{text}")
         fmu_logger.log(_LEVELS.get(status, logging.ERROR), "%s: [%s] %s", self.instance, label, text)

@@ -20,6 +20,7 @@ import hashlib
 import logging
 import os
 import shutil
+import tempfile
 import threading
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -30,10 +31,11 @@ from fmpy.fmi1 import FMICallException
 from .errors import CosimulationError, OrchestrationError
 from .fmi import DISCARD, FATAL, FmiVersion, StepResults
 from .fmu_log import FmuLog
+from .proxy import FmuProxy, ProcessFault
 from .system import Component, System
 from .timing import Timer
 
-__all__ = ["FmuInstance", "Instances", "close_all", "extracted"]
+__all__ = ["FmuInstance", "Instances", "close_all", "extracted", "owned_folder", "remove_orphaned_folders", "OWNER_FILE"]
 
 logger = logging.getLogger(__name__)
 
@@ -44,14 +46,61 @@ _extractions_lock = threading.Lock()
 def extracted(fmu: str | Path) -> str:
     """The folder where the FMU file ``fmu`` is extracted: once per process and content (the same
     bytes read from another path, as from every reading of an SSP archive, share it), removed
-    when the process exits."""
+    when the process exits (or, if it dies, by the next one: :func:`owned_folder`)."""
     with open(fmu, "rb") as file:
         digest = hashlib.file_digest(file, "sha256").hexdigest()
     with _extractions_lock:
         folder = _extractions.get(digest)
         if folder is None or not os.path.isdir(folder):
-            folder = _extractions[digest] = fmpy.extract(str(fmu))
+            folder = _extractions[digest] = owned_folder("fmu_")
+            fmpy.extract(str(fmu), folder)
         return folder
+
+
+#: The file in an extraction folder that names the process that owns it (its pid).
+OWNER_FILE = ".owner-pid"
+_orphans_removed = False
+
+
+def owned_folder(prefix: str) -> str:
+    """A new temporary folder for an extraction, marked with this process's pid (:data:`OWNER_FILE`),
+    so that once this process is gone, whatever killed it, the next process that extracts
+    removes it; the first call in a process removes those of dead processes."""
+    global _orphans_removed
+    if not _orphans_removed:
+        _orphans_removed = True
+        remove_orphaned_folders()
+    folder = tempfile.mkdtemp(prefix=prefix)
+    Path(folder, OWNER_FILE).write_text(str(os.getpid()))
+    return folder
+
+
+def remove_orphaned_folders(directory: str | None = None) -> list[str]:
+    """Remove the extraction folders in ``directory`` (default: the temporary directory) whose
+    owner process is gone; returns them."""
+    removed = []
+    with os.scandir(directory or tempfile.gettempdir()) as entries:
+        for entry in entries:
+            try:
+                pid = int(Path(entry.path, OWNER_FILE).read_text())
+            except (OSError, ValueError):
+                continue   # not an extraction (or not readable, or being made)
+            if pid != os.getpid() and not _alive(pid):
+                shutil.rmtree(entry.path, ignore_errors=True)
+                removed.append(entry.path)
+    if removed:
+        logger.info("removed %d extraction folder(s) of processes that are gone", len(removed))
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:   # another user's
+        return True
+    return True
 
 
 @atexit.register
@@ -88,9 +137,14 @@ class FmuInstance:
         The outputs of its last fmi3DoStep (FMI 3.0, once its steps are compiled).
     get_state, set_state, free_state : callable
         fmpy's methods that get, set and free an FMU state (after :meth:`load`).
+    isolated : bool
+        Its FMU runs in a process of its own (``fmu`` is then a :class:`~.proxy.FmuProxy`).
+    step_timeout : float or None
+        With ``isolated``: the seconds a doStep may take before its process is killed.
     """
 
-    def __init__(self, component: Component, message_limit: int):
+    def __init__(self, component: Component, message_limit: int, isolated: bool = False,
+                 step_timeout: float | None = None):
         self.name = component.name
         self.component = component
         self.fmi: FmiVersion = component.fmi
@@ -100,6 +154,8 @@ class FmuInstance:
         self.failed_status: int | None = None
         self.initialized = False
         self.timer = Timer()
+        self.isolated = isolated
+        self.step_timeout = step_timeout
         self._instantiated = False
         self._callbacks = None
 
@@ -109,18 +165,25 @@ class FmuInstance:
         return list(self.log.messages)
 
     def load(self) -> None:
-        """Load the FMU's binary (from :func:`extracted`, unless the FMU is a folder)."""
+        """Load the FMU's binary (from :func:`extracted`, unless the FMU is a folder), in a
+        process of its own if the instance is :attr:`isolated`."""
         md = self.component.model_description
         path = Path(self.component.fmu_path)
         folder = str(path) if path.is_dir() else extracted(path)
-        self.fmu = self.fmi.slave(guid=md.guid, unzipDirectory=folder,
-                                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+        identifier = md.coSimulation.modelIdentifier
+        if self.isolated:
+            self.fmu = FmuProxy(self.fmi, md.guid, folder, identifier, self.name, self.log, self.step_timeout)
+        else:
+            self.fmu = self.fmi.slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=identifier,
+                                      instanceName=self.name)
         self.get_state, self.set_state, self.free_state = (getattr(self.fmu, m) for m in self.fmi.state_methods)
 
     def instantiate(self, logging_on: bool) -> None:
         """fmi2Instantiate or fmi3InstantiateCoSimulation, with this instance's log callbacks."""
-        # the FMU keeps a pointer to the callbacks: keep them alive
-        self._callbacks = self.fmi.instantiate(self.fmu, self.log, logging_on)
+        if self.isolated:
+            self.fmu.instantiate_logged(logging_on)
+        else:  # the FMU keeps a pointer to the callbacks: keep them alive
+            self._callbacks = self.fmi.instantiate(self.fmu, self.log, logging_on)
         self._instantiated = True
 
     def setup_experiment(self, start: float, stop: float | None) -> None:
@@ -149,6 +212,11 @@ class FmuInstance:
         fmu, self.fmu = self.fmu, None
         if fmu is None:
             return
+        if self.isolated and (self.failed_status == FATAL or fmu.broken):
+            fmu.kill()   # its process may be gone, or in the middle of a call: no FMI call is safe
+            self._instantiated = self.initialized = False
+            self.log.close()
+            return
         if self.failed_status == FATAL:
             # FMI 2.0, 2.1.3: after fmi2Fatal "it is not possible to call any other function for
             # any of the FMU instances" (FMI 3.0 alike). (pythonfmu 0.7.0 would also release its
@@ -174,6 +242,8 @@ class FmuInstance:
         finally:
             self._instantiated = self.initialized = False
             self.log.close()
+            if self.isolated:
+                fmu.close()
 
 
 class Instances(dict):
@@ -196,8 +266,7 @@ class Instances(dict):
         if instance is not None:
             self.failed(instance, exc.status)
         messages = instance.messages if instance is not None else []
-        function = exc.function or getattr(action, "function", "?")
-        return CosimulationError(name, function, t, messages, status=exc.status)
+        return _failure(name, exc.function or getattr(action, "function", "?"), t, messages, exc)
 
     def guard(self, instance: FmuInstance, function: str, t: float, call: Callable, *args) -> Any:
         """``call(*args)`` of ``instance`` at ``t``, a failure a CosimulationError (``function`` names
@@ -206,7 +275,7 @@ class Instances(dict):
             return call(*args)
         except FMICallException as exc:
             self.failed(instance, exc.status)
-            raise CosimulationError(instance.name, exc.function, t, instance.messages, status=exc.status) from exc
+            raise _failure(instance.name, exc.function, t, instance.messages, exc) from exc
         except (OrchestrationError, KeyboardInterrupt):
             raise
         except Exception as exc:  # fmpy raises bare Exceptions (instantiate, library loading)
@@ -224,6 +293,14 @@ class Instances(dict):
             instance = self[name]
             self.guard(instance, instance.fmi.set(storage), t, getattr(instance.fmu, instance.fmi.setter(storage)),
                        vrs, held)
+
+
+def _failure(name: str, function: str, t: float | None, messages: list[str],
+             exc: FMICallException) -> CosimulationError:
+    """The error of a failed call: its status, or how the FMU's process ended (:class:`~.proxy.ProcessFault`)."""
+    if isinstance(exc, ProcessFault):
+        return CosimulationError(name, function, t, messages, detail=exc.detail)
+    return CosimulationError(name, function, t, messages, status=exc.status)
 
 
 def close_all(instances: Sequence[FmuInstance]) -> None:

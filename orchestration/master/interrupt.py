@@ -39,9 +39,10 @@ def raise_interrupted(signum, frame):
 
 
 @contextlib.contextmanager
-def deferred_interrupt():
+def deferred_interrupt(immediate: bool = False):
     """Turn the first SIGINT or SIGTERM into a flag that the run loop checks at each
-    communication point.
+    communication point (or, ``immediate``, into :class:`Interrupted` at once: when every FMU
+    runs in a process of its own, where no exception can surface).
 
     An exception raised while an FMU runs Python code (pythonfmu) would surface inside the FMU,
     which then returns fmi2Fatal and may not even be freed. So, in the main thread, for each of
@@ -58,7 +59,7 @@ def deferred_interrupt():
                 if signal.getsignal(signum) in (default, raise_interrupted)}
 
     def handler(signum, frame):
-        if interrupted:
+        if interrupted or immediate:
             raise Interrupted(signum)
         interrupted.append(signum)
         logger.warning("%s: stopping at the next communication point (%s again to stop now)",

@@ -62,7 +62,6 @@ from __future__ import annotations
 import logging
 import os
 import shutil
-import tempfile
 import weakref
 import zipfile
 from pathlib import Path
@@ -70,6 +69,7 @@ from urllib.parse import unquote, urlparse
 from xml.etree import ElementTree as ET
 
 from .errors import SSPError
+from .instance import owned_folder
 from .refs import VariableRef
 from .system import System
 from .values import parse_text, ssp_type
@@ -309,7 +309,7 @@ def read_ssp(path: str | os.PathLike) -> System:
         archive = zipfile.ZipFile(path)
     except (OSError, zipfile.BadZipFile) as exc:
         raise SSPError(f"cannot open {path}: {exc}") from exc
-    directory = tempfile.mkdtemp(prefix="ssp_")
+    directory = owned_folder("ssp_")   # removed by the next run if this process dies
     try:
         with archive:
             if SSD_NAME not in archive.namelist():

@@ -27,7 +27,7 @@ from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 import fmpy
 
-__all__ = ["SOURCE", "VARIABLES", "build_c_fmu", "c_compiler", "compile_command"]
+__all__ = ["SOURCE", "VARIABLES", "build_c_fmu", "c_compiler", "compile_command", "package_c_fmu"]
 
 SOURCE = Path(__file__).parent / "c" / "tiny_linear.c"
 FMI2_HEADERS = Path(fmpy.__file__).parent / "c-code"
@@ -90,21 +90,27 @@ def build_c_fmu(dest: Path, name: str = "TinyLinear", *, declare_dependencies: b
     compiler = c_compiler()
     if compiler is None:
         raise RuntimeError("no C compiler found (set CC, or install gcc)")
-    dest = Path(dest)
-    dest.mkdir(parents=True, exist_ok=True)
     # the GUID identifies this source with this modelDescription
     key = f"{name}/{declare_dependencies}/{fmi_version}/{hashlib.sha256(SOURCE.read_bytes()).hexdigest()}"
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "tiny_linear:" + key)) + "}"
+    xml = model_description(name, guid, declare_dependencies, fmi_version)
+    return package_c_fmu(SOURCE, compile_command(compiler, Path("LIBRARY"), guid), name, xml, Path(dest))
+
+
+def package_c_fmu(source: Path, command: list[str], name: str, xml: bytes, dest: Path) -> Path:
+    """Run the compile ``command`` of ``source`` (its output "LIBRARY", replaced by the library's
+    path) and package the library with ``xml`` as ``dest/<name>.fmu``; returns that path."""
+    dest.mkdir(parents=True, exist_ok=True)
     library = f"binaries/{fmpy.platform}/{name}{fmpy.sharedLibraryExtension}"
     with tempfile.TemporaryDirectory() as tmp:
         built = Path(tmp) / Path(library).name
-        result = subprocess.run(compile_command(compiler, built, guid), capture_output=True, text=True, check=False)
+        command = [str(built) if part == "LIBRARY" else part for part in command]
+        result = subprocess.run(command, capture_output=True, text=True, check=False)
         if result.returncode != 0:
-            raise RuntimeError(f"compiling {SOURCE.name} failed:\n{result.stdout}{result.stderr}")
+            raise RuntimeError(f"compiling {source.name} failed:\n{result.stdout}{result.stderr}")
         fmu = dest / f"{name}.fmu"
         with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
-            archive.writestr("modelDescription.xml",
-                             model_description(name, guid, declare_dependencies, fmi_version))
+            archive.writestr("modelDescription.xml", xml)
             archive.write(built, library)
     return fmu
 
