@@ -1,6 +1,7 @@
 """Reliability at scale: repeated CLI runs and many Executions in one process (prints its figures).
 
     python benchmarks/bench_reliability.py [--cli-runs 300] [--jobs 2] [--executions 3000]
+        [--isolate-steps 5000] [--repeat 3]
 
 Builds the three FMUs once into a temporary folder, then
 
@@ -12,8 +13,14 @@ Builds the three FMUs once into a temporary folder, then
    instantiate, initialize, step, close) one after the other in this process, as a study's worker
    does, and prints at checkpoints the resident memory, the number of memory mappings, the length
    of ``sys.path`` and the failures so far.
+3. steps the closed loop ``--isolate-steps`` communication steps with its FMUs in this process and
+   with each in a process of its own (``Execution(isolate=True)``, ``--isolate``), for both
+   runtimes (the pythonfmu FMUs and the standalone C ones), the kinds taking turns ``--repeat``
+   times (the best kept), and prints the time per step of each, the cost of isolation per step
+   and per FMI call (the calls counted with ``timing=True``), and the set-up (load to
+   exitInitializationMode) of each.
 
-Either part is skipped with a count of 0. Exit status 1 if a run failed, an Execution raised, the
+Any part is skipped with a count of 0. Exit status 1 if a run failed, an Execution raised, the
 number of mappings grew by more than ``MAPPINGS_SLACK`` (a library mapped again per Execution
 adds dozens each time; the allocator's arenas add a few once) or the resident memory grew by
 more than ``--max-rss-growth`` MiB.
@@ -110,6 +117,38 @@ def executions(fmu_dir: Path, count: int, max_rss_growth: float) -> bool:
     return failures == 0 and rss - first[0] <= max_rss_growth and mappings - first[1] <= MAPPINGS_SLACK
 
 
+def _stepping(system, steps: int, isolate: bool) -> tuple[float, float, int]:
+    """(seconds to initialize, seconds per step, FMI calls per step) of one run of ``steps`` steps."""
+    started = time.perf_counter()
+    with Execution(system, step=1e-3, timing=True, isolate=isolate) as execution:
+        execution.initialize()
+        initialized = time.perf_counter()
+        execution.run(steps * 1e-3)
+        stepped = time.perf_counter()
+        calls = sum(execution.timing().calls.values())
+    return initialized - started, (stepped - initialized) / steps, round(calls / steps)
+
+
+def isolation_cost(fmu_dir: Path, steps: int, repeat: int) -> None:
+    """Part 3: the closed loop's steps in this process and out of it, both runtimes."""
+    print(f"\nthe cost of --isolate: {steps} steps of the closed loop (MIMO-FSMC, h = 1 ms), best of {repeat}")
+    kinds = [(runtime, isolate) for runtime in ("python", "c") for isolate in (False, True)]
+    best: dict = {}
+    for _ in range(repeat):   # the kinds take turns: the machine's speed drifts within a run
+        for runtime, isolate in kinds:
+            setup, per_step, calls = _stepping(closed_loop(fmu_dir, "fsmc", runtime=runtime), steps, isolate)
+            old = best.get((runtime, isolate))
+            best[runtime, isolate] = (min(setup, old[0]) if old else setup, min(per_step, old[1]) if old else per_step,
+                                      calls)
+    print("  " + " ".join(f"{title:>14s}" for title in ("runtime", "in-process", "isolated", "cost/step",
+                                                        "calls/step", "cost/call", "set-up in", "set-up iso")))
+    for runtime in ("python", "c"):
+        (setup, inside, calls), (setup_isolated, isolated, _) = best[runtime, False], best[runtime, True]
+        cost = isolated - inside
+        print(f"  {runtime:>14s} {inside * 1e6:11.1f} us {isolated * 1e6:11.1f} us {cost * 1e6:11.1f} us "
+              f"{calls:14d} {cost / calls * 1e6:11.2f} us {setup * 1e3:11.0f} ms {setup_isolated * 1e3:11.0f} ms")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cli-runs", type=int, default=300, help="CLI runs (default 300; 0 skips)")
@@ -118,6 +157,9 @@ def main(argv=None) -> int:
                         help="Executions in this process (default 3000; 0 skips)")
     parser.add_argument("--max-rss-growth", type=float, default=100.0, metavar="MIB",
                         help="resident memory the Executions may add after the first one (default 100 MiB)")
+    parser.add_argument("--isolate-steps", type=int, default=5000,
+                        help="steps of the closed loop in and out of process (default 5000; 0 skips)")
+    parser.add_argument("--repeat", type=int, default=3, help="runs of each kind in part 3, the best kept (default 3)")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="bench_reliability_") as tmp:
         fmu_dir = Path(tmp, "fmus")
@@ -127,6 +169,9 @@ def main(argv=None) -> int:
             ok &= cli_runs(fmu_dir, args.cli_runs, max(args.jobs, 1), Path(tmp))
         if args.executions > 0:
             ok &= executions(fmu_dir, args.executions, args.max_rss_growth)
+        if args.isolate_steps > 0:
+            build_all(fmu_dir, runtime="c")
+            isolation_cost(fmu_dir, args.isolate_steps, max(args.repeat, 1))
     return 0 if ok else 1
 
 

@@ -38,7 +38,7 @@ from .network import Transfer
 from .refs import RefLike, VariableRef
 from .timing import timed as timed_call
 
-__all__ = ["Signals", "Reader", "compile_transfers", "compile_do_steps"]
+__all__ = ["Signals", "Reader", "Settle", "compile_transfers", "compile_do_steps"]
 
 
 def _array(storage: str, n: int) -> np.ndarray:
@@ -310,7 +310,9 @@ def compile_transfers(transfers: Iterable[Transfer | Loop], instances: Mapping[s
 def compile_do_steps(instances: Iterable[Any], timed: bool, ended: list | None = None) -> list[Callable]:
     """``action(t, h, noSetFMUStatePriorToCurrentPoint)``, one per instance: fmi2DoStep, or
     fmi3DoStep with its outputs checked (:func:`_checked_step`; an FMU that asks to end the
-    simulation after a completed step is appended to ``ended``)."""
+    simulation after a completed step is appended to ``ended``); then, if some FMUs are
+    isolated, their :class:`Settle` (an isolated FMI 2.0 doStep is posted: it returns at once)."""
+    instances = list(instances)
     actions = []
     for instance in instances:
         fmi = instance.fmi
@@ -320,7 +322,35 @@ def compile_do_steps(instances: Iterable[Any], timed: bool, ended: list | None =
         if fmi.step_results:
             action = _checked_step(instance, action, [] if ended is None else ended)
         actions.append(_tag(action, instance.name, fmi.do_step))
-    return actions
+    settle = Settle(instances, timed)
+    return [*actions, settle] if settle else actions
+
+
+class Settle:
+    """Wait for the calls posted to isolated FMUs (their sets, their FMI 2.0 doSteps: they step
+    at once, each in its process) and raise the first failure among them, tagged as the
+    compiled actions are (:attr:`instance`, :attr:`function`); the time waited goes to each
+    instance's timer (``timed``). An Execution runs it after the doSteps and at the end of a run."""
+
+    def __init__(self, instances: Iterable[Any], timed: bool):
+        self._instances = [i for i in instances if i.isolated]
+        self._timed = timed
+        self.instance = self.function = None
+
+    def __bool__(self) -> bool:
+        return bool(self._instances)
+
+    def __call__(self, *step) -> None:
+        for instance in self._instances:
+            try:
+                if self._timed:
+                    timed_call(instance.fmu.settle, instance.timer)()
+                    instance.timer.calls -= 1   # the calls posted were counted
+                else:
+                    instance.fmu.settle()
+            except FMICallException as exc:
+                self.instance, self.function = instance.name, exc.function
+                raise
 
 
 def _do_step(instance, timed: bool) -> Callable:

@@ -34,7 +34,7 @@ from fmpy.fmi1 import FMICallException
 
 from .algorithms import Algorithm, make_algorithm
 from .errors import AlgebraicLoopError, CosimulationError, OrchestrationError, SystemDescriptionError
-from .exchange import Signals, compile_do_steps, compile_transfers
+from .exchange import Settle, Signals, compile_do_steps, compile_transfers
 from .instance import FmuInstance, Instances, close_all
 from .interrupt import Interrupted, deferred_interrupt
 from .loops import LoopSettings, log_loop_statistics, loop_statistics, refuse_uniterable
@@ -212,6 +212,7 @@ class Execution:
         self._wall = 0.0
         self._steps_run = 0
         self._do_steps: list[Callable] = []
+        self._settle = Settle((), False)
         self._exchange: list[Callable] = []
 
     # ------------------------------------------------------------------ properties
@@ -291,6 +292,7 @@ class Execution:
             self._exchange = compile_transfers(self._step_transfers, self._instances, self.signals,
                                                self.network.sources, timed=self.timing_enabled, loops=self.loops)
             self._do_steps = compile_do_steps(instances, timed=self.timing_enabled, ended=self._ending)
+            self._settle = Settle(instances, self.timing_enabled)
             for action in self._exchange:
                 self._guard_action(action)
             if self.stepper is not None:
@@ -423,6 +425,8 @@ class Execution:
                 self._k = k
                 for callback in notify:
                     callback(k, t)
+            action = self._settle   # the sets of the last exchange, posted to isolated FMUs
+            action()
         except FMICallException as exc:
             self._k = k
             if not self._ended_by_fmu(action, exc, t):
@@ -456,7 +460,11 @@ class Execution:
                 callback(self._k, stepper.time)
             if self._ending:
                 self._ended(self._ending[0], stepper.time, completed=True)
-                return
+                break
+        try:
+            self._settle()   # the sets of the last exchange, posted to isolated FMUs
+        except FMICallException as exc:
+            raise self._fault(self._settle, exc, stepper.time) from exc
 
     def _ended_by_fmu(self, action, exc: FMICallException, t: float) -> bool:
         """True if ``exc`` is a discarded step of an FMU that asks to end the simulation (FMI 2.0,

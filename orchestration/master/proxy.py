@@ -22,6 +22,7 @@ then :attr:`~FmuProxy.broken` and is only killed.
 
 from __future__ import annotations
 
+import collections
 import os
 import pickle
 import select
@@ -39,7 +40,7 @@ from fmpy.fmi1 import FMICallException
 
 from .fmi import FATAL, STORAGES, FmiVersion
 
-__all__ = ["FmuProxy", "ProcessFault", "State", "REQUEST", "REPLY", "STEP", "STEP_RESULTS", "LOAD", "CALL", "COMPILE",
+__all__ = ["FmuProxy", "ProcessFault", "State", "Inbox", "REQUEST", "REPLY", "STEP", "STEP_RESULTS", "LOAD", "CALL", "COMPILE",
            "EXIT", "OK", "RAISED", "FAILED"]
 
 #: A request: operation, payload bytes; a reply: status, values bytes, log bytes.
@@ -64,6 +65,40 @@ class ProcessFault(FMICallException):
 
     def __str__(self) -> str:
         return f"{self.function} failed: {self.detail}"
+
+
+class Inbox:
+    """What a socket received, taken in order: one ``recv`` takes in as much as has come (a
+    request or reply and its values, often several replies)."""
+
+    def __init__(self, channel: socket.socket):
+        self._channel = channel
+        self._buffer = bytearray(1 << 16)
+        self._view = memoryview(self._buffer)
+        self._start = self._end = 0   # the unread bytes
+
+    def take(self, size: int, ready: Callable[[], None] | None = None) -> memoryview | None:
+        """The next ``size`` bytes (a view, valid until the next call), None at the end of the
+        stream; ``ready()`` is called before each ``recv`` (it may raise)."""
+        start, end = self._start, self._end
+        if end - start < size:
+            if len(self._buffer) - start < size:   # make room: what is unread to the front
+                unread = self._buffer[start:end]
+                if len(self._buffer) < size:
+                    self._buffer = bytearray(max(size, 2 * len(self._buffer)))
+                    self._view = memoryview(self._buffer)
+                self._buffer[:len(unread)] = unread
+                start, end = 0, len(unread)
+            while end - start < size:
+                if ready is not None:
+                    ready()
+                n = self._channel.recv_into(self._view[end:])
+                if n == 0:
+                    self._start = self._end = 0
+                    return None
+                end += n
+        self._start, self._end = (start + size, end) if start + size < end else (0, 0)
+        return self._view[start:start + size]
 
 
 class State:
@@ -127,8 +162,8 @@ class FmuProxy:
         self._socket = ours
         self._poll = select.poll()
         self._poll.register(ours, select.POLLIN)
-        self._header = bytearray(REPLY.size)
-        self._header_view = memoryview(self._header)
+        self._pending: collections.deque[tuple[str, float | None]] = collections.deque()
+        self._inbox = Inbox(ours)
         try:
             self._request(LOAD, (fmi.version, guid, unzip_directory, model_identifier, instance_name),
                           "loading the FMU")
@@ -150,7 +185,8 @@ class FmuProxy:
     def compiled_transfer(self, kind: str, function: str, storage: str, vrs: Sequence[int], slots: Sequence[int],
                           values: np.ndarray) -> Callable:
         """The argument-less get (``kind`` "get": the values of ``vrs`` into ``slots`` of
-        ``values``) or set ("set": from those slots) of ``function``, run in the child."""
+        ``values``) or set ("set": from those slots, posted: see :meth:`settle`) of
+        ``function``, run in the child."""
         operation = self._request(COMPILE, (kind, function, storage, list(vrs)), function)
         if STORAGES[storage].dtype is object:   # str, bytes: pickled
             return self._compiled_objects(kind, operation, function, slots, values)
@@ -159,18 +195,20 @@ class FmuProxy:
         buffer = values[slots[0]:slots[-1] + 1] if contiguous else np.zeros(len(vrs), dtype=dtype)
         raw = memoryview(buffer).cast("B")
         index = np.asarray(slots, dtype=np.intp)
-        run = self._run
         if kind == "get":
+            run = self._run
+
             def get():
                 run(operation, b"", function, raw)
                 if not contiguous:
                     values[index] = buffer
             return get
+        post = self._post
 
         def set_():
             if not contiguous:
                 buffer[...] = values[index]
-            run(operation, raw, function)
+            post(operation, raw, function)
         return set_
 
     def _compiled_objects(self, kind: str, operation: int, function: str, slots: Sequence[int],
@@ -183,12 +221,14 @@ class FmuProxy:
         return lambda: self._run(operation, pickle.dumps([values[slot] for slot in slots]), function)
 
     def compiled_do_step(self, function: str, results=None) -> Callable:
-        """``do_step(t, h, noSetFMUStatePriorToCurrentPoint)`` run in the child; fmi3DoStep's four
-        outputs into ``results`` (:class:`~.fmi.StepResults`)."""
+        """``do_step(t, h, noSetFMUStatePriorToCurrentPoint)`` run in the child: posted (see
+        :meth:`settle`), or, with ``results`` (:class:`~.fmi.StepResults`: fmi3DoStep's four
+        outputs, which the master checks at once), waited for."""
         operation = self._request(COMPILE, ("step", function, None, []), function)
-        pack, run = STEP.pack, self._run
+        pack = STEP.pack
         if results is None:
-            return lambda t, h, no_set_prior: run(operation, pack(t, h, no_set_prior), function, None, True)
+            post = self._post
+            return lambda t, h, no_set_prior: post(operation, pack(t, h, no_set_prior), function, True)
         unpack, exchange = STEP_RESULTS.unpack, self._exchange
 
         def do_step(t, h, no_set_prior):   # the outputs also of a discarded step (asks_to_end reads them)
@@ -200,10 +240,34 @@ class FmuProxy:
         return do_step
 
     # ------------------------------------------------------------------ the exchange
-    def _run(self, operation: int, payload, function: str, into: memoryview | None = None,
-             timed: bool = False) -> bytes | None:
-        """One compiled call; raises FMICallException for a status worse than warning."""
-        status, data = self._exchange(operation, payload, function, into, timed)
+    def settle(self) -> None:
+        """Read the replies of the calls posted (sets and FMI 2.0 doSteps, sent without waiting, so
+        that the FMUs of several processes step at once); raise the first failure among them as
+        the failure of its call (FMICallException, ProcessFault)."""
+        failure = None
+        try:
+            while self._pending:
+                function, deadline = self._pending[0]
+                status, _ = self._reply(function, deadline, None)
+                self._pending.popleft()
+                if status > _WARNING and failure is None:
+                    failure = FMICallException(function=function, status=status)
+        except ProcessFault:
+            raise
+        except BaseException:
+            self.broken = True
+            raise
+        if failure is not None:
+            raise failure
+
+    def _post(self, operation: int, payload, function: str, timed: bool = False) -> None:
+        """Send a call whose reply :meth:`settle` reads."""
+        self._send(operation, payload, function)
+        self._pending.append((function, self._deadline(timed)))
+
+    def _run(self, operation: int, payload, function: str, into: memoryview | None = None) -> bytes | None:
+        """One compiled call, waited for; raises FMICallException for a status worse than warning."""
+        status, data = self._exchange(operation, payload, function, into)
         if status > _WARNING:
             raise FMICallException(function=function, status=status)
         return data
@@ -220,47 +284,59 @@ class FmuProxy:
 
     def _exchange(self, operation: int, payload, function: str, into: memoryview | None = None,
                   timed: bool = False) -> tuple[int, bytes | None]:
-        if self.broken or self.returncode is not None:
-            raise ProcessFault(function, "the FMU's process is gone (an earlier call ended it)")
+        """Send a call and wait for its reply (the replies of the calls posted before it first)."""
+        if self._pending:
+            self.settle()
+        self._send(operation, payload, function)
         try:
-            try:
-                self._socket.sendall(b"".join((REQUEST.pack(operation, len(payload)), payload)))
-            except (BrokenPipeError, ConnectionResetError):
-                raise self._ended(function) from None
-            deadline = time.monotonic() + self.step_timeout if timed and self.step_timeout else None
-            self._receive(self._header_view, function, deadline)
-            status, size, log_size = REPLY.unpack(self._header)
-            data = None
-            if size:
-                target = into if into is not None and len(into) == size else memoryview(bytearray(size))
-                self._receive(target, function, deadline)
-                data = None if into is not None and target is into else target.tobytes()
-            if log_size:
-                self._forward_log(function, log_size)
+            return self._reply(function, self._deadline(timed), into)
         except ProcessFault:
             raise
         except BaseException:
             self.broken = True
             raise
+
+    def _deadline(self, timed: bool) -> float | None:
+        return time.monotonic() + self.step_timeout if timed and self.step_timeout else None
+
+    def _send(self, operation: int, payload, function: str) -> None:
+        if self.broken or self.returncode is not None:
+            raise ProcessFault(function, "the FMU's process is gone (an earlier call ended it)")
+        try:
+            self._socket.sendall(b"".join((REQUEST.pack(operation, len(payload)), payload)))
+        except (BrokenPipeError, ConnectionResetError):
+            raise self._ended(function) from None
+        except BaseException:
+            self.broken = True
+            raise
+
+    def _reply(self, function: str, deadline: float | None, into: memoryview | None) -> tuple[int, bytes | None]:
+        """The next reply: its status, and its values (None if they went ``into`` a buffer, or there are none)."""
+        status, size, log_size = REPLY.unpack(self._take(REPLY.size, function, deadline))
+        data = None
+        if size:
+            values = self._take(size, function, deadline)
+            if into is not None and len(into) == size:
+                into[:] = values
+            else:
+                data = values.tobytes()
+        if log_size:
+            for level, category, message in pickle.loads(self._take(log_size, function, deadline)):
+                self.log.record(level, category, message)
         return status, data
 
-    def _receive(self, view: memoryview, function: str, deadline: float | None) -> None:
-        got, size = 0, len(view)
-        while got < size:
-            if deadline is not None:
+    def _take(self, size: int, function: str, deadline: float | None) -> memoryview:
+        """The next ``size`` bytes of the child's replies."""
+        ready = None
+        if deadline is not None:
+            def ready():
                 remaining = deadline - time.monotonic()
                 if remaining <= 0 or not self._poll.poll(remaining * 1000):
                     raise self._killed(function)
-            n = self._socket.recv_into(view[got:])
-            if n == 0:
-                raise self._ended(function)
-            got += n
-
-    def _forward_log(self, function: str, size: int) -> None:
-        buffer = memoryview(bytearray(size))
-        self._receive(buffer, function, None)
-        for status, category, message in pickle.loads(buffer):
-            self.log.record(status, category, message)
+        taken = self._inbox.take(size, ready)
+        if taken is None:
+            raise self._ended(function)
+        return taken
 
     # ------------------------------------------------------------------ the child's end
     def _ended(self, function: str) -> ProcessFault:

@@ -23,7 +23,7 @@ from fmpy.fmi1 import FMICallException
 
 from .fmi import FMI2, FMI3, STORAGES, StepResults
 from .fmu_log import FmuLog, shortened
-from .proxy import CALL, COMPILE, EXIT, FAILED, LOAD, OK, RAISED, REPLY, REQUEST, STEP, STEP_RESULTS, State
+from .proxy import CALL, COMPILE, EXIT, FAILED, LOAD, OK, Inbox, RAISED, REPLY, REQUEST, STEP, STEP_RESULTS, State
 
 _VERSIONS = {FMI2.version: FMI2, FMI3.version: FMI3}
 _FIRST_COMPILED = 16
@@ -53,29 +53,22 @@ class Server:
         self.compiled: list = []
 
     def serve(self) -> None:
-        header = bytearray(REQUEST.size)
-        while self._receive(memoryview(header)):
+        inbox = Inbox(self.channel)
+        while True:
+            header = inbox.take(REQUEST.size)
+            if header is None:
+                return
             operation, size = REQUEST.unpack(header)
-            payload = bytearray(size)
-            if size and not self._receive(memoryview(payload)):
+            payload = inbox.take(size) if size else b""
+            if payload is None:
                 return
             if operation >= _FIRST_COMPILED:
-                status, data = self.compiled[operation - _FIRST_COMPILED](payload)
-                self._reply(status, data)
+                self._reply(*self.compiled[operation - _FIRST_COMPILED](payload))
             elif operation == EXIT:
                 self._reply(OK, b"")
                 return
             else:
                 self._reply(*self._pickled(operation, pickle.loads(payload)))
-
-    def _receive(self, view: memoryview) -> bool:
-        got = 0
-        while got < len(view):
-            n = self.channel.recv_into(view[got:])
-            if n == 0:
-                return False
-            got += n
-        return True
 
     def _reply(self, status: int, data) -> None:
         logged = b""

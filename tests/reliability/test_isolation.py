@@ -1,0 +1,200 @@
+"""FMUs out of process (issue 20, item 2): a misbehaving FMU (tests/tiny_fmus/c/faulty.c) under
+``--isolate`` is an error naming it, the call, the time and how its process ended; the rows are
+kept, nothing extracted is left, the exit status is not 0. Without ``--isolate`` the FMU takes
+the master with it, and the next run removes what it left extracted. Isolated runs give the
+in-process numbers bit for bit."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from tiny_fmus.c_fmu import build_c_fmu, c_compiler, coupled_pair
+from tiny_fmus.faulty_fmu import FAULTS, build_faulty_fmu
+
+from orchestration.dualarm.closed_loop import closed_loop
+from orchestration.master import CosimulationError, Execution, System, TimeSeriesRecorder, read_csv, write_ssp
+from orchestration.master.instance import OWNER_FILE
+
+ROOT = Path(__file__).resolve().parents[2]
+STEP, FAULT_TIME = 0.01, 0.5
+#: The rows before the step that reaches fault_time: t = 0, 0.01, ..., 0.49.
+ROWS_BEFORE = 50
+#: fault -> what the error says of it.
+ENDINGS = {"segfault": "killed by SIGSEGV", "abort": "killed by SIGABRT", "exit": "exiting with status 0",
+           "stack overflow": "killed by SIGSEGV", "busy loop": "no return within the step timeout of 2 s",
+           "huge message": "status 3 (error)"}
+
+
+@pytest.fixture(scope="module")
+def faulty_ssp(tmp_path_factory):
+    """An .ssp of one Faulty instance named ``faulty``."""
+    if c_compiler() is None:
+        if os.environ.get("CI"):
+            pytest.fail("no C compiler found, and CI is set: install gcc (or set CC) to test the faulty FMU")
+        pytest.skip("no C compiler found (install gcc or set CC) to build the faulty FMU")
+    folder = tmp_path_factory.mktemp("faulty")
+    system = System("faulty")
+    system.add_instance("faulty", build_faulty_fmu(folder))
+    return write_ssp(system, folder / "faulty.ssp")
+
+
+def _cosim(ssp: Path, tmp: Path, fault: str, *options: str, wait: bool = True):
+    """``python -m orchestration.master`` on the faulty system, its TMPDIR ``tmp/t``."""
+    (tmp / "t").mkdir(exist_ok=True)
+    command = [sys.executable, "-m", "orchestration.master", str(ssp), "--stop", "1", "--step", str(STEP),
+               "--set", f"faulty.fault={FAULTS[fault]}", "--set", f"faulty.fault_time={FAULT_TIME}",
+               "--out", str(tmp / "run.csv"), *options]
+    environment = {**os.environ, "TMPDIR": str(tmp / "t"), "PYTHONPATH": str(ROOT)}
+    if not wait:
+        return subprocess.Popen(command, env=environment, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.run(command, env=environment, capture_output=True, text=True, timeout=120)
+
+
+def _extractions(tmp: Path) -> list[Path]:
+    return [p for p in (tmp / "t").iterdir() if (p / OWNER_FILE).exists()]
+
+
+def _partial_rows(tmp: Path) -> np.ndarray:
+    partial = tmp / "run.partial.csv"
+    assert partial.is_file(), "no partial result file"
+    return read_csv(partial)
+
+
+@pytest.mark.parametrize("fault", sorted(ENDINGS))
+def test_a_fault_under_isolate_is_an_error_that_keeps_the_rows(faulty_ssp, tmp_path, fault):
+    run = _cosim(faulty_ssp, tmp_path, fault, "--isolate", "--step-timeout", "2")
+    assert run.returncode == 2, run.stderr
+    error = run.stderr.strip().splitlines()[-1] if fault != "huge message" else run.stderr
+    assert "instance 'faulty': fmi2DoStep failed at t=0.49" in error
+    assert ENDINGS[fault] in error
+    assert len(run.stderr) < 20_000   # a huge message is cut
+    rows = _partial_rows(tmp_path)
+    assert rows.size == ROWS_BEFORE
+    np.testing.assert_allclose(rows["faulty.y"], rows["time"], rtol=0, atol=1e-12)
+    assert not (tmp_path / "run.csv").exists()
+    assert _extractions(tmp_path) == []
+
+
+def test_sigterm_stops_a_busy_looping_isolated_fmu_at_once(faulty_ssp, tmp_path):
+    process = _cosim(faulty_ssp, tmp_path, "busy loop", "--isolate", wait=False)
+    try:
+        time.sleep(3)   # loading and 49 steps take well under a second: it is in the busy loop
+        assert process.poll() is None, process.communicate()
+        sent = time.monotonic()
+        process.send_signal(signal.SIGTERM)
+        _, stderr = process.communicate(timeout=5)
+    finally:
+        process.kill()
+    assert time.monotonic() - sent < 5
+    assert process.returncode == 128 + signal.SIGTERM, stderr
+    assert "interrupted by SIGTERM" in stderr
+    assert _partial_rows(tmp_path).size == ROWS_BEFORE
+    assert _extractions(tmp_path) == []
+
+
+def test_the_next_run_removes_what_a_crashed_run_left_extracted(faulty_ssp, tmp_path):
+    crashed = _cosim(faulty_ssp, tmp_path, "segfault")
+    assert crashed.returncode == -signal.SIGSEGV
+    left = _extractions(tmp_path)
+    assert left, "the crashed run left no extraction folder to clean up: the test shows nothing"
+    fine = _cosim(faulty_ssp, tmp_path, "none")
+    assert fine.returncode == 0, fine.stderr
+    assert _extractions(tmp_path) == []
+
+
+@pytest.mark.xfail(strict=True, reason="rows reach the disk only at the end of a run until results are streamed "
+                                       "(issue 20, item 1: helper 'stream')")
+@pytest.mark.parametrize("fault", ["segfault", "abort", "exit", "stack overflow"])
+def test_an_fmu_that_takes_the_master_down_leaves_its_rows(faulty_ssp, tmp_path, fault):
+    run = _cosim(faulty_ssp, tmp_path, fault)
+    assert run.returncode == (0 if fault == "exit" else -signal.SIGABRT if fault == "abort" else -signal.SIGSEGV)
+    rows = _partial_rows(tmp_path)
+    assert rows.size > 0
+
+
+def test_isolate_names_instances_of_the_system(faulty_ssp, tmp_path):
+    from orchestration.master import read_ssp
+
+    system = read_ssp(faulty_ssp)
+    with pytest.raises(ValueError, match="isolate names no instance 'plant'"):
+        Execution(system, isolate={"plant"})
+    with pytest.raises(ValueError, match="step_timeout .* isolate them too"):
+        Execution(system, step_timeout=1.0)
+    run = _cosim(faulty_ssp, tmp_path, "none", "--step-timeout", "1")
+    assert run.returncode == 2 and "--step-timeout bounds the steps of FMUs out of process" in run.stderr
+
+
+def _recorded(system: System, **options) -> np.ndarray:
+    recorder = TimeSeriesRecorder()
+    with Execution(system, 0.0, 1e-3, observers=[recorder], stop=0.3, **options) as execution:
+        execution.run(0.3)
+    return recorder.result()
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+@pytest.mark.parametrize("runtime", ["python", "c"])
+def test_isolated_closed_loop_is_bit_for_bit_the_in_process_one(fmu_dir, fmi3_fmus, standalone_fmus, runtime, fmi):
+    system = closed_loop(fmu_dir, runtime=runtime, fmi=fmi)
+    in_process = _recorded(system)
+    assert in_process.size == 301
+    for isolate in (True, {"plant"}):
+        isolated = _recorded(system, isolate=isolate)
+        assert isolated.dtype == in_process.dtype
+        assert isolated.tobytes() == in_process.tobytes(), f"isolate={isolate}"
+
+
+def test_isolated_error_controlled_steps_roll_the_fmu_states_back(tmp_path):
+    """The FMU state calls (fmi2GetFMUstate, Set, Free) through the proxy, with the C FMU."""
+    if c_compiler() is None:
+        pytest.skip("no C compiler found")
+    system, _, _ = coupled_pair(build_c_fmu(tmp_path))
+
+    def run(**options):
+        recorder = TimeSeriesRecorder()
+        with Execution(system, 0.0, 0.01, observers=[recorder], tolerance=1e-4, **options) as execution:
+            execution.run(1.0)
+            accepted = execution.stepper.accepted
+        return recorder.result(), accepted
+
+    (in_process, steps), (isolated, isolated_steps) = run(), run(isolate=True)
+    assert steps > 5 and isolated_steps == steps
+    assert isolated.tobytes() == in_process.tobytes()
+
+
+def test_an_isolated_fmu_ends_the_simulation_as_in_process(tmp_path):
+    """A discarded fmi2DoStep with fmi2Terminated (TinyLinear's stop_at) through the proxy."""
+    if c_compiler() is None:
+        pytest.skip("no C compiler found")
+    system, _, _ = coupled_pair(build_c_fmu(tmp_path))
+    system.set_start("q.stop_at", 0.255)
+
+    def run(**options):
+        recorder = TimeSeriesRecorder()
+        with Execution(system, 0.0, 0.01, observers=[recorder], **options) as execution:
+            execution.run(1.0)
+            return recorder.result(), execution.ended_by, execution.time
+
+    in_process, isolated = run(), run(isolate=True, step_timeout=5.0)
+    assert in_process[1:] == isolated[1:] == ("q", pytest.approx(0.25))
+    assert isolated[0].tobytes() == in_process[0].tobytes()
+
+
+def test_an_isolated_fault_in_python_names_the_instance_and_how_it_ended(faulty_ssp):
+    from orchestration.master import read_ssp
+
+    system = read_ssp(faulty_ssp)
+    system.set_start("faulty.fault", FAULTS["abort"])
+    recorder = TimeSeriesRecorder()
+    with pytest.raises(CosimulationError) as caught:
+        with Execution(system, 0.0, STEP, observers=[recorder], isolate=True) as execution:
+            execution.run(1.0)
+    error = caught.value
+    assert (error.instance, error.function, error.time) == ("faulty", "fmi2DoStep", pytest.approx(0.49))
+    assert "killed by SIGABRT (6)" in str(error)
+    assert len(recorder) == ROWS_BEFORE
