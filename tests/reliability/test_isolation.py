@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tiny_fmus.c_fmu import build_c_fmu, c_compiler, coupled_pair
+from tiny_fmus.c_fmu import build_c_fmu, coupled_pair, require_c_compiler
 from tiny_fmus.faulty_fmu import FAULTS, build_faulty_fmu
 
 from orchestration.dualarm.closed_loop import closed_loop
@@ -34,10 +34,7 @@ ENDINGS = {"segfault": "killed by SIGSEGV", "abort": "killed by SIGABRT", "exit"
 @pytest.fixture(scope="module")
 def faulty_ssp(tmp_path_factory):
     """An .ssp of one Faulty instance named ``faulty``."""
-    if c_compiler() is None:
-        if os.environ.get("CI"):
-            pytest.fail("no C compiler found, and CI is set: install gcc (or set CC) to test the faulty FMU")
-        pytest.skip("no C compiler found (install gcc or set CC) to build the faulty FMU")
+    require_c_compiler("the faulty FMU")
     folder = tmp_path_factory.mktemp("faulty")
     system = System("faulty")
     system.add_instance("faulty", build_faulty_fmu(folder))
@@ -151,8 +148,7 @@ def test_isolated_closed_loop_is_bit_for_bit_the_in_process_one(fmu_dir, fmi3_fm
 
 def test_isolated_error_controlled_steps_roll_the_fmu_states_back(tmp_path):
     """The FMU state calls (fmi2GetFMUstate, Set, Free) through the proxy, with the C FMU."""
-    if c_compiler() is None:
-        pytest.skip("no C compiler found")
+    require_c_compiler("the C FMU")
     system, _, _ = coupled_pair(build_c_fmu(tmp_path))
 
     def run(**options):
@@ -169,8 +165,7 @@ def test_isolated_error_controlled_steps_roll_the_fmu_states_back(tmp_path):
 
 def test_an_isolated_fmu_ends_the_simulation_as_in_process(tmp_path):
     """A discarded fmi2DoStep with fmi2Terminated (TinyLinear's stop_at) through the proxy."""
-    if c_compiler() is None:
-        pytest.skip("no C compiler found")
+    require_c_compiler("the C FMU")
     system, _, _ = coupled_pair(build_c_fmu(tmp_path))
     system.set_start("q.stop_at", 0.255)
 

@@ -27,7 +27,7 @@ from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 import fmpy
 
-__all__ = ["SOURCE", "VARIABLES", "build_c_fmu", "c_compiler", "compile_command", "package_c_fmu"]
+__all__ = ["SOURCE", "VARIABLES", "build_c_fmu", "c_compiler", "compile_command", "package_c_fmu", "require_c_compiler"]
 
 SOURCE = Path(__file__).parent / "c" / "tiny_linear.c"
 FMI2_HEADERS = Path(fmpy.__file__).parent / "c-code"
@@ -56,6 +56,16 @@ def c_compiler() -> str | None:
             if path:
                 return path
     return None
+
+
+def require_c_compiler(what: str) -> None:
+    """Skip the test that builds ``what`` when there is no C compiler, or fail it when ``CI`` is set."""
+    import pytest
+
+    if c_compiler() is None:
+        if os.environ.get("CI"):
+            pytest.fail(f"no C compiler found, and CI is set: install gcc (or set CC) to test {what}")
+        pytest.skip(f"no C compiler found (install gcc or set CC) to build {what}")
 
 
 def compile_command(compiler: str, library: Path, guid: str) -> list[str]:
