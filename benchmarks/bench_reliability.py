@@ -117,16 +117,22 @@ def executions(fmu_dir: Path, count: int, max_rss_growth: float) -> bool:
     return failures == 0 and rss - first[0] <= max_rss_growth and mappings - first[1] <= MAPPINGS_SLACK
 
 
-def _stepping(system, steps: int, isolate: bool) -> tuple[float, float, int]:
-    """(seconds to initialize, seconds per step, FMI calls per step) of one run of ``steps`` steps."""
+def _stepping(system, steps: int, isolate: bool) -> tuple[float, float]:
+    """(seconds to initialize, seconds per step) of one run of ``steps`` steps (untimed: an
+    isolated FMU's gets are then pipelined)."""
     started = time.perf_counter()
-    with Execution(system, step=1e-3, timing=True, isolate=isolate) as execution:
+    with Execution(system, step=1e-3, isolate=isolate) as execution:
         execution.initialize()
         initialized = time.perf_counter()
         execution.run(steps * 1e-3)
         stepped = time.perf_counter()
-        calls = sum(execution.timing().calls.values())
-    return initialized - started, (stepped - initialized) / steps, round(calls / steps)
+    return initialized - started, (stepped - initialized) / steps
+
+
+def _calls_per_step(system, steps: int = 10) -> int:
+    with Execution(system, step=1e-3, timing=True) as execution:
+        execution.run(steps * 1e-3)
+        return round(sum(execution.timing().calls.values()) / steps)
 
 
 def isolation_cost(fmu_dir: Path, steps: int, repeat: int) -> None:
@@ -136,15 +142,13 @@ def isolation_cost(fmu_dir: Path, steps: int, repeat: int) -> None:
     best: dict = {}
     for _ in range(repeat):   # the kinds take turns: the machine's speed drifts within a run
         for runtime, isolate in kinds:
-            setup, per_step, calls = _stepping(closed_loop(fmu_dir, "fsmc", runtime=runtime), steps, isolate)
-            old = best.get((runtime, isolate))
-            best[runtime, isolate] = (min(setup, old[0]) if old else setup, min(per_step, old[1]) if old else per_step,
-                                      calls)
+            figures = _stepping(closed_loop(fmu_dir, "fsmc", runtime=runtime), steps, isolate)
+            best[runtime, isolate] = tuple(map(min, zip(best.get((runtime, isolate), figures), figures)))
     print("  " + " ".join(f"{title:>14s}" for title in ("runtime", "in-process", "isolated", "cost/step",
                                                         "calls/step", "cost/call", "set-up in", "set-up iso")))
     for runtime in ("python", "c"):
-        (setup, inside, calls), (setup_isolated, isolated, _) = best[runtime, False], best[runtime, True]
-        cost = isolated - inside
+        (setup, inside), (setup_isolated, isolated) = best[runtime, False], best[runtime, True]
+        cost, calls = isolated - inside, _calls_per_step(closed_loop(fmu_dir, "fsmc", runtime=runtime))
         print(f"  {runtime:>14s} {inside * 1e6:11.1f} us {isolated * 1e6:11.1f} us {cost * 1e6:11.1f} us "
               f"{calls:14d} {cost / calls * 1e6:11.2f} us {setup * 1e3:11.0f} ms {setup_isolated * 1e3:11.0f} ms")
 

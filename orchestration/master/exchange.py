@@ -304,7 +304,40 @@ def compile_transfers(transfers: Iterable[Transfer | Loop], instances: Mapping[s
             action = _compile_call(instance, transfer.kind, storage, [vr for _, vr in pairs],
                                    [slot for slot, _ in pairs], signals.arrays[held], timed)
             actions.append(_tag(action, instance.name, (fmi.get if transfer.kind == "get" else fmi.set)(storage)))
-    return actions
+    return _pipelined(actions)
+
+
+class _Gets:
+    """Consecutive gets of isolated FMUs: all sent, then all their values waited for (the FMUs
+    answer at once); a failure tagged as the get's (:attr:`instance`, :attr:`function`)."""
+
+    def __init__(self, gets: Sequence[Callable]):
+        self._gets = tuple(gets)
+        self.instance, self.function = gets[0].instance, gets[0].function
+
+    def __call__(self) -> None:
+        for get in self._gets:
+            self.instance, self.function = get.instance, get.function
+            get.post()
+        for get in self._gets:
+            self.instance, self.function = get.instance, get.function
+            get.collect()
+
+
+def _pipelined(actions: list[Callable]) -> list[Callable]:
+    """``actions`` with each run of two or more gets that can be split (``post``, ``collect``:
+    an isolated FMU's, untimed) as one :class:`_Gets`."""
+    result: list[Callable] = []
+    run: list[Callable] = []
+    for action in [*actions, None]:
+        if action is not None and hasattr(action, "post"):
+            run.append(action)
+            continue
+        result.extend([_Gets(run)] if len(run) > 1 else run)
+        run = []
+        if action is not None:
+            result.append(action)
+    return result
 
 
 def compile_do_steps(instances: Iterable[Any], timed: bool, ended: list | None = None) -> list[Callable]:

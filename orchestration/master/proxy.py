@@ -162,7 +162,8 @@ class FmuProxy:
         self._socket = ours
         self._poll = select.poll()
         self._poll.register(ours, select.POLLIN)
-        self._pending: collections.deque[tuple[str, float | None]] = collections.deque()
+        #: The calls posted whose replies are unread: (function, deadline, the buffer of its values).
+        self._pending: collections.deque[tuple[str, float | None, memoryview | None]] = collections.deque()
         self._inbox = Inbox(ours)
         try:
             self._request(LOAD, (fmi.version, guid, unzip_directory, model_identifier, instance_name),
@@ -186,7 +187,8 @@ class FmuProxy:
                           values: np.ndarray) -> Callable:
         """The argument-less get (``kind`` "get": the values of ``vrs`` into ``slots`` of
         ``values``) or set ("set": from those slots, posted: see :meth:`settle`) of
-        ``function``, run in the child."""
+        ``function``, run in the child. A numeric get may be split too: ``get.post()`` sends
+        it, ``get.collect()`` waits for its values (so that several FMUs answer at once)."""
         operation = self._request(COMPILE, (kind, function, storage, list(vrs)), function)
         if STORAGES[storage].dtype is object:   # str, bytes: pickled
             return self._compiled_objects(kind, operation, function, slots, values)
@@ -195,6 +197,7 @@ class FmuProxy:
         buffer = values[slots[0]:slots[-1] + 1] if contiguous else np.zeros(len(vrs), dtype=dtype)
         raw = memoryview(buffer).cast("B")
         index = np.asarray(slots, dtype=np.intp)
+        post = self._post
         if kind == "get":
             run = self._run
 
@@ -202,8 +205,13 @@ class FmuProxy:
                 run(operation, b"", function, raw)
                 if not contiguous:
                     values[index] = buffer
+
+            def collect():   # after get.post(): its values, once the reply has come
+                self.settle()
+                if not contiguous:
+                    values[index] = buffer
+            get.post, get.collect = lambda: post(operation, b"", function, False, raw), collect
             return get
-        post = self._post
 
         def set_():
             if not contiguous:
@@ -247,8 +255,8 @@ class FmuProxy:
         failure = None
         try:
             while self._pending:
-                function, deadline = self._pending[0]
-                status, _ = self._reply(function, deadline, None)
+                function, deadline, into = self._pending[0]
+                status, _ = self._reply(function, deadline, into)
                 self._pending.popleft()
                 if status > _WARNING and failure is None:
                     failure = FMICallException(function=function, status=status)
@@ -260,10 +268,11 @@ class FmuProxy:
         if failure is not None:
             raise failure
 
-    def _post(self, operation: int, payload, function: str, timed: bool = False) -> None:
-        """Send a call whose reply :meth:`settle` reads."""
+    def _post(self, operation: int, payload, function: str, timed: bool = False,
+              into: memoryview | None = None) -> None:
+        """Send a call whose reply :meth:`settle` reads (its values ``into`` that buffer)."""
         self._send(operation, payload, function)
-        self._pending.append((function, self._deadline(timed)))
+        self._pending.append((function, self._deadline(timed), into))
 
     def _run(self, operation: int, payload, function: str, into: memoryview | None = None) -> bytes | None:
         """One compiled call, waited for; raises FMICallException for a status worse than warning."""

@@ -140,10 +140,11 @@ def test_isolated_closed_loop_is_bit_for_bit_the_in_process_one(fmu_dir, fmi3_fm
     system = closed_loop(fmu_dir, runtime=runtime, fmi=fmi)
     in_process = _recorded(system)
     assert in_process.size == 301
-    for isolate in (True, {"plant"}):
-        isolated = _recorded(system, isolate=isolate)
+    # timed: every call waited for; untimed: consecutive gets of isolated FMUs pipelined
+    for isolate, timing in ((True, False), ({"plant"}, False), (True, True)):
+        isolated = _recorded(system, isolate=isolate, timing=timing)
         assert isolated.dtype == in_process.dtype
-        assert isolated.tobytes() == in_process.tobytes(), f"isolate={isolate}"
+        assert isolated.tobytes() == in_process.tobytes(), f"isolate={isolate}, timing={timing}"
 
 
 def test_isolated_error_controlled_steps_roll_the_fmu_states_back(tmp_path):
