@@ -35,7 +35,7 @@ from fmpy.fmi1 import FMICallException
 from .algorithms import Algorithm, make_algorithm
 from .errors import AlgebraicLoopError, CosimulationError, OrchestrationError, SystemDescriptionError
 from .exchange import Settle, Signals, compile_do_steps, compile_transfers
-from .instance import FmuInstance, Instances, close_all
+from .instance import FmuInstance, Instances, close_all, isolated_instances
 from .interrupt import Interrupted, deferred_interrupt
 from .loops import LoopSettings, log_loop_statistics, loop_statistics, refuse_uniterable
 from .network import Network, warn_unconnected
@@ -48,24 +48,6 @@ from .timing import TimingReport, cost_per_call
 __all__ = ["Execution"]
 
 logger = logging.getLogger(__name__)
-
-
-def _isolated(system: System, isolate: bool | Collection[str], step_timeout: float | None) -> set[str]:
-    """The names of the instances to run out of process (ValueError for an unknown one)."""
-    names = [c.name for c in system.components()]
-    if step_timeout is not None and not (math.isfinite(step_timeout) and step_timeout > 0):
-        raise ValueError(f"step_timeout must be finite and > 0, got {step_timeout!r}")
-    if isinstance(isolate, bool):
-        chosen = set(names) if isolate else set()
-    else:
-        chosen = set(isolate)
-        unknown = sorted(chosen.difference(names))
-        if unknown:
-            raise ValueError(f"isolate names no instance {', '.join(map(repr, unknown))} of the system "
-                             f"(its instances: {', '.join(names)})")
-    if step_timeout is not None and not chosen:
-        raise ValueError("step_timeout bounds the steps of FMUs out of process: isolate them too")
-    return chosen
 
 
 class Execution:
@@ -107,7 +89,7 @@ class Execution:
         them, forward no message at all, errors included, when it is off).
     message_limit : int, optional
         How many recent log messages are kept per instance for error reports.
-    isolate : bool or collection of str, optional
+    isolate : bool, str or collection of str, optional
         Run every FMU (True) or the FMUs of these instances each in a process of its own
         (:mod:`.proxy`): a crash, an abort or an exit of the FMU is then a CosimulationError
         that names how its process ended, and the master carries on (it writes the rows and
@@ -199,7 +181,7 @@ class Execution:
                           self.network.sources)
         self.signals = Signals.in_read_order(self._step_transfers, self.network.reads, system)
         warn_unconnected(system)
-        isolated = _isolated(system, isolate, step_timeout)
+        isolated = isolated_instances(system, isolate, step_timeout)
         self._instances = Instances((c.name, FmuInstance(c, message_limit, c.name in isolated, step_timeout))
                                     for c in system.components())
         #: Every FMU is out of process: a signal may stop a run at once, even inside a call.

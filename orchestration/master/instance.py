@@ -18,12 +18,13 @@ from __future__ import annotations
 import atexit
 import hashlib
 import logging
+import math
 import os
 import shutil
 import tempfile
 import threading
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Collection, Sequence
 
 import fmpy
 from fmpy.fmi1 import FMICallException
@@ -35,7 +36,8 @@ from .proxy import FmuProxy, ProcessFault
 from .system import Component, System
 from .timing import Timer
 
-__all__ = ["FmuInstance", "Instances", "close_all", "extracted", "owned_folder", "remove_orphaned_folders", "OWNER_FILE"]
+__all__ = ["FmuInstance", "Instances", "close_all", "extracted", "owned_folder", "remove_orphaned_folders", "OWNER_FILE",
+           "isolated_instances"]
 
 logger = logging.getLogger(__name__)
 
@@ -293,6 +295,26 @@ class Instances(dict):
             instance = self[name]
             self.guard(instance, instance.fmi.set(storage), t, getattr(instance.fmu, instance.fmi.setter(storage)),
                        vrs, held)
+
+
+def isolated_instances(system: System, isolate: bool | str | Collection[str],
+                       step_timeout: float | None) -> set[str]:
+    """The names of the instances to run out of process: all (True), none (False), those named
+    (ValueError for an unknown one, and for a ``step_timeout`` with none or not positive)."""
+    names = [c.name for c in system.components()]
+    if step_timeout is not None and not (math.isfinite(step_timeout) and step_timeout > 0):
+        raise ValueError(f"step_timeout must be finite and > 0, got {step_timeout!r}")
+    if isinstance(isolate, bool):
+        chosen = set(names) if isolate else set()
+    else:
+        chosen = {isolate} if isinstance(isolate, str) else set(isolate)
+        unknown = sorted(chosen.difference(names))
+        if unknown:
+            raise ValueError(f"isolate names no instance {', '.join(map(repr, unknown))} of the system "
+                             f"(its instances: {', '.join(names)})")
+    if step_timeout is not None and not chosen:
+        raise ValueError("step_timeout bounds the steps of FMUs out of process: isolate them too")
+    return chosen
 
 
 def _failure(name: str, function: str, t: float | None, messages: list[str],

@@ -147,6 +147,21 @@ def test_isolated_closed_loop_is_bit_for_bit_the_in_process_one(fmu_dir, fmi3_fm
         assert isolated.tobytes() == in_process.tobytes(), f"isolate={isolate}, timing={timing}"
 
 
+def test_dualarm_simulate_isolate_writes_the_in_process_numbers(fmu_dir, tmp_path):
+    from orchestration.dualarm.cli import main
+
+    assert main(["simulate", "--isolate", "--step-timeout", "60", "--fmus", str(fmu_dir), "--stop", "0.05",
+                 "--out", str(tmp_path)]) == 0
+    written = read_csv(tmp_path / "fsmc.csv")
+    recorder = TimeSeriesRecorder()
+    with Execution(closed_loop(fmu_dir), 0.0, 1e-3, observers=[recorder], stop=0.05) as execution:
+        execution.run(0.05)
+    expected = recorder.result()
+    assert written.size == expected.size == 51
+    for name in expected.dtype.names:
+        assert np.array_equal(written[name], expected[name].astype(np.float64)), name
+
+
 def test_isolated_error_controlled_steps_roll_the_fmu_states_back(tmp_path):
     """The FMU state calls (fmi2GetFMUstate, Set, Free) through the proxy, with the C FMU."""
     require_c_compiler("the C FMU")
