@@ -271,8 +271,14 @@ class FmuProxy:
     def _post(self, operation: int, payload, function: str, timed: bool = False,
               into: memoryview | None = None) -> None:
         """Send a call whose reply :meth:`settle` reads (its values ``into`` that buffer)."""
-        self._send(operation, payload, function)
-        self._pending.append((function, self._deadline(timed), into))
+        try:
+            self._send(operation, payload, function)
+            self._pending.append((function, self._deadline(timed), into))
+        except ProcessFault:
+            raise
+        except BaseException:   # (a signal between the send and the append) the reply unaccounted for
+            self.broken = True
+            raise
 
     def _run(self, operation: int, payload, function: str, into: memoryview | None = None) -> bytes | None:
         """One compiled call, waited for; raises FMICallException for a status worse than warning."""
@@ -296,8 +302,8 @@ class FmuProxy:
         """Send a call and wait for its reply (the replies of the calls posted before it first)."""
         if self._pending:
             self.settle()
-        self._send(operation, payload, function)
         try:
+            self._send(operation, payload, function)
             return self._reply(function, self._deadline(timed), into)
         except ProcessFault:
             raise
@@ -315,9 +321,6 @@ class FmuProxy:
             self._socket.sendall(b"".join((REQUEST.pack(operation, len(payload)), payload)))
         except (BrokenPipeError, ConnectionResetError):
             raise self._ended(function) from None
-        except BaseException:
-            self.broken = True
-            raise
 
     def _reply(self, function: str, deadline: float | None, into: memoryview | None) -> tuple[int, bytes | None]:
         """The next reply: its status, and its values (None if they went ``into`` a buffer, or there are none)."""
