@@ -41,10 +41,10 @@ def faulty_ssp(tmp_path_factory):
     return write_ssp(system, folder / "faulty.ssp")
 
 
-def _cosim(ssp: Path, tmp: Path, fault: str, *options: str, wait: bool = True):
+def _cosim(ssp: Path, tmp: Path, fault: str, *options: str, wait: bool = True, step: float = STEP):
     """``python -m orchestration.master`` on the faulty system, its TMPDIR ``tmp/t``."""
     (tmp / "t").mkdir(exist_ok=True)
-    command = [sys.executable, "-m", "orchestration.master", str(ssp), "--stop", "1", "--step", str(STEP),
+    command = [sys.executable, "-m", "orchestration.master", str(ssp), "--stop", "1", "--step", str(step),
                "--set", f"faulty.fault={FAULTS[fault]}", "--set", f"faulty.fault_time={FAULT_TIME}",
                "--out", str(tmp / "run.csv"), *options]
     environment = {**os.environ, "TMPDIR": str(tmp / "t"), "PYTHONPATH": str(ROOT)}
@@ -109,10 +109,21 @@ def test_the_next_run_removes_what_a_crashed_run_left_extracted(faulty_ssp, tmp_
                                        "(issue 20, item 1: helper 'stream')")
 @pytest.mark.parametrize("fault", ["segfault", "abort", "exit", "stack overflow"])
 def test_an_fmu_that_takes_the_master_down_leaves_its_rows(faulty_ssp, tmp_path, fault):
-    run = _cosim(faulty_ssp, tmp_path, fault)
+    """Streamed rows reach the disk at least every 10,000 rows: of the 50,000 before the fault,
+    at least 40,000 are in the file (however fast the machine, whatever the flush by time)."""
+    run = _cosim(faulty_ssp, tmp_path, fault, step=1e-5)
     assert run.returncode == (0 if fault == "exit" else -signal.SIGABRT if fault == "abort" else -signal.SIGSEGV)
     rows = _partial_rows(tmp_path)
-    assert rows.size > 0
+    assert 40_000 <= rows.size <= 50_000
+    np.testing.assert_allclose(rows["faulty.y"], rows["time"], rtol=0, atol=1e-12)
+
+
+def test_a_huge_message_is_cut_in_the_masters_process_too(faulty_ssp, tmp_path):
+    run = _cosim(faulty_ssp, tmp_path, "huge message")
+    assert run.returncode == 2
+    assert "instance 'faulty': fmi2DoStep failed at t=0.49 with status 3 (error)" in run.stderr
+    assert "xxxxxxxx" in run.stderr and len(run.stderr) < 20_000   # (fmpy's logger proxy keeps ~2 KB of it)
+    assert _partial_rows(tmp_path).size == ROWS_BEFORE
 
 
 def test_isolate_names_instances_of_the_system(faulty_ssp, tmp_path):
