@@ -10,7 +10,11 @@ Execution and the next, loads its binary from there: ``dlopen`` of one path maps
 once. A library that cannot be unloaded (pythonfmu's, and so the project's FMUs, stay mapped until
 the process exits) is then mapped once per FMU file, not once per Execution, and a study that runs
 thousands of Executions in one worker does not run out of memory. The folders are removed when the
-process exits.
+process exits; each names its owner's pid, so that the next process removes those of a process that
+died (:func:`owned_folder`).
+
+An :attr:`~FmuInstance.isolated` instance's fmpy object is in a process of its own
+(:class:`~.proxy.FmuProxy`, which has the same interface); :func:`isolated_instances` says which.
 """
 
 from __future__ import annotations
@@ -36,8 +40,8 @@ from .proxy import FmuProxy, ProcessFault
 from .system import Component, System
 from .timing import Timer
 
-__all__ = ["FmuInstance", "Instances", "close_all", "extracted", "owned_folder", "remove_orphaned_folders", "OWNER_FILE",
-           "isolated_instances"]
+__all__ = ["FmuInstance", "Instances", "close_all", "extracted", "owned_folder", "remove_orphaned_folders",
+           "OWNER_FILE", "isolated_instances"]
 
 logger = logging.getLogger(__name__)
 

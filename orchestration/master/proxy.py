@@ -40,8 +40,8 @@ from fmpy.fmi1 import FMICallException
 
 from .fmi import FATAL, STORAGES, FmiVersion
 
-__all__ = ["FmuProxy", "ProcessFault", "State", "Inbox", "REQUEST", "REPLY", "STEP", "STEP_RESULTS", "LOAD", "CALL", "COMPILE",
-           "EXIT", "OK", "RAISED", "FAILED"]
+__all__ = ["FmuProxy", "ProcessFault", "State", "Inbox", "REQUEST", "REPLY", "STEP", "STEP_RESULTS", "LOAD", "CALL",
+           "COMPILE", "EXIT", "OK", "RAISED", "FAILED"]
 
 #: A request: operation, payload bytes; a reply: status, values bytes, log bytes.
 REQUEST, REPLY = struct.Struct("<II"), struct.Struct("<iII")
