@@ -174,8 +174,11 @@ class FmuProxy:
 
     # ------------------------------------------------------------------ the fmpy slave's methods
     def __getattr__(self, name: str) -> Callable:
-        if name.startswith("_"):
-            raise AttributeError(name)
+        """fmpy's method ``name`` of the slave, called in the child (only methods: the slave's
+        other attributes, its ``dll`` and ``component``, are the child's)."""
+        fmi = self.__dict__.get("fmi")
+        if name.startswith("_") or fmi is None or not callable(getattr(fmi.slave, name, None)):
+            raise AttributeError(f"{type(self).__name__} forwards the methods of fmpy's slave, and {name!r} is none")
         return lambda *args: self._request(CALL, (name, args), self.fmi.function(name[0].upper() + name[1:]))
 
     def instantiate_logged(self, logging_on: bool) -> None:
