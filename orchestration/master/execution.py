@@ -257,6 +257,8 @@ class Execution:
             for instance in instances:
                 self._guard(instance, "loading the FMU", instance.load)
             for instance in instances:
+                self._guard(instance, "loading the FMU", instance.loaded)
+            for instance in instances:
                 self._guard(instance, instance.fmi.instantiate_function, instance.instantiate, self.logging_on)
             for instance in instances:
                 self._guard(instance, "fmi2SetupExperiment", instance.setup_experiment, t0, self.stop)

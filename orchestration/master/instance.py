@@ -177,12 +177,17 @@ class FmuInstance:
         path = Path(self.component.fmu_path)
         folder = str(path) if path.is_dir() else extracted(path)
         identifier = md.coSimulation.modelIdentifier
-        if self.isolated:
+        if self.isolated:   # the child loads it while the others start: see loaded()
             self.fmu = FmuProxy(self.fmi, md.guid, folder, identifier, self.name, self.log, self.step_timeout)
         else:
             self.fmu = self.fmi.slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=identifier,
                                       instanceName=self.name)
         self.get_state, self.set_state, self.free_state = (getattr(self.fmu, m) for m in self.fmi.state_methods)
+
+    def loaded(self) -> None:
+        """Wait until the FMU is loaded (an isolated one loads in its process after :meth:`load`)."""
+        if self.isolated:
+            self.fmu.loaded()
 
     def instantiate(self, logging_on: bool) -> None:
         """fmi2Instantiate or fmi3InstantiateCoSimulation, with this instance's log callbacks."""
@@ -218,7 +223,7 @@ class FmuInstance:
         fmu, self.fmu = self.fmu, None
         if fmu is None:
             return
-        if self.isolated and (self.failed_status == FATAL or fmu.broken):
+        if self.isolated and (self.failed_status == FATAL or not fmu.alive):
             fmu.kill()   # its process may be gone, or in the middle of a call: no FMI call is safe
             self._instantiated = self.initialized = False
             self.log.close()

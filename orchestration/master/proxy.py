@@ -165,9 +165,24 @@ class FmuProxy:
         #: The calls posted whose replies are unread: (function, deadline, the buffer of its values).
         self._pending: collections.deque[tuple[str, float | None, memoryview | None]] = collections.deque()
         self._inbox = Inbox(ours)
+        # the child starts and loads the FMU while the master goes on (other children start): see loaded()
+        self._loading = True
+        self._send(LOAD, pickle.dumps((fmi.version, guid, unzip_directory, model_identifier, instance_name)),
+                   "loading the FMU")
+
+    @property
+    def alive(self) -> bool:
+        """The child is there and in step with the master (neither ended nor :attr:`broken`)."""
+        return self.returncode is None and not self.broken
+
+    def loaded(self) -> None:
+        """Wait until the child has loaded the FMU (an exception as fmpy's if it could not; the
+        child is then killed)."""
+        if not self._loading:
+            return
+        self._loading = False
         try:
-            self._request(LOAD, (fmi.version, guid, unzip_directory, model_identifier, instance_name),
-                          "loading the FMU")
+            self._decoded(*self._reply("loading the FMU", None, None), "loading the FMU")
         except BaseException:
             self.kill()
             raise
@@ -292,7 +307,10 @@ class FmuProxy:
 
     def _request(self, operation: int, message: Any, function: str) -> Any:
         """A pickled request, its pickled result (or its exception raised here)."""
-        status, data = self._exchange(operation, pickle.dumps(message), function)
+        return self._decoded(*self._exchange(operation, pickle.dumps(message), function), function)
+
+    @staticmethod
+    def _decoded(status: int, data: bytes, function: str) -> Any:
         result = pickle.loads(data)
         if status == RAISED:
             raise FMICallException(function=result[0] or function, status=result[1])
@@ -303,6 +321,7 @@ class FmuProxy:
     def _exchange(self, operation: int, payload, function: str, into: memoryview | None = None,
                   timed: bool = False) -> tuple[int, bytes | None]:
         """Send a call and wait for its reply (the replies of the calls posted before it first)."""
+        self.loaded()
         if self._pending:
             self.settle()
         try:

@@ -220,3 +220,34 @@ def test_an_isolated_fault_in_python_names_the_instance_and_how_it_ended(faulty_
     assert (error.instance, error.function, error.time) == ("faulty", "fmi2DoStep", pytest.approx(0.49))
     assert "killed by SIGABRT (6)" in str(error)
     assert len(recorder) == ROWS_BEFORE
+
+
+def test_an_fmu_its_process_cannot_load_is_an_error_and_leaves_no_process(faulty_ssp, tmp_path):
+    import zipfile
+
+    from orchestration.master import read_ssp
+
+    folder = tmp_path / "no-binary"
+    packed = read_ssp(faulty_ssp)   # (its FMU lives as long as the system)
+    with zipfile.ZipFile(packed.component("faulty").fmu_path) as archive:
+        archive.extract("modelDescription.xml", folder)
+    system = System("broken")
+    system.add_instance("faulty", folder)
+    before = set(_children())
+    with pytest.raises(CosimulationError, match="instance 'faulty': loading the FMU failed .*Cannot find shared library"):
+        Execution(system, isolate=True).initialize()
+    assert set(_children()) == before
+
+
+def _children() -> list[int]:
+    """The pids of this process's children that are proxies of isolated FMUs."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            if entry.name.isdigit() and int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1]) == os.getpid() \
+                    and b"proxy_child" in (entry / "cmdline").read_bytes():
+                found.append(int(entry.name))
+        except (OSError, ValueError, IndexError):
+            continue
+    return found
+
