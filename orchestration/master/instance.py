@@ -65,11 +65,13 @@ def extracted(fmu: str | Path) -> str:
 
 #: The file in an extraction folder that names the process that owns it (its pid).
 OWNER_FILE = ".owner-pid"
+#: The prefixes of the extraction folders' names: an FMU's, an SSP archive's.
+_PREFIXES = ("fmu_", "ssp_")
 _orphans_removed = False
 
 
 def owned_folder(prefix: str) -> str:
-    """A new temporary folder for an extraction, marked with this process's pid (:data:`OWNER_FILE`),
+    """A new temporary folder for an extraction (``prefix``: one of ``fmu_``, ``ssp_``), marked with this process's pid (:data:`OWNER_FILE`),
     so that once this process is gone, whatever killed it, the next process that extracts
     removes it; the first call in a process removes those of dead processes."""
     global _orphans_removed
@@ -87,6 +89,8 @@ def remove_orphaned_folders(directory: str | None = None) -> list[str]:
     removed = []
     with os.scandir(directory or tempfile.gettempdir()) as entries:
         for entry in entries:
+            if not entry.name.startswith(_PREFIXES):
+                continue
             try:
                 pid = int(Path(entry.path, OWNER_FILE).read_text())
             except (OSError, ValueError):
