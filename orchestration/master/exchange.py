@@ -38,7 +38,7 @@ from .network import Transfer
 from .refs import RefLike, VariableRef
 from .timing import timed as timed_call
 
-__all__ = ["Signals", "Reader", "Settle", "compile_transfers", "compile_do_steps"]
+__all__ = ["Signals", "Reader", "Settle", "compile_transfers", "compile_do_steps", "prefetch"]
 
 
 def _array(storage: str, n: int) -> np.ndarray:
@@ -314,26 +314,34 @@ class _Gets:
     def __init__(self, gets: Sequence[Callable]):
         self._gets = tuple(gets)
         self.instance, self.function = gets[0].instance, gets[0].function
+        #: Sent already (by :class:`Settle`, after the doSteps): only their values are waited for.
+        self.sent = False
 
-    def __call__(self) -> None:
+    def send(self) -> None:
         for get in self._gets:
             self.instance, self.function = get.instance, get.function
             get.post()
+        self.sent = True
+
+    def __call__(self) -> None:
+        if not self.sent:
+            self.send()
+        self.sent = False
         for get in self._gets:
             self.instance, self.function = get.instance, get.function
             get.collect()
 
 
 def _pipelined(actions: list[Callable]) -> list[Callable]:
-    """``actions`` with each run of two or more gets that can be split (``post``, ``collect``:
-    an isolated FMU's, untimed) as one :class:`_Gets`."""
+    """``actions`` with each run of gets that can be split (``post``, ``collect``: an isolated
+    FMU's, untimed) as one :class:`_Gets`."""
     result: list[Callable] = []
     run: list[Callable] = []
     for action in [*actions, None]:
         if action is not None and hasattr(action, "post"):
             run.append(action)
             continue
-        result.extend([_Gets(run)] if len(run) > 1 else run)
+        result.extend([_Gets(run)] if run else [])
         run = []
         if action is not None:
             result.append(action)
@@ -359,6 +367,13 @@ def compile_do_steps(instances: Iterable[Any], timed: bool, ended: list | None =
     return [*actions, settle] if settle else actions
 
 
+def prefetch(do_steps: Sequence[Callable], exchange: Sequence[Callable]) -> None:
+    """Let the :class:`Settle` of ``do_steps`` send the gets that open ``exchange`` (if it does:
+    isolated FMUs' gets, untimed)."""
+    if do_steps and isinstance(do_steps[-1], Settle) and exchange and isinstance(exchange[0], _Gets):
+        do_steps[-1].prefetch = exchange[0]
+
+
 class Settle:
     """Wait for the calls posted to isolated FMUs (their sets, their FMI 2.0 doSteps: they step
     at once, each in its process) and raise the first failure among them, tagged as the
@@ -369,19 +384,27 @@ class Settle:
         self._instances = [i for i in instances if i.isolated]
         self._timed = timed
         self.instance = self.function = None
+        #: The gets that open the exchange (:class:`_Gets`): sent before the doSteps' replies are
+        #: waited for, so that the FMUs answer them without being woken again.
+        self.prefetch: _Gets | None = None
 
     def __bool__(self) -> bool:
         return bool(self._instances)
 
     def __call__(self, *step) -> None:
-        for instance in self._instances:
+        posted = [instance.fmu.posted for instance in self._instances]
+        if self.prefetch is not None:
+            self.prefetch.send()
+        for instance, calls in zip(self._instances, posted):
             try:
                 if self._timed:
-                    timed_call(instance.fmu.settle, instance.timer)()
+                    timed_call(instance.fmu.settle, instance.timer)(calls)
                     instance.timer.calls -= 1   # the calls posted were counted
                 else:
-                    instance.fmu.settle()
+                    instance.fmu.settle(calls)
             except FMICallException as exc:
+                if self.prefetch is not None:
+                    self.prefetch.sent = False   # (their replies were read): sent again when called
                 self.instance, self.function = instance.name, exc.function
                 raise
 

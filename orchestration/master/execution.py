@@ -34,7 +34,7 @@ from fmpy.fmi1 import FMICallException
 
 from .algorithms import Algorithm, make_algorithm
 from .errors import AlgebraicLoopError, CosimulationError, OrchestrationError, SystemDescriptionError
-from .exchange import Settle, Signals, compile_do_steps, compile_transfers
+from .exchange import Settle, Signals, compile_do_steps, compile_transfers, prefetch
 from .instance import FmuInstance, Instances, close_all, isolated_instances
 from .interrupt import Interrupted, deferred_interrupt
 from .loops import LoopSettings, log_loop_statistics, loop_statistics, refuse_uniterable
@@ -277,6 +277,7 @@ class Execution:
                                                self.network.sources, timed=self.timing_enabled, loops=self.loops)
             self._do_steps = compile_do_steps(instances, timed=self.timing_enabled, ended=self._ending)
             self._settle = Settle(instances, self.timing_enabled)
+            prefetch(self._do_steps, self._exchange)
             for action in self._exchange:
                 self._guard_action(action)
             if self.stepper is not None:

@@ -92,7 +92,10 @@ class Inbox:
             while end - start < size:
                 if ready is not None:
                     ready()
-                n = self._channel.recv_into(self._view[end:])
+                try:
+                    n = self._channel.recv_into(self._view[end:])
+                except ConnectionResetError:   # the other end died with requests unread
+                    n = 0
                 if n == 0:
                     self._start = self._end = 0
                     return None
@@ -266,13 +269,21 @@ class FmuProxy:
         return do_step
 
     # ------------------------------------------------------------------ the exchange
-    def settle(self) -> None:
+    @property
+    def posted(self) -> int:
+        """How many calls posted are not settled."""
+        return len(self._pending)
+
+    def settle(self, calls: int | None = None) -> None:
         """Read the replies of the calls posted (sets and FMI 2.0 doSteps, sent without waiting, so
-        that the FMUs of several processes step at once); raise the first failure among them as
-        the failure of its call (FMICallException, ProcessFault)."""
+        that the FMUs of several processes step at once), or of the first ``calls`` of them;
+        raise the first failure among them as the failure of its call (FMICallException,
+        ProcessFault), every reply read then."""
         failure = None
+        left = len(self._pending) if calls is None else calls
         try:
-            while self._pending:
+            while self._pending and (left > 0 or failure is not None):
+                left -= 1
                 function, deadline, into = self._pending[0]
                 status, _ = self._reply(function, deadline, into)
                 self._pending.popleft()
