@@ -10,7 +10,8 @@ exchanged, and observers watch.
 
 Modules, leaves first: ``errors``, ``refs``, ``values`` (import nothing of the project); ``fmi``
 (the FMI 2.0 and 3.0 tables); ``system``, ``ssp``, ``ssp_writer``, ``network``, ``algorithms``;
-``instance``, ``fmu_log``, ``exchange``, ``interrupt``, ``timing``, ``loops``, ``stepping``;
+``instance``, ``fmu_log``, ``proxy`` and ``proxy_child`` (an FMU in a process of its own),
+``posted``, ``exchange``, ``interrupt``, ``timing``, ``loops``, ``stepping``;
 ``execution``; ``observers``, ``recorders``, ``results`` (the CSV format); ``run``
 (:func:`simulate`); ``cli`` (``python -m orchestration.master SYSTEM``, not imported here).
 """

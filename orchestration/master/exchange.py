@@ -35,10 +35,11 @@ from .errors import CosimulationError
 from .fmi import FLOAT64, STORAGES, StepResults
 from .loops import Loop, LoopSettings, LoopSolver
 from .network import Transfer
+from .posted import Settle, pipelined
 from .refs import RefLike, VariableRef
 from .timing import timed as timed_call
 
-__all__ = ["Signals", "Reader", "Settle", "compile_transfers", "compile_do_steps", "prefetch"]
+__all__ = ["Signals", "Reader", "compile_transfers", "compile_do_steps"]
 
 
 def _array(storage: str, n: int) -> np.ndarray:
@@ -304,48 +305,7 @@ def compile_transfers(transfers: Iterable[Transfer | Loop], instances: Mapping[s
             action = _compile_call(instance, transfer.kind, storage, [vr for _, vr in pairs],
                                    [slot for slot, _ in pairs], signals.arrays[held], timed)
             actions.append(_tag(action, instance.name, (fmi.get if transfer.kind == "get" else fmi.set)(storage)))
-    return _pipelined(actions)
-
-
-class _Gets:
-    """Consecutive gets of isolated FMUs: all sent, then all their values waited for (the FMUs
-    answer at once); a failure tagged as the get's (:attr:`instance`, :attr:`function`)."""
-
-    def __init__(self, gets: Sequence[Callable]):
-        self._gets = tuple(gets)
-        self.instance, self.function = gets[0].instance, gets[0].function
-        #: Sent already (by :class:`Settle`, after the doSteps): only their values are waited for.
-        self.sent = False
-
-    def send(self) -> None:
-        for get in self._gets:
-            self.instance, self.function = get.instance, get.function
-            get.post()
-        self.sent = True
-
-    def __call__(self) -> None:
-        if not self.sent:
-            self.send()
-        self.sent = False
-        for get in self._gets:
-            self.instance, self.function = get.instance, get.function
-            get.collect()
-
-
-def _pipelined(actions: list[Callable]) -> list[Callable]:
-    """``actions`` with each run of gets that can be split (``post``, ``collect``: an isolated
-    FMU's, untimed) as one :class:`_Gets`."""
-    result: list[Callable] = []
-    run: list[Callable] = []
-    for action in [*actions, None]:
-        if action is not None and hasattr(action, "post"):
-            run.append(action)
-            continue
-        result.extend([_Gets(run)] if run else [])
-        run = []
-        if action is not None:
-            result.append(action)
-    return result
+    return pipelined(actions)
 
 
 def compile_do_steps(instances: Iterable[Any], timed: bool, ended: list | None = None) -> list[Callable]:
@@ -365,48 +325,6 @@ def compile_do_steps(instances: Iterable[Any], timed: bool, ended: list | None =
         actions.append(_tag(action, instance.name, fmi.do_step))
     settle = Settle(instances, timed)
     return [*actions, settle] if settle else actions
-
-
-def prefetch(do_steps: Sequence[Callable], exchange: Sequence[Callable]) -> None:
-    """Let the :class:`Settle` of ``do_steps`` send the gets that open ``exchange`` (if it does:
-    isolated FMUs' gets, untimed)."""
-    if do_steps and isinstance(do_steps[-1], Settle) and exchange and isinstance(exchange[0], _Gets):
-        do_steps[-1].prefetch = exchange[0]
-
-
-class Settle:
-    """Wait for the calls posted to isolated FMUs (their sets, their FMI 2.0 doSteps: they step
-    at once, each in its process) and raise the first failure among them, tagged as the
-    compiled actions are (:attr:`instance`, :attr:`function`); the time waited goes to each
-    instance's timer (``timed``). An Execution runs it after the doSteps and at the end of a run."""
-
-    def __init__(self, instances: Iterable[Any], timed: bool):
-        self._instances = [i for i in instances if i.isolated]
-        self._timed = timed
-        self.instance = self.function = None
-        #: The gets that open the exchange (:class:`_Gets`): sent before the doSteps' replies are
-        #: waited for, so that the FMUs answer them without being woken again.
-        self.prefetch: _Gets | None = None
-
-    def __bool__(self) -> bool:
-        return bool(self._instances)
-
-    def __call__(self, *step) -> None:
-        posted = [instance.fmu.posted for instance in self._instances]
-        if self.prefetch is not None:
-            self.prefetch.send()
-        for instance, calls in zip(self._instances, posted):
-            try:
-                if self._timed:
-                    timed_call(instance.fmu.settle, instance.timer)(calls)
-                    instance.timer.calls -= 1   # the calls posted were counted
-                else:
-                    instance.fmu.settle(calls)
-            except FMICallException as exc:
-                if self.prefetch is not None:
-                    self.prefetch.sent = False   # (their replies were read): sent again when called
-                self.instance, self.function = instance.name, exc.function
-                raise
 
 
 def _do_step(instance, timed: bool) -> Callable:

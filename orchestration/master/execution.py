@@ -34,12 +34,13 @@ from fmpy.fmi1 import FMICallException
 
 from .algorithms import Algorithm, make_algorithm
 from .errors import AlgebraicLoopError, CosimulationError, OrchestrationError, SystemDescriptionError
-from .exchange import Settle, Signals, compile_do_steps, compile_transfers, prefetch
+from .exchange import Signals, compile_do_steps, compile_transfers
 from .instance import FmuInstance, Instances, close_all, isolated_instances
 from .interrupt import Interrupted, deferred_interrupt
 from .loops import LoopSettings, log_loop_statistics, loop_statistics, refuse_uniterable
 from .network import Network, warn_unconnected
 from .observers import Observer, RunInfo
+from .posted import Settle, prefetch
 from .refs import RefLike, VariableRef
 from .stepping import StepController
 from .system import System
