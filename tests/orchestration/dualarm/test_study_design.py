@@ -81,6 +81,12 @@ def test_the_distributions_have_the_moments_they_say():
     assert abs(np.mean(normal) - 0.35) < 0.005 and abs(np.std(normal) - 0.05) < 0.005
     lognormal = [Distribution("plant.mu", "lognormal", 2.0, 0.1).draw(rng) for _ in range(4000)]
     assert abs(np.median(lognormal) - 2.0) < 0.02 and abs(np.std(np.log(lognormal)) - 0.1) < 0.01
+    # uniform on [low, high): the whole width, evenly (mean (low + high) / 2, std (high - low) / sqrt(12)), not
+    # only inside the bounds
+    uniform = np.array([Distribution("plant.mu", "uniform", 0.2, 0.6).draw(rng) for _ in range(4000)])
+    assert uniform.min() >= 0.2 and uniform.max() < 0.6
+    assert abs(uniform.mean() - 0.4) < 0.01 and abs(uniform.std() - 0.4 / math.sqrt(12)) < 0.005
+    assert np.histogram(uniform, bins=4, range=(0.2, 0.6))[0].min() > 900   # each quarter about 1000 of 4000
 
 
 @pytest.mark.parametrize("make, message", [
