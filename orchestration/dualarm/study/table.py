@@ -1,7 +1,9 @@
 """The study's table: the rows (:mod:`.rows`) in ``DIR/runs.parquet`` and ``DIR/runs.csv``.
 
 The study itself (what it varies, the FMI type of each factor, its FMUs' SHA-256) is kept in the
-Parquet file's metadata: :func:`read_table` gives it back for ``--resume``. Both files are
+Parquet file's metadata: :func:`read_table` gives it back for ``--resume``, and refuses a file of
+other columns, other types or no such metadata (a corrupt or foreign table) before anything
+runs. Both files are
 written atomically (a temporary file, then a rename): an interrupted write leaves the previous
 table, never a truncated one.
 """
@@ -12,6 +14,7 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
 
@@ -47,17 +50,47 @@ def write_table(out_dir: str | Path, rows: Sequence[Mapping], factor_types: Mapp
     return parquet, csv
 
 
+def _foreign(table: pa.Table) -> str | None:
+    """What makes ``table`` other than a table :func:`write_table` writes (None if nothing): its
+    metadata, its columns and their types, a missing or repeated ``run_id``."""
+    try:
+        meta = json.loads((table.schema.metadata or {})[_META_KEY])
+    except KeyError:
+        return f"its metadata has no {_META_KEY.decode()}"
+    except ValueError as exc:
+        return f"its {_META_KEY.decode()} metadata is not JSON ({exc})"
+    types = meta.get("factor_types") if isinstance(meta, dict) else None
+    if not (isinstance(types, dict) and all(t in _FACTOR_TYPES for t in types.values())):
+        return f"its {_META_KEY.decode()} metadata has no factor types"
+    expected = _schema(types, {})
+    if table.schema.names != expected.names:
+        return f"its columns are {', '.join(table.schema.names)}, not {', '.join(expected.names)}"
+    for field in expected:
+        found = table.schema.field(field.name).type
+        if found != field.type:
+            return f"column {field.name} is {found}, not {field.type}"
+    run_ids = table.column("run_id")
+    if run_ids.null_count or len(pc.unique(run_ids)) != len(run_ids):
+        return "a run_id is missing or given twice"
+    return None
+
+
 def read_table(out_dir: str | Path) -> tuple[list[dict], dict] | None:
-    """The rows and the study metadata of ``out_dir/runs.parquet``, or None if there is none."""
+    """The rows and the study metadata of ``out_dir/runs.parquet``, or None if there is none;
+    ValueError for a file that is not a table :func:`write_table` wrote (unreadable, other
+    columns or types, no study metadata)."""
     path = Path(out_dir) / PARQUET
     if not path.exists():
         return None
     try:
         table = pq.read_table(path)
-        meta = json.loads((table.schema.metadata or {})[_META_KEY])
-    except (OSError, pa.ArrowException, KeyError, ValueError) as exc:
-        raise ValueError(f"{path} is not a study table written by dualarm study: {exc}") from None
-    return table.to_pylist(), meta
+    except (OSError, pa.ArrowException) as exc:
+        why = str(exc)
+    else:
+        why = _foreign(table)
+    if why is not None:
+        raise ValueError(f"{path} is not a study table written by dualarm study: {why}")
+    return table.to_pylist(), json.loads(table.schema.metadata[_META_KEY])
 
 
 def read_csv_table(out_dir: str | Path, factor_types: Mapping[str, str]) -> pa.Table:

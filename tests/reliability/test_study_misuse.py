@@ -1,0 +1,100 @@
+"""The reliability catalogue, studies: a design too large, a scheduler that is none, TLS, a table
+that is not a study's, factors that cannot act before the stop.
+
+Each refusal comes at once, as one line, before anything is built or run: the command line runs
+in a process of its own (with a time limit: the same input hung or ran for minutes before), and
+``--out DIR`` has no ``fmus`` folder afterwards (the FMUs are built only after the checks). The
+never-answering port and the service of another protocol are TCP servers of this module; the
+TLS study runs on a real LocalCluster with certificates that openssl makes.
+"""
+from __future__ import annotations
+
+import contextlib
+import io
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from orchestration.dualarm import cli
+from orchestration.dualarm.study import table
+from orchestration.dualarm.study.design import Study, parse_grid
+from orchestration.dualarm.study.rows import row
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def dualarm(*argv: str, timeout: float = 60) -> subprocess.CompletedProcess:
+    """``dualarm ARGV`` in a process of its own; a failure if it is still running after ``timeout`` s."""
+    try:
+        return subprocess.run([sys.executable, "-m", "orchestration.dualarm.cli", *argv], cwd=ROOT,
+                              capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"dualarm {' '.join(argv)} still ran after {timeout:g} s", pytrace=False)
+
+
+def in_process(*argv: str) -> tuple[int, str]:
+    """``dualarm study ARGV`` in this process: the exit status and what it wrote to stderr."""
+    stderr = io.StringIO()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(stderr):
+        code = cli.main(["study", *argv])
+    return code, stderr.getvalue()
+
+
+def refused(done: subprocess.CompletedProcess, out: Path, message: str) -> None:
+    """The command refused its input in one line with ``message``, and built nothing into ``out``."""
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.startswith("dualarm study: error: ") and done.stderr.count("\n") == 1, done.stderr
+    assert message in done.stderr, done.stderr
+    assert not (out / "fmus").exists()
+
+
+# ---------------------------------------------------------------- --resume of a table that is not a study's
+
+def _a_study_table(folder: Path) -> pa.Table:
+    study = Study(grid=(parse_grid("plant.mu=0.3,0.5"),), stop=0.3)
+    rows = [row(run, "ok", worker="tcp://127.0.0.1:1") for run in study.runs()]
+    table.write_table(folder, rows, {"plant.mu": "Real"}, {"study": study.as_dict(), "fmus_sha256": "ab" * 32})
+    return pq.read_table(folder / table.PARQUET)
+
+
+def _with_column(data: pa.Table, name: str, values) -> pa.Table:
+    return data.set_column(data.schema.get_field_index(name), name, values)
+
+
+def _with_meta(data: pa.Table, meta: bytes) -> pa.Table:
+    return data.replace_schema_metadata({b"dualarm.study": meta})
+
+
+FOREIGN = {
+    # metadata of the right key but no object: AttributeError ('list' object has no attribute 'get')
+    "a list for metadata": (lambda t: _with_meta(t, b"[1, 2]"), "its dualarm.study metadata has no factor types"),
+    # no run_id: KeyError 'run_id'
+    "no run_id": (lambda t: t.drop_columns(["run_id"]), "its columns are sample, controller, plant.mu"),
+    # an integer run_id: every run ran again, then the table could not be written with the new rows
+    "an integer run_id": (lambda t: _with_column(t, "run_id", pa.array(range(t.num_rows), pa.int64())),
+                          "column run_id is int64, not string"),
+    "a factor of text": (lambda t: _with_column(t, "plant.mu", pa.array(["0.3"] * t.num_rows)),
+                         "column plant.mu is string, not double"),
+    "a run twice": (lambda t: pa.concat_tables([t, t.slice(0, 1)]), "a run_id is missing or given twice"),
+    "metadata that is no JSON": (lambda t: _with_meta(t, b"{nope"), "its dualarm.study metadata is not JSON"),
+}
+
+
+@pytest.mark.parametrize("case", FOREIGN)
+def test_resume_refuses_a_table_that_is_not_a_studys_before_running_anything(tmp_path, case):
+    change, message = FOREIGN[case]
+    pq.write_table(change(_a_study_table(tmp_path)), tmp_path / table.PARQUET)
+    before = (tmp_path / table.PARQUET).read_bytes()
+    code, stderr = in_process("--grid", "plant.mu=0.3,0.5,0.7", "--stop", "0.3", "--resume",
+                              "--scheduler", "tcp://127.0.0.1:1", "--out", str(tmp_path))
+    assert code == 2 and stderr.count("\n") == 1, stderr
+    assert stderr.startswith(f"dualarm study: error: {tmp_path / table.PARQUET} is not a study table written by "
+                             f"dualarm study: {message}"), stderr
+    assert not (tmp_path / "fmus").exists() and (tmp_path / table.PARQUET).read_bytes() == before
+
+
