@@ -23,6 +23,7 @@ import pytest
 from orchestration.dualarm import cli
 from orchestration.dualarm.study import table
 from orchestration.dualarm.study.design import Study, parse_grid
+from orchestration.dualarm.study.draws import Distribution
 from orchestration.dualarm.study.rows import row
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -51,6 +52,50 @@ def refused(done: subprocess.CompletedProcess, out: Path, message: str) -> None:
     assert done.stderr.startswith("dualarm study: error: ") and done.stderr.count("\n") == 1, done.stderr
     assert message in done.stderr, done.stderr
     assert not (out / "fmus").exists()
+
+
+# ---------------------------------------------------------------- a design larger than --max-runs
+
+def test_the_size_of_a_design_is_its_factors_counts_times_samples_times_controllers():
+    study = Study(grid=(parse_grid("plant.mu=0.2:0.6:3"), parse_grid("plant.load_mass_final=1,2,3,4,5")),
+                  draws=(Distribution("plant.m[1]", "normal", 1.5, 0.1),), samples=7)
+    assert study.size == 3 * 5 * 7 * 2 == len(study.runs())
+    assert Study(controllers=("smc",)).size == 1 == len(Study(controllers=("smc",)).runs())
+    study.check_size(210)
+    with pytest.raises(ValueError, match=r"^the study has 210 runs \(3 values of plant.mu x 5 values of "
+                                         r"plant.load_mass_final x 7 samples x 2 controllers\), more than "
+                                         r"--max-runs 209: "):
+        study.check_size(209)
+
+
+@pytest.mark.parametrize("options, message", [
+    # 2 controllers x 10^6 values: ran for minutes before anything happened
+    (["--grid", "plant.mu=0.1:0.5:1000000"],
+     "the study has 2000000 runs (1000000 values of plant.mu x 2 controllers), more than --max-runs 1000000"),
+    # 10^10 values: one linspace of 80 GB (a MemoryError traceback)
+    (["--grid", "plant.mu=0.1:0.5:10000000000"],
+     "--grid plant.mu=0.1:0.5:10000000000: 10000000000 values give more runs than --max-runs 1000000 allows"),
+    (["--grid", "plant.mu=0.1,0.2,0.3", "--grid", "plant.g=9,10", "--controller", "smc", "--max-runs", "5"],
+     "the study has 6 runs (3 values of plant.mu x 2 values of plant.g x 1 controllers), more than --max-runs 5"),
+])
+def test_a_design_larger_than_max_runs_is_refused_at_once(tmp_path, options, message):
+    started = time.monotonic()
+    done = dualarm("study", *options, "--out", str(tmp_path), "--scheduler", "tcp://127.0.0.1:1")
+    refused(done, tmp_path, message)
+    assert time.monotonic() - started < 20
+
+
+def test_a_study_file_of_a_billion_samples_is_refused_at_once(tmp_path):
+    """``samples = 1000000000`` drew a SeedSequence per sample: a MemoryError traceback after 107 s."""
+    study = tmp_path / "huge.toml"
+    study.write_text('samples = 1000000000\n[draw]\n"plant.mu" = {distribution = "normal", mean = 0.35, std = 0.05}\n'
+                     '[grid]\n"plant.load_mass_final" = {start = 1.0, stop = 3.0, count = 1000001}\n')
+    done = dualarm("study", str(study), "--out", str(tmp_path / "out"))
+    refused(done, tmp_path / "out", f"study file {study}: [grid] plant.load_mass_final: 1000001 values give more runs")
+    study.write_text('samples = 1000000000\n[draw]\n"plant.mu" = {distribution = "normal", mean = 0.35, std = 0.05}\n')
+    done = dualarm("study", str(study), "--out", str(tmp_path / "out"))
+    refused(done, tmp_path / "out", "the study has 2000000000 runs (1000000000 samples x 2 controllers), more than "
+                                    "--max-runs 1000000: give fewer values or samples, or a larger --max-runs")
 
 
 # ---------------------------------------------------------------- --resume of a table that is not a study's

@@ -3,8 +3,9 @@
 The study comes from a study file (:mod:`.studyfile`), the command line (``--grid``), or both
 (the command line adds factors and settings and replaces the controller, stop and step). The
 FMUs are built once into ``DIR/fmus`` (or taken from ``--fmus``) and checked against the
-factors before anything is submitted; the rows are written every few seconds while the study
-runs and at its end, also after Ctrl-C or SIGTERM (exit 130 or 143, ``--resume`` continues).
+factors before anything is submitted, and a study of more runs than ``--max-runs`` is refused
+before they are built. The rows are written every few seconds while the study runs and at its
+end, also after Ctrl-C or SIGTERM (exit 130 or 143, ``--resume`` continues).
 """
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ from orchestration.master.cli import MAX_STEPS, check_run, exit_status, positive
 from ..closed_loop import closed_loop, fmu_paths
 from ..options import add_fmu_kind_arguments
 from ..settings import parse_settings
-from .design import Study, controllers_of, parse_grid
+from .design import MAX_RUNS, Study, controllers_of, parse_grid
 from .progress import StudyProgress
 from .studyfile import read_study
 
@@ -65,16 +66,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="run on the existing Dask cluster of this scheduler, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--max-steps", type=int, default=MAX_STEPS, metavar="N",
                    help=f"refuse runs of more than N communication steps (default {MAX_STEPS:.0e})")
+    p.add_argument("--max-runs", type=positive_int, default=MAX_RUNS, metavar="N",
+                   help=f"refuse a study of more than N runs, before any is made (default {MAX_RUNS:.0e})")
 
 
 def study_of(args: argparse.Namespace) -> Study:
     """The study the options describe (ValueError naming what is wrong)."""
-    grid = tuple(parse_grid(option) for option in args.grid)
+    grid = tuple(parse_grid(option, args.max_runs) for option in args.grid)
     settings = tuple(parse_settings(args.settings))
     controllers = controllers_of(args.controller) if args.controller else None
     if args.study is not None:
-        return read_study(args.study, grid=grid, settings=settings, controllers=controllers, stop=args.stop,
-                          step=args.step, errors_from=args.errors_from)
+        return read_study(args.study, args.max_runs, grid=grid, settings=settings, controllers=controllers,
+                          stop=args.stop, step=args.step, errors_from=args.errors_from)
     return Study(grid=grid, controllers=controllers or controllers_of("both"), stop=args.stop or 6.0,
                  step=args.step or 1e-3, settings=settings, errors_from=args.errors_from or 0.0)
 
@@ -115,6 +118,7 @@ def run(args: argparse.Namespace) -> int:
     if args.scheduler is not None and args.workers is not None:
         raise ValueError("--workers sizes the local cluster: with --scheduler, the cluster's workers run the study")
     study = study_of(args)
+    study.check_size(args.max_runs)
     check_run(study.stop, study.step, args.max_steps)
     out = args.out if args.out is not None else Path("results") / (args.study.stem if args.study else "study")
     rows = StudyTable(out, args.resume)

@@ -5,7 +5,10 @@ keys of ``--set``. A *grid* factor takes each of its values (``--grid plant.mu=0
 *drawn* factor takes a value drawn from a distribution in each Monte Carlo sample. The runs are
 every grid point, times every sample (one, without Monte Carlo), times every controller; the
 sample's draws are the same at every grid point and for both controllers (common random
-numbers: the controllers meet the same plants and the same noise).
+numbers: the controllers meet the same plants and the same noise). Their number,
+:attr:`Study.size`, is counted from the factors alone, so that a study of more runs than
+``--max-runs`` is refused before a run is made or a sample drawn (:meth:`Study.check_size`;
+a range of more values than that alone, before its values are made).
 
 Each sample draws from its own stream, ``SeedSequence(seed).spawn(samples)[k]``, so sample k is
 the same whatever the number of samples (:mod:`.draws`). A Monte Carlo study draws
@@ -29,7 +32,11 @@ import numpy as np
 from ..settings import CONTROLLERS, Setting, parse_setting
 from .draws import DISTRIBUTIONS, NOISE_SEED, Distribution, check_key, draw_samples
 
-__all__ = ["Grid", "Study", "Run", "parse_grid", "grid_values", "controllers_of"]
+__all__ = ["MAX_RUNS", "Grid", "Study", "Run", "parse_grid", "grid_values", "controllers_of"]
+
+#: The default of --max-runs: a study of more runs than this is refused before any is made.
+MAX_RUNS = 10 ** 6
+
 
 def _number(text: str, what: str) -> float | int:
     text = text.strip()
@@ -46,11 +53,14 @@ def _number(text: str, what: str) -> float | int:
     return value
 
 
-def grid_values(start: float, stop: float, count: int, what: str) -> tuple[float, ...]:
+def grid_values(start: float, stop: float, count: int, what: str, max_runs: int = MAX_RUNS) -> tuple[float, ...]:
     """``count`` evenly spaced values from ``start`` to ``stop`` (both included), rounded to 12
-    significant digits so that 0.2:0.6:5 gives 0.3, not 0.30000000000000004."""
+    significant digits so that 0.2:0.6:5 gives 0.3, not 0.30000000000000004. A count of more
+    than ``max_runs`` is refused before any value is made: it alone gives more runs."""
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise ValueError(f"{what}: the count must be a positive integer, got {count!r}")
+    if count > max_runs:
+        raise ValueError(f"{what}: {count} values give more runs than --max-runs {max_runs} allows")
     if count == 1 and start != stop:
         raise ValueError(f"{what}: one value from {start:g} to {stop:g}? give a count of 2 or more")
     return tuple(float(f"{v:.12g}") for v in np.linspace(start, stop, count))
@@ -82,8 +92,9 @@ class Grid:
         return f"{self.key} ({len(self.values)} values, {min(self.values):g} to {max(self.values):g})"
 
 
-def parse_grid(option: str) -> Grid:
-    """``KEY=V1,V2,...`` or ``KEY=START:STOP:COUNT`` (the ``--grid`` option)."""
+def parse_grid(option: str, max_runs: int = MAX_RUNS) -> Grid:
+    """``KEY=V1,V2,...`` or ``KEY=START:STOP:COUNT`` (the ``--grid`` option; a COUNT of more
+    than ``max_runs`` is refused, :func:`grid_values`)."""
     key, sep, text = option.partition("=")
     what = f"--grid {option}"
     if not sep or not text.strip():
@@ -95,7 +106,7 @@ def parse_grid(option: str) -> Grid:
             raise ValueError(f"{what}: a range is START:STOP:COUNT, e.g. 0.2:0.6:5")
         start, stop = (float(_number(p, what)) for p in parts[:2])
         count = _number(parts[2], what)
-        return Grid(key, grid_values(start, stop, count, what))
+        return Grid(key, grid_values(start, stop, count, what, max_runs))
     values = tuple(_number(part, what) for part in text.split(","))
     _check_values(values, what)
     return Grid(key, values)
@@ -180,6 +191,20 @@ class Study:
     def sample_values(self) -> list[list[tuple[str, float | int]]]:
         """The drawn values of every Monte Carlo sample (one empty sample without Monte Carlo)."""
         return draw_samples(self.draws, self.samples, self.seed, self.draws_noise_seed) if self.samples else [[]]
+
+    @property
+    def size(self) -> int:
+        """How many runs the study has, from its factors' counts (nothing is drawn or made)."""
+        return math.prod(len(g.values) for g in self.grid) * max(self.samples, 1) * len(self.controllers)
+
+    def check_size(self, max_runs: int) -> None:
+        """ValueError if the study has more than ``max_runs`` runs (``--max-runs``)."""
+        if self.size <= max_runs:
+            return
+        counts = ([f"{len(g.values)} values of {g.key}" for g in self.grid]
+                  + [f"{self.samples} samples"] * bool(self.samples) + [f"{len(self.controllers)} controllers"])
+        raise ValueError(f"the study has {self.size} runs ({' x '.join(counts)}), more than --max-runs {max_runs}: "
+                         f"give fewer values or samples, or a larger --max-runs")
 
     def runs(self) -> list[Run]:
         """Every run: grid points (the first factor slowest), then samples, then controllers."""

@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ..settings import parse_setting
-from .design import Grid, Study, controllers_of, grid_values
+from .design import MAX_RUNS, Grid, Study, controllers_of, grid_values
 from .draws import DISTRIBUTIONS, Distribution
 
 __all__ = ["TOP_LEVEL", "read_study"]
@@ -58,7 +58,7 @@ def _real(value: Any, what: str) -> float:
     return float(value)
 
 
-def _grid(key: str, value: Any, what: str) -> Grid:
+def _grid(key: str, value: Any, what: str, max_runs: int) -> Grid:
     if isinstance(value, list):
         for v in value:
             _real(v, what)
@@ -70,9 +70,10 @@ def _grid(key: str, value: Any, what: str) -> Grid:
                 start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
             except ValueError:
                 raise ValueError(f"{what}: {value!r} is no START:STOP:COUNT") from None
-            return Grid(key, grid_values(start, stop, count, what))
+            return Grid(key, grid_values(start, stop, count, what, max_runs))
     if isinstance(value, dict) and set(value) == {"start", "stop", "count"}:
-        return Grid(key, grid_values(_real(value["start"], what), _real(value["stop"], what), value["count"], what))
+        return Grid(key, grid_values(_real(value["start"], what), _real(value["stop"], what), value["count"], what,
+                                     max_runs))
     raise ValueError(f"{what}: expected a list of numbers, \"START:STOP:COUNT\" or {{start, stop, count}}, "
                      f"got {value!r}")
 
@@ -114,7 +115,7 @@ def _option(data: dict, name: str, kind: type, default: Any) -> Any:
     return value
 
 
-def _study(data: dict, overrides: dict) -> Study:
+def _study(data: dict, overrides: dict, max_runs: int) -> Study:
     unknown = [k for k in data if k not in TOP_LEVEL]
     if unknown:
         raise ValueError(f"unknown key {unknown[0]!r} (the keys and tables of a study file: {', '.join(TOP_LEVEL)})")
@@ -123,7 +124,7 @@ def _study(data: dict, overrides: dict) -> Study:
             raise ValueError(f"{table} must be a table ([{table}])")
     range_keys = {"start", "stop", "count"}
     distribution_keys = {"distribution", *(name for names in DISTRIBUTIONS.values() for name in names)}
-    grid = [_grid(k, v, f"[grid] {k}")
+    grid = [_grid(k, v, f"[grid] {k}", max_runs)
             for k, v in _flatten(data.get("grid", {}), lambda v: bool(set(v) & range_keys)).items()]
     draws = [_distribution(k, v, f"[draw] {k}")
              for k, v in _flatten(data.get("draw", {}), lambda v: bool(set(v) & distribution_keys)).items()]
@@ -145,10 +146,11 @@ def _study(data: dict, overrides: dict) -> Study:
                  settings=(*settings, *overrides.get("settings", ())))
 
 
-def read_study(path: str | Path, **overrides) -> Study:
+def read_study(path: str | Path, max_runs: int = MAX_RUNS, **overrides) -> Study:
     """The study of the file ``path``; ``overrides`` replace or extend it (the command line's):
     ``controllers``, ``stop``, ``step``, ``errors_from`` (replace when not None), ``grid`` and
-    ``settings`` (added).
+    ``settings`` (added). A range of more than ``max_runs`` values is refused before its values
+    are made (the study's size is :attr:`.Study.size`).
     ValueError naming the file, the table and the key for anything wrong."""
     path = Path(path)
     what = f"study file {path}"
@@ -159,6 +161,6 @@ def read_study(path: str | Path, **overrides) -> Study:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{what}: not valid TOML: {exc}") from None
     try:
-        return _study(data, overrides)
+        return _study(data, overrides, max_runs)
     except ValueError as exc:
         raise ValueError(f"{what}: {exc}") from None
