@@ -11,8 +11,11 @@ from __future__ import annotations
 
 import contextlib
 import io
+import shutil
+import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -25,6 +28,8 @@ from orchestration.dualarm.study import table
 from orchestration.dualarm.study.design import Study, parse_grid
 from orchestration.dualarm.study.draws import Distribution
 from orchestration.dualarm.study.rows import row
+from orchestration.dualarm.study.scheduler import HANDSHAKE_TIMEOUT
+from tests.external import require_or_skip
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -96,6 +101,140 @@ def test_a_study_file_of_a_billion_samples_is_refused_at_once(tmp_path):
     done = dualarm("study", str(study), "--out", str(tmp_path / "out"))
     refused(done, tmp_path / "out", "the study has 2000000000 runs (1000000000 samples x 2 controllers), more than "
                                     "--max-runs 1000000: give fewer values or samples, or a larger --max-runs")
+
+
+# ---------------------------------------------------------------- --scheduler: a port that is no Dask scheduler
+
+@contextlib.contextmanager
+def tcp_server(answer: bytes | None):
+    """A TCP server on a free port of the loopback: it accepts every connection and, to the first
+    bytes it receives, replies ``answer`` (None: never a byte); yields its tcp:// address."""
+    server = socket.create_server(("127.0.0.1", 0))
+    accepted: list[socket.socket] = []
+
+    def serve():
+        while True:
+            try:
+                connection, _ = server.accept()
+            except OSError:   # closed
+                return
+            accepted.append(connection)
+            if answer is not None:
+                connection.recv(65536)
+                connection.sendall(answer)
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    finally:
+        server.close()
+        for connection in accepted:
+            connection.close()
+
+
+def test_a_port_that_accepts_and_never_answers_is_refused_within_30_s(tmp_path):
+    """Dask's connect timeout does not cover its handshake: the client waited for ever."""
+    with tcp_server(None) as address:
+        started = time.monotonic()
+        done = dualarm("study", "--grid", "plant.mu=0.3,0.5", "--scheduler", address, "--out", str(tmp_path),
+                       timeout=45)
+        took = time.monotonic() - started
+    refused(done, tmp_path, f"--scheduler {address}: the connection was accepted, but no Dask handshake came back "
+                            f"within {HANDSHAKE_TIMEOUT:g} s: is a Dask scheduler listening there")
+    assert HANDSHAKE_TIMEOUT <= took < 30
+
+
+def test_a_service_of_another_protocol_is_refused_in_one_line(tmp_path):
+    """An HTTP server's answer read as a Dask message: `Unable to allocate 3.07 EiB`, a traceback."""
+    with tcp_server(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n") as address:
+        done = dualarm("study", "--grid", "plant.mu=0.3,0.5", "--scheduler", address, "--out", str(tmp_path))
+    refused(done, tmp_path, f"--scheduler {address}: the service there does not answer as Dask does (another "
+                            f"program on that port")
+
+
+def test_a_port_where_nothing_listens_is_refused_at_once(tmp_path):
+    with socket.socket() as bound:   # bound, so that no other program takes the port, and not listening
+        bound.bind(("127.0.0.1", 0))
+        address = f"tcp://127.0.0.1:{bound.getsockname()[1]}"
+        started = time.monotonic()
+        done = dualarm("study", "--grid", "plant.mu=0.3,0.5", "--scheduler", address, "--out", str(tmp_path))
+    refused(done, tmp_path, f"--scheduler {address}: cannot connect: [Errno 111] Connection refused")
+    assert time.monotonic() - started < 15
+
+
+# ---------------------------------------------------------------- tls://
+
+@pytest.mark.parametrize("options, message", [
+    # TLS without certificates: a TypeError traceback (`TLS expects a ssl_context argument`)
+    (["--scheduler", "tls://127.0.0.1:1"], "--scheduler tls://127.0.0.1:1: TLS needs the cluster's CA certificate "
+                                           "and this client's certificate and key: give --tls-ca-file, --tls-cert"),
+    (["--scheduler", "tcp://127.0.0.1:1", "--tls-ca-file", __file__],
+     "--tls-ca-file: TLS options are for a tls:// scheduler (--scheduler tcp://127.0.0.1:1 is tcp://)"),
+    (["--tls-cert", __file__], "--tls-cert: TLS options are for a tls:// scheduler (the local cluster has none)"),
+    (["--scheduler", "tls://127.0.0.1:1", "--tls-ca-file", "/nonexistent/ca.pem", "--tls-cert", __file__],
+     "--tls-ca-file /nonexistent/ca.pem: No such file or directory"),
+])
+def test_tls_without_what_it_needs_is_refused_in_one_line(tmp_path, options, message):
+    done = dualarm("study", "--grid", "plant.mu=0.3,0.5", *options, "--out", str(tmp_path))
+    refused(done, tmp_path, message)
+
+
+@pytest.fixture(scope="module")
+def certificates(tmp_path_factory):
+    """A CA and one certificate it signed (the scheduler's, the workers' and the client's): the files."""
+    if shutil.which("openssl") is None:
+        require_or_skip("openssl is not installed (the TLS study's certificates)")
+    folder = tmp_path_factory.mktemp("tls")
+    for command in (["req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", "ca.key", "-out", "ca.pem",
+                     "-days", "2", "-subj", "/CN=dualarm test CA"],
+                    ["req", "-newkey", "rsa:2048", "-nodes", "-keyout", "node.key", "-out", "node.csr",
+                     "-subj", "/CN=dualarm"],
+                    ["x509", "-req", "-in", "node.csr", "-CA", "ca.pem", "-CAkey", "ca.key", "-CAcreateserial",
+                     "-out", "node.pem", "-days", "2"]):
+        subprocess.run(["openssl", *command], cwd=folder, check=True, capture_output=True)
+    return {name: str(folder / name) for name in ("ca.pem", "node.pem", "node.key")}
+
+
+@pytest.fixture(scope="module")
+def tls_cluster(certificates):
+    """A LocalCluster of one worker process that speaks TLS only (tls://, encryption required)."""
+    from distributed.security import Security
+
+    from orchestration.dualarm.study.runner import local_cluster
+
+    pairs = {f"tls_{role}_{part}": certificates["node.pem" if part == "cert" else "node.key"]
+             for role in ("scheduler", "worker", "client") for part in ("cert", "key")}
+    security = Security(tls_ca_file=certificates["ca.pem"], require_encryption=True, **pairs)
+    cluster = local_cluster(1, security=security, protocol="tls://")
+    yield cluster
+    cluster.close()
+
+
+@pytest.mark.slow
+def test_a_tls_cluster_runs_the_study_with_the_tls_options_or_dasks_config(tls_cluster, certificates, fmu_dir,
+                                                                            tmp_path):
+    import dask
+
+    address = tls_cluster.scheduler_address
+    assert address.startswith("tls://")
+    study = ["--grid", "plant.mu=0.3", "--controller", "smc", "--stop", "0.05", "--fmus", str(fmu_dir),
+             "--scheduler", address]
+    code, stderr = in_process(*study, "--tls-ca-file", certificates["ca.pem"], "--tls-cert", certificates["node.pem"],
+                              "--tls-key", certificates["node.key"], "--out", str(tmp_path / "options"))
+    assert code == 0, stderr
+    config = {"distributed.comm.tls.ca-file": certificates["ca.pem"],
+              "distributed.comm.tls.client.cert": certificates["node.pem"],
+              "distributed.comm.tls.client.key": certificates["node.key"]}
+    with dask.config.set(config):
+        code, stderr = in_process(*study, "--out", str(tmp_path / "config"))
+    assert code == 0, stderr
+    for out in ("options", "config"):
+        rows, _ = table.read_table(tmp_path / out)
+        assert [(r["status"], r["worker"].split(":")[0]) for r in rows] == [("ok", "tls")]
+    # the same scheduler as tcp://: refused in one line, not read as a message length
+    code, stderr = in_process(*study[:-1], address.replace("tls://", "tcp://"), "--out", str(tmp_path / "tcp"))
+    assert code == 2 and "the service there does not answer as Dask does" in stderr and "tls://" in stderr, stderr
 
 
 # ---------------------------------------------------------------- --resume of a table that is not a study's

@@ -3,9 +3,10 @@
 The study comes from a study file (:mod:`.studyfile`), the command line (``--grid``), or both
 (the command line adds factors and settings and replaces the controller, stop and step). The
 FMUs are built once into ``DIR/fmus`` (or taken from ``--fmus``) and checked against the
-factors before anything is submitted, and a study of more runs than ``--max-runs`` is refused
-before they are built. The rows are written every few seconds while the study runs and at its
-end, also after Ctrl-C or SIGTERM (exit 130 or 143, ``--resume`` continues).
+factors before anything is submitted. Before they are built, the study's size is checked
+against ``--max-runs``, and the table in DIR (``--resume``) and the scheduler (``--scheduler``,
+with its TLS) are checked. The rows are written every few seconds while the study runs and at
+its end, also after Ctrl-C or SIGTERM (exit 130 or 143, ``--resume`` continues).
 """
 from __future__ import annotations
 
@@ -68,6 +69,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"refuse runs of more than N communication steps (default {MAX_STEPS:.0e})")
     p.add_argument("--max-runs", type=positive_int, default=MAX_RUNS, metavar="N",
                    help=f"refuse a study of more than N runs, before any is made (default {MAX_RUNS:.0e})")
+    tls = p.add_argument_group("TLS, for --scheduler tls://... (default: Dask's distributed.comm.tls configuration; "
+                               "docs/studies.md)")
+    tls.add_argument("--tls-ca-file", default=None, metavar="FILE", help="the cluster's CA certificate (PEM)")
+    tls.add_argument("--tls-cert", default=None, metavar="FILE", help="this client's certificate (PEM)")
+    tls.add_argument("--tls-key", default=None, metavar="FILE",
+                     help="this client's private key (PEM; default: in the --tls-cert file)")
 
 
 def study_of(args: argparse.Namespace) -> Study:
@@ -107,21 +114,35 @@ def factor_types(study: Study, fmu_dir: Path, fmi: int = 2, runtime: str = "pyth
 
 def run(args: argparse.Namespace) -> int:
     """Run the study of ``args``; the exit status."""
-    # Dask and pyarrow are imported here, not by `dualarm simulate` and the other commands
+    # Dask and pyarrow are imported here (and in _run), not by `dualarm simulate` and the other commands
+    import dask
+
+    from .scheduler import tls_settings
+
+    if args.scheduler is not None and args.workers is not None:
+        raise ValueError("--workers sizes the local cluster: with --scheduler, the cluster's workers run the study")
+    tls = tls_settings(args.scheduler, {"--tls-ca-file": args.tls_ca_file, "--tls-cert": args.tls_cert,
+                                        "--tls-key": args.tls_key})
+    with dask.config.set(tls):   # what the study's client (and the check of its scheduler) connects with
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     from .figures import write_study_figures
     from .report import format_report
     from .execute import execute
     from .runner import connect, run_all
+    from .scheduler import check_scheduler
     from .shipping import FmuShipment, digest, read_fmus
     from .table import StudyTable
 
-    if args.scheduler is not None and args.workers is not None:
-        raise ValueError("--workers sizes the local cluster: with --scheduler, the cluster's workers run the study")
     study = study_of(args)
     study.check_size(args.max_runs)
     check_run(study.stop, study.step, args.max_steps)
     out = args.out if args.out is not None else Path("results") / (args.study.stem if args.study else "study")
     rows = StudyTable(out, args.resume)
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)
     if args.fmus is None:
         build_all(out / "fmus", fmi=args.fmi, runtime=args.runtime)
     fmu_dir = args.fmus if args.fmus is not None else out / "fmus"
