@@ -24,9 +24,11 @@ import pyarrow.parquet as pq
 import pytest
 
 from orchestration.dualarm import cli
+from orchestration.dualarm.settings import parse_setting
 from orchestration.dualarm.study import table
 from orchestration.dualarm.study.design import Study, parse_grid
 from orchestration.dualarm.study.draws import Distribution
+from orchestration.dualarm.study.onsets import idle_warning
 from orchestration.dualarm.study.rows import row
 from orchestration.dualarm.study.scheduler import HANDSHAKE_TIMEOUT
 from tests.external import require_or_skip
@@ -235,6 +237,12 @@ def test_a_tls_cluster_runs_the_study_with_the_tls_options_or_dasks_config(tls_c
     # the same scheduler as tcp://: refused in one line, not read as a message length
     code, stderr = in_process(*study[:-1], address.replace("tls://", "tcp://"), "--out", str(tmp_path / "tcp"))
     assert code == 2 and "the service there does not answer as Dask does" in stderr and "tls://" in stderr, stderr
+    # a worker's address
+    worker = next(iter(tls_cluster.scheduler_info["workers"]))
+    code, stderr = in_process(*study[:-1], worker, "--tls-ca-file", certificates["ca.pem"], "--tls-cert",
+                              certificates["node.pem"], "--tls-key", certificates["node.key"],
+                              "--out", str(tmp_path / "worker"))
+    assert code == 2 and f"--scheduler {worker}: that is a Dask Worker, not a scheduler" in stderr, stderr
 
 
 # ---------------------------------------------------------------- --resume of a table that is not a study's
@@ -282,3 +290,45 @@ def test_resume_refuses_a_table_that_is_not_a_studys_before_running_anything(tmp
     assert not (tmp_path / "fmus").exists() and (tmp_path / table.PARQUET).read_bytes() == before
 
 
+# ---------------------------------------------------------------- factors that cannot act before the stop
+
+def _study(*grid: str, stop: float, settings: tuple[str, ...] = (), **more) -> Study:
+    return Study(grid=tuple(parse_grid(g) for g in grid), stop=stop,
+                 settings=tuple(parse_setting(s) for s in settings), **more)
+
+
+@pytest.mark.parametrize("study, warning", [
+    (_study("plant.mu=0.3,0.5", stop=1.5),
+     "every run stops at 1.5 s, before plant.mu (from the grip, t = 2 s: trajectory.t_grasp) can act: the runs do "
+     "not differ in it"),
+    (_study("plant.mu=0.3,0.5", "plant.load_mass_final=1,3", stop=1.5),
+     "before plant.mu (from the grip, t = 2 s: trajectory.t_grasp) and plant.load_mass_final (from the load "
+     "change, t = 3 s: plant.load_mass_change_time) can act: the runs do not differ in them"),
+    (_study("plant.load_mass_final=1,3", stop=2.5), "plant.load_mass_final (from the load change, t = 3 s"),
+    # the times are the run's parameters: a later grip, a later load change than the defaults
+    (_study("plant.mu=0.3,0.5", stop=2.5, settings=("trajectory.t_grasp=2.8",)), "plant.mu (from the grip, t = 2.8 s"),
+    (_study("plant.load_mass_final=1,3", stop=3.5, settings=("plant.load_mass_change_time=4",)),
+     "plant.load_mass_final (from the load change, t = 4 s"),
+    # a load change before the grip: the final mass waits for the grip
+    (_study("plant.load_mass_final=1,3", stop=1.5, settings=("plant.load_mass_change_time=1",)),
+     "plant.load_mass_final (from the grip, t = 2 s"),
+    (_study("plant.mu=0.3,0.5", stop=2.0), None),   # at t = 2 s the grip counts: m g / mu differs
+    (_study("plant.mu=0.3,0.5", "trajectory.t_grasp=1,2", stop=1.5), None),   # the earliest grip is before
+    (_study("plant.mu=0.3,0.5", stop=1.5, settings=("trajectory.t_grasp=1",)), None),
+    (_study("plant.noise_std=0,1", stop=1.5), None),
+    (_study("trajectory.circle_r=0.4,0.45", stop=1.0), "trajectory.circle_r (from the grip"),
+])
+def test_a_study_says_which_factors_cannot_act_before_its_stop(study, warning):
+    found = idle_warning(study)
+    assert found is None if warning is None else warning in found, found
+
+
+def test_the_command_line_warns_once_of_factors_that_cannot_act_before_the_stop(tmp_path):
+    """`--stop` before the grip varied nothing and said nothing (here the study stops at the
+    scheduler refused right after the warning)."""
+    done = dualarm("study", "--grid", "plant.mu=0.3,0.5", "--stop", "1.5", "--scheduler", "tcp://127.0.0.1:1",
+                   "--out", str(tmp_path))
+    assert done.returncode == 2, done.stderr
+    warning = ("WARNING dualarm.study: every run stops at 1.5 s, before plant.mu (from the grip, t = 2 s: "
+               "trajectory.t_grasp) can act: the runs do not differ in it")
+    assert done.stderr.splitlines()[0] == warning and done.stderr.count(warning) == 1, done.stderr

@@ -4,14 +4,16 @@ The study comes from a study file (:mod:`.studyfile`), the command line (``--gri
 (the command line adds factors and settings and replaces the controller, stop and step). The
 FMUs are built once into ``DIR/fmus`` (or taken from ``--fmus``) and checked against the
 factors before anything is submitted. Before they are built, the study's size is checked
-against ``--max-runs``, and the table in DIR (``--resume``) and the scheduler (``--scheduler``,
-with its TLS) are checked. The rows are written every few seconds while the study runs and at
-its end, also after Ctrl-C or SIGTERM (exit 130 or 143, ``--resume`` continues).
+against ``--max-runs``, the table in DIR (``--resume``) and the scheduler (``--scheduler``, with
+its TLS) are checked, and factors that cannot act before the stop are warned of. The rows are
+written every few seconds while the study runs and at its end, also after Ctrl-C or SIGTERM
+(exit 130 or 143, ``--resume`` continues).
 """
 from __future__ import annotations
 
 import argparse
 import functools
+import logging
 import math
 import sys
 from pathlib import Path
@@ -23,10 +25,13 @@ from ..closed_loop import closed_loop, fmu_paths
 from ..options import add_fmu_kind_arguments
 from ..settings import parse_settings
 from .design import MAX_RUNS, Study, controllers_of, parse_grid
+from .onsets import idle_warning
 from .progress import StudyProgress
 from .studyfile import read_study
 
 __all__ = ["add_arguments", "run", "study_of", "factor_types"]
+
+logger = logging.getLogger("dualarm.study")
 
 
 def _not_negative(text: str) -> float:
@@ -139,6 +144,9 @@ def _run(args: argparse.Namespace) -> int:
     study = study_of(args)
     study.check_size(args.max_runs)
     check_run(study.stop, study.step, args.max_steps)
+    idle = idle_warning(study)
+    if idle:
+        logger.warning(idle)
     out = args.out if args.out is not None else Path("results") / (args.study.stem if args.study else "study")
     rows = StudyTable(out, args.resume)
     if args.scheduler is not None:
