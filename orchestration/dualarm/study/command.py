@@ -3,13 +3,17 @@
 The study comes from a study file (:mod:`.studyfile`), the command line (``--grid``), or both
 (the command line adds factors and settings and replaces the controller, stop and step). The
 FMUs are built once into ``DIR/fmus`` (or taken from ``--fmus``) and checked against the
-factors before anything is submitted; the rows are written every few seconds while the study
-runs and at its end, also after Ctrl-C or SIGTERM (exit 130 or 143, ``--resume`` continues).
+factors before anything is submitted. Before they are built, the study's size is checked
+against ``--max-runs``, the table in DIR (``--resume``) and the scheduler (``--scheduler``, with
+its TLS) are checked, and factors that cannot act before the stop are warned of. The rows are
+written every few seconds while the study runs and at its end, also after Ctrl-C or SIGTERM
+(exit 130 or 143, ``--resume`` continues).
 """
 from __future__ import annotations
 
 import argparse
 import functools
+import logging
 import math
 import sys
 from pathlib import Path
@@ -20,11 +24,14 @@ from orchestration.master.cli import MAX_STEPS, check_run, exit_status, positive
 from ..closed_loop import closed_loop, fmu_paths
 from ..options import add_fmu_kind_arguments
 from ..settings import parse_settings
-from .design import Study, controllers_of, parse_grid
+from .design import MAX_RUNS, Study, controllers_of, parse_grid
+from .onsets import idle_warning
 from .progress import StudyProgress
 from .studyfile import read_study
 
 __all__ = ["add_arguments", "run", "study_of", "factor_types"]
+
+logger = logging.getLogger("dualarm.study")
 
 
 def _not_negative(text: str) -> float:
@@ -65,16 +72,24 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="run on the existing Dask cluster of this scheduler, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--max-steps", type=int, default=MAX_STEPS, metavar="N",
                    help=f"refuse runs of more than N communication steps (default {MAX_STEPS:.0e})")
+    p.add_argument("--max-runs", type=positive_int, default=MAX_RUNS, metavar="N",
+                   help=f"refuse a study of more than N runs, before any is made (default {MAX_RUNS:.0e})")
+    tls = p.add_argument_group("TLS, for --scheduler tls://... (default: Dask's distributed.comm.tls configuration; "
+                               "docs/studies.md)")
+    tls.add_argument("--tls-ca-file", default=None, metavar="FILE", help="the cluster's CA certificate (PEM)")
+    tls.add_argument("--tls-cert", default=None, metavar="FILE", help="this client's certificate (PEM)")
+    tls.add_argument("--tls-key", default=None, metavar="FILE",
+                     help="this client's private key (PEM; default: in the --tls-cert file)")
 
 
 def study_of(args: argparse.Namespace) -> Study:
     """The study the options describe (ValueError naming what is wrong)."""
-    grid = tuple(parse_grid(option) for option in args.grid)
+    grid = tuple(parse_grid(option, args.max_runs) for option in args.grid)
     settings = tuple(parse_settings(args.settings))
     controllers = controllers_of(args.controller) if args.controller else None
     if args.study is not None:
-        return read_study(args.study, grid=grid, settings=settings, controllers=controllers, stop=args.stop,
-                          step=args.step, errors_from=args.errors_from)
+        return read_study(args.study, args.max_runs, grid=grid, settings=settings, controllers=controllers,
+                          stop=args.stop, step=args.step, errors_from=args.errors_from)
     return Study(grid=grid, controllers=controllers or controllers_of("both"), stop=args.stop or 6.0,
                  step=args.step or 1e-3, settings=settings, errors_from=args.errors_from or 0.0)
 
@@ -104,20 +119,38 @@ def factor_types(study: Study, fmu_dir: Path, fmi: int = 2, runtime: str = "pyth
 
 def run(args: argparse.Namespace) -> int:
     """Run the study of ``args``; the exit status."""
-    # Dask and pyarrow are imported here, not by `dualarm simulate` and the other commands
+    # Dask and pyarrow are imported here (and in _run), not by `dualarm simulate` and the other commands
+    import dask
+
+    from .scheduler import tls_settings
+
+    if args.scheduler is not None and args.workers is not None:
+        raise ValueError("--workers sizes the local cluster: with --scheduler, the cluster's workers run the study")
+    tls = tls_settings(args.scheduler, {"--tls-ca-file": args.tls_ca_file, "--tls-cert": args.tls_cert,
+                                        "--tls-key": args.tls_key})
+    with dask.config.set(tls):   # what the study's client (and the check of its scheduler) connects with
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     from .figures import write_study_figures
     from .report import format_report
     from .execute import execute
     from .runner import connect, run_all
+    from .scheduler import check_scheduler
     from .shipping import FmuShipment, digest, read_fmus
     from .table import StudyTable
 
-    if args.scheduler is not None and args.workers is not None:
-        raise ValueError("--workers sizes the local cluster: with --scheduler, the cluster's workers run the study")
     study = study_of(args)
+    study.check_size(args.max_runs)
     check_run(study.stop, study.step, args.max_steps)
+    idle = idle_warning(study)
+    if idle:
+        logger.warning(idle)
     out = args.out if args.out is not None else Path("results") / (args.study.stem if args.study else "study")
     rows = StudyTable(out, args.resume)
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)
     if args.fmus is None:
         build_all(out / "fmus", fmi=args.fmi, runtime=args.runtime)
     fmu_dir = args.fmus if args.fmus is not None else out / "fmus"
