@@ -341,20 +341,27 @@ class Execution:
         log_loop_statistics(self._exchange)
 
     def _finish(self, error: BaseException | None) -> None:
-        failure = None
+        failures: list[Exception] = []
         try:
-            for observer in self.observers:
-                try:
-                    observer.run_finished(self._k, self.time, error)
-                except Exception as exc:
-                    if error is None and failure is None:
-                        failure = exc
-                    logger.exception("observer %r failed at the end of the run", observer)
-        finally:
-            if error is not None or failure is not None:
-                self.close()
-        if failure is not None:
-            raise failure
+            # a signal waits until every observer is told (a recorder finishes its file); a second stops at once
+            with deferred_interrupt():
+                self._tell_finished(error, failures)
+        except BaseException:
+            self.close()
+            raise
+        if error is not None or failures:
+            self.close()
+        if failures:
+            raise failures[0]
+
+    def _tell_finished(self, error: BaseException | None, failures: list) -> None:
+        for observer in self.observers:
+            try:
+                observer.run_finished(self._k, self.time, error)
+            except Exception as exc:
+                if error is None and not failures:
+                    failures.append(exc)
+                logger.exception("observer %r failed at the end of the run", observer)
 
     def _step_index(self, stop: float) -> int:
         ratio = (stop - self.start) / self.step_size

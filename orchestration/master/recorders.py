@@ -1,26 +1,36 @@
-"""Recording a run: every communication point into numpy arrays, and the CSV result file."""
+"""Recording a run: every communication point into a fixed-size chunk of numpy rows, handed on
+to a streaming result file (:mod:`.streams`) and, on request, kept in memory."""
 
 from __future__ import annotations
 
 import logging
 import os
+import time as _time
 from pathlib import Path
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
 from .fmi import STORAGES
+from .interrupt import deferred_interrupt
 from .observers import Observer
 from .refs import RefLike, VariableRef
-from .results import write_csv, write_result
+from .formats import FORMATS, open_stream, read_result
+from .results import write_csv
+from .streams import ResultStream
 
 if TYPE_CHECKING:  # pragma: no cover
     from .exchange import Reader, Signals
     from .system import System
 
-__all__ = ["TimeSeriesRecorder"]
+__all__ = ["TimeSeriesRecorder", "CHUNK_ROWS", "FLUSH_SECONDS"]
 
 logger = logging.getLogger(__name__)
+
+#: Rows of a recorder's chunk: a full chunk goes to the result file.
+CHUNK_ROWS = 10_000
+#: Wall time [s] after which the rows of a chunk that is not full go to the result file too.
+FLUSH_SECONDS = 1.0
 
 
 def _result_dtype(storage: str):
@@ -29,7 +39,12 @@ def _result_dtype(storage: str):
 
 
 class TimeSeriesRecorder(Observer):
-    """Record variables at every communication point into numpy arrays.
+    """Record variables at every communication point.
+
+    The rows go into a chunk of ``capacity`` rows (numpy arrays); a full chunk, and at least once
+    every ``flush_seconds`` of wall time what the chunk holds, is appended to the result file
+    (``path``) and flushed, so that memory does not grow with the run and a process that dies
+    leaves its rows on disk.
 
     Parameters
     ----------
@@ -39,10 +54,19 @@ class TimeSeriesRecorder(Observer):
         which the master cannot read (a warning names them). Inputs, locals and parameters
         may be listed too.
     path : path-like, optional
-        CSV result file written at the end of every run; a run that failed or was interrupted
-        writes its rows to ``NAME.partial.csv`` instead (:func:`~.results.write_result`).
+        The result file. During a run the rows stream to ``NAME.partial.csv``
+        (:func:`~.results.partial_path`), renamed to ``path`` when the run reaches its stop; a
+        run that failed or was interrupted leaves the partial file with every row it computed.
+    format : {"csv", "parquet"}, optional
+        Default: from ``path``'s suffix (``.parquet`` -> Parquet), else CSV.
+    keep : bool, optional
+        Keep every row in memory too, for :meth:`result` (the default). With a ``path``,
+        ``keep=False`` holds one chunk only, whatever the run's length (what the command lines
+        do), and :meth:`result` reads the file back.
     capacity : int, optional
-        Initial number of rows; the arrays grow by doubling as needed.
+        Rows of the chunk: held in memory before they are handed on (default :data:`CHUNK_ROWS`).
+    flush_seconds : float, optional
+        Wall time after which a chunk that is not full is handed on (default :data:`FLUSH_SECONDS`).
 
     Notes
     -----
@@ -51,21 +75,38 @@ class TimeSeriesRecorder(Observer):
     input is the value set at t_k; with Jacobi, every variable is read at t_k before any input
     was set, so a recorded input is the value set at t_{k-1} (at t0: the one of
     initialization mode).
+
+    A loop that fills rows itself (a compiled stepping loop) writes rows ``[n, n + room())`` of
+    ``_time`` and ``_buffers`` (the layout of the :class:`~.exchange.Reader`'s buffers, ``n =
+    _n``) and then calls :meth:`filled`; the arrays stay the same objects for the whole
+    execution, ``_n`` drops back to 0 when the chunk is handed on.
     """
 
     def __init__(self, variables: Sequence[RefLike] | None = None, path: str | os.PathLike | None = None,
-                 capacity: int = 1024):
+                 capacity: int = CHUNK_ROWS, *, format: str | None = None, keep: bool = True,
+                 flush_seconds: float = FLUSH_SECONDS):
         self._requested = None if variables is None else [VariableRef.parse(v) for v in variables]
         if self._requested is not None and len(set(self._requested)) != len(self._requested):
             raise ValueError("a variable is listed twice in the recorder's variables")
         self.path = None if path is None else Path(path)
-        self._capacity = max(int(capacity), 1)
+        if format is not None and format not in FORMATS:
+            raise ValueError(f"format {format!r}: expected one of {', '.join(FORMATS)}")
+        self.format = format
+        self.keep = bool(keep) or self.path is None
+        self._chunk = max(int(capacity), 1)
+        self._flush_seconds = float(flush_seconds)
         self._refs: list[VariableRef] = []
         self._storages: list[str] = []
         self._reader: "Reader | None" = None
         self._buffers: list[np.ndarray] = []
         self._time = np.empty(0)
-        self._n = 0
+        self._n = 0           # rows in the chunk
+        self._rows = 0        # rows recorded in all
+        self._last_time: float | None = None
+        self._kept: list[np.ndarray] = []
+        self._stream: ResultStream | None = None
+        self._due = float("inf")
+        self.written: Path | None = None
 
     @property
     def columns(self) -> list[str]:
@@ -73,7 +114,12 @@ class TimeSeriesRecorder(Observer):
         return ["time"] + [str(r) for r in self._refs]
 
     def __len__(self) -> int:
-        return self._n
+        return self._rows
+
+    @property
+    def last_time(self) -> float | None:
+        """The time of the last row recorded (None before the first)."""
+        return self._last_time
 
     def variables(self, system: "System") -> list[VariableRef]:
         if self._requested is None:
@@ -89,45 +135,97 @@ class TimeSeriesRecorder(Observer):
         self._storages = [system.component(r.instance).fmi.storages.get(system.variable(r).type) for r in self._refs]
         return self._refs
 
+    def _dtype(self) -> np.dtype:
+        return np.dtype([("time", np.float64)] + [(str(ref), _result_dtype(storage))
+                                                  for ref, storage in zip(self._refs, self._storages)])
+
     def simulation_initialized(self, values: "Signals") -> None:
         self._reader = values.reader(self._refs)
-        self._buffers = self._reader.allocate(self._capacity)
-        self._time = np.empty(self._capacity)
-        self._n = 0
+        self._buffers = self._reader.allocate(self._chunk)
+        self._time = np.empty(self._chunk)
+        self._n = self._rows = 0
+        self._last_time = None
+        self._kept = []
+        if self.path is not None:
+            self._stream = open_stream(self.path, self._dtype(), self.format)
+            self._due = _time.monotonic() + self._flush_seconds
 
+    # ------------------------------------------------------------------ rows
     def communication_point(self, step: int, time: float) -> None:
         n = self._n
-        if n == self._time.shape[0]:
-            self._grow()
         self._time[n] = time
         self._reader.read_into(self._buffers, n)
         self._n = n + 1
+        self._rows += 1
+        self._last_time = time
+        if self._n == self._chunk or (self._stream is not None and _time.monotonic() >= self._due):
+            self._hand_on()
 
-    def _grow(self) -> None:
-        size = 2 * self._time.shape[0]
-        self._time = np.resize(self._time, size)
-        self._buffers = [np.resize(b, (size, b.shape[1])) for b in self._buffers]
+    def room(self) -> int:
+        """Rows free in the chunk: a loop that fills rows itself may write rows
+        ``[_n, _n + room())`` of ``_time`` and ``_buffers``, then call :meth:`filled`."""
+        return self._chunk - self._n
+
+    def filled(self, rows: int, last_step: int, last_time: float) -> None:
+        """``rows`` rows after ``_n`` were written by someone else, the last one at communication
+        point ``last_step`` (time ``last_time``); they are handed on if the chunk is full or a
+        flush is due."""
+        if not 0 <= rows <= self.room():
+            raise ValueError(f"filled({rows}) with {self.room()} rows free in the chunk")
+        if rows == 0:
+            return
+        self._n += rows
+        self._rows += rows
+        self._last_time = float(last_time)
+        if self._n == self._chunk or (self._stream is not None and _time.monotonic() >= self._due):
+            self._hand_on()
+
+    def _chunk_rows(self) -> np.ndarray:
+        """Rows ``[0, _n)`` of the chunk as a structured array (a copy)."""
+        n = self._n
+        out = np.empty(n, dtype=self._dtype())
+        out["time"] = self._time[:n]
+        if self._reader is not None:
+            for j, name in enumerate(out.dtype.names[1:]):
+                out[name] = self._reader.column(self._buffers, j, n)
+        return out
+
+    def _hand_on(self) -> None:
+        """The chunk's rows to the file (appended, flushed) and to memory if kept; the chunk is empty again."""
+        if self._n:
+            rows = self._chunk_rows()
+            if self._stream is not None:
+                self._stream.append(rows)
+            if self.keep:
+                self._kept.append(rows)
+            self._n = 0
+        if self._stream is not None:
+            self._due = _time.monotonic() + self._flush_seconds
 
     def run_finished(self, step: int, time: float, error: BaseException | None) -> None:
-        if self.path is not None:
-            written = write_result(self.path, self.result(), complete=error is None)
-            logger.info("wrote %d rows to %s", self._n, written)
+        # a signal now waits until the file is complete (a second one stops at once)
+        with deferred_interrupt():
+            self._hand_on()
+            if self._stream is not None:
+                self.written = self._stream.finish(complete=error is None)
+                if self.written is not None:
+                    logger.info("wrote %d rows to %s", self._rows, self.written)
 
+    # ------------------------------------------------------------------ the result
     def result(self) -> np.ndarray:
         """The recorded rows as a structured array (fields ``time``, ``instance.variable``...).
 
         Real -> float64, Integer/Enumeration -> int32, Boolean -> bool, String -> object; the
         FMI 3.0 types as their C types (Float32 -> float32, Int8 -> int8, ..., an Enumeration
-        -> int64), Binary -> object (bytes).
+        -> int64), Binary -> object (bytes). A recorder that does not keep its rows (``keep=False``)
+        reads them back from its file, in the types of :func:`~.results.read_result`.
         """
-        dtype = [("time", np.float64)] + [(str(ref), _result_dtype(storage))
-                                          for ref, storage in zip(self._refs, self._storages)]
-        out = np.empty(self._n, dtype=dtype)
-        out["time"] = self._time[: self._n]
-        if self._reader is not None:
-            for j, name in enumerate(out.dtype.names[1:]):
-                out[name] = self._reader.column(self._buffers, j, self._n)
-        return out
+        if not self.keep and self._rows:
+            if self._stream is not None:
+                self._stream.flush()
+            return read_result(self._stream.path if self._stream is not None else self.written)
+        pending = [self._chunk_rows()] if self._n or not self._kept else []
+        return np.concatenate(self._kept + pending) if len(self._kept) + len(pending) > 1 else (self._kept + pending)[0]
 
     def write_csv(self, path: str | os.PathLike) -> Path:
         """Write the rows recorded so far to ``path`` (the format of :mod:`orchestration.master.results`)."""

@@ -1,31 +1,42 @@
 """The result file format: CSV, one row per communication point including t0.
 
 The first column is ``time``, then one column per recorded variable named
-``instance.variable`` (``plant.theta[1]``). Reals are written in Python's shortest round-trip
+``instance.variable`` (``plant.theta[1]``), quoted as RFC 4180 says where a name holds a comma,
+a double quote or a line break. Reals are written in Python's shortest round-trip
 form, so reading a file back gives the very float64 values recorded (FMI 3.0 Float32s in the
 shortest form that reads back as the same Float32); Integers as integers, Booleans as 0 and 1,
 Strings as CSV text, FMI 3.0 Binaries in hexadecimal. In memory a result is a numpy structured array with
 the same field names (what :class:`~orchestration.master.recorders.TimeSeriesRecorder` records
-and :func:`read_csv` returns), so two results compare column by column.
+and :func:`read_csv` returns), so two results compare column by column. The same result may
+be written as Parquet (:mod:`.parquet`); :func:`.formats.read_result` reads either.
 
-A file is written atomically (to a temporary file in the same folder, then renamed), so an
-interrupted write leaves the previous file or none, never a truncated one. A run that did not
-reach its stop is written by :func:`write_result` as ``NAME.partial.csv`` beside ``NAME.csv``
-(and the stale file of the other kind is removed), so a partial result never looks complete.
+Rows are formatted a chunk at a time (:func:`csv_text`), so writing takes memory for one chunk,
+not for the result: a recorder streams them while the run goes (:mod:`.streams`).
+:func:`write_csv` writes a whole result atomically (to a temporary file in the same folder,
+then renamed), so an interrupted write leaves the previous file or none, never a truncated one.
+A run that did not reach its stop is written by :func:`write_result` as ``NAME.partial.csv``
+beside ``NAME.csv`` (and the stale file of the other kind is removed), so a partial result
+never looks complete. :func:`check_output` refuses, before a run, a target that could not take
+the result.
 """
 
 from __future__ import annotations
 
 import contextlib
 import csv
+import io
 import os
 import secrets
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Iterator
 
 import numpy as np
 
-__all__ = ["write_csv", "write_atomically", "write_result", "partial_path", "read_csv", "resample"]
+__all__ = ["write_csv", "write_atomically", "write_result", "partial_path", "read_csv",
+           "resample", "csv_header", "csv_text", "check_output", "temporary_path", "WRITE_ROWS"]
+
+#: Rows formatted at a time when a whole result is written.
+WRITE_ROWS = 10_000
 
 
 def _cells(column: np.ndarray) -> list[str]:
@@ -34,10 +45,41 @@ def _cells(column: np.ndarray) -> list[str]:
     if column.dtype == np.float32:  # numpy's shortest repr of a float32 ("0.1", not 0.10000000149011612)
         return [str(v) for v in column]
     if column.dtype.kind == "f":
-        return [float.__repr__(v) for v in column.astype(np.float64).tolist()]
+        return list(map(float.__repr__, column.astype(np.float64).tolist()))
     if column.dtype == object:
         return [v.hex() if isinstance(v, bytes) else str(v) for v in column.tolist()]
-    return [str(v) for v in column.tolist()]  # integers
+    return list(map(str, column.tolist()))  # integers
+
+
+def _quoted(dtype: np.dtype) -> bool:
+    """Whether rows of ``dtype`` go through the csv module (text columns: quoted as needed, CRLF
+    line ends); numbers alone are joined directly (much faster, LF line ends)."""
+    return any(dtype[name] == object for name in dtype.names)
+
+
+def _check_names(dtype: np.dtype) -> tuple[str, ...]:
+    names = dtype.names
+    if not names or names[0] != "time":
+        raise ValueError(f"the first result column must be 'time', got {names[:1] if names else names!r}")
+    return names
+
+
+def csv_header(dtype: np.dtype) -> str:
+    """The header line of a result of ``dtype``, names quoted per RFC 4180 where needed."""
+    names = _check_names(dtype)
+    text = io.StringIO()
+    csv.writer(text, **({} if _quoted(dtype) else {"lineterminator": "\n"})).writerow(names)
+    return text.getvalue()
+
+
+def csv_text(data: np.ndarray) -> str:
+    """The lines of the rows of ``data`` (a structured array; format it a chunk at a time)."""
+    columns = [_cells(data[name]) for name in data.dtype.names]
+    if _quoted(data.dtype):
+        text = io.StringIO()
+        csv.writer(text).writerows(zip(*columns))
+        return text.getvalue()
+    return "".join([",".join(row) + "\n" for row in zip(*columns)])
 
 
 def write_csv(path: str | os.PathLike, data: np.ndarray) -> Path:
@@ -46,31 +88,30 @@ def write_csv(path: str | os.PathLike, data: np.ndarray) -> Path:
 
     The folder is created if missing.
     """
-    names = data.dtype.names
-    if not names or names[0] != "time":
-        raise ValueError(f"the first result column must be 'time', got {names[:1] if names else names!r}")
+    header = csv_header(data.dtype)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    columns = [_cells(data[name]) for name in names]
 
     def write(temporary: Path) -> None:
         with open(temporary, "x", newline="") as file:
-            if any(data.dtype[name] == object for name in names):
-                writer = csv.writer(file)
-                writer.writerow(names)
-                writer.writerows(zip(*columns))
-            else:  # nothing to quote: join the cells directly (much faster)
-                file.write(",".join(names) + "\n")
-                file.writelines(",".join(row) + "\n" for row in zip(*columns))
+            file.write(header)
+            for start in range(0, data.size, WRITE_ROWS):
+                file.write(csv_text(data[start:start + WRITE_ROWS]))
 
     return write_atomically(path, write)
+
+
+def temporary_path(path: str | os.PathLike) -> Path:
+    """A name beside ``path`` that no other process or call takes: ``.NAME.PID.RANDOM.tmp``."""
+    path = Path(path)
+    return path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
 
 
 def write_atomically(path: str | os.PathLike, write: Callable[[Path], object]) -> Path:
     """``write(temporary)`` a file beside ``path``, then move it to ``path`` in one step (a reader
     sees the old file or the new one, never half of one; the temporary is removed on failure)."""
     path = Path(path)
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    temporary = temporary_path(path)
     try:
         write(temporary)
         os.replace(temporary, path)
@@ -82,10 +123,41 @@ def write_atomically(path: str | os.PathLike, write: Callable[[Path], object]) -
 
 
 def partial_path(path: str | os.PathLike) -> Path:
-    """Where :func:`write_result` puts an incomplete result meant for ``path``:
+    """Where an incomplete result meant for ``path`` goes:
     ``results/fsmc.csv`` -> ``results/fsmc.partial.csv``."""
     path = Path(path)
     return path.with_name(f"{path.stem}.partial{path.suffix}")
+
+
+def _refuse_target(path: Path, what: str) -> None:
+    if path.is_dir():
+        raise ValueError(f"{what} {path} is a directory")
+    if os.path.lexists(path) and not path.is_file():
+        raise ValueError(f"{what} {path} is not a regular file (a device, a fifo or a socket); "
+                         "give the path of a file")
+
+
+def check_output(path: str | os.PathLike, what: str = "the result file") -> Path:
+    """Refuse (ValueError, one line) a result target that could not take the result: an existing
+    directory, a path that is not a regular file (``/dev/null``, a fifo), or a folder where no
+    file can be made (tried with a temporary file, which also holds for root). Neither ``path``
+    nor its partial file is touched. Returns ``path``."""
+    path = Path(path)
+    for target in (path, partial_path(path)):
+        _refuse_target(target, what)
+    folder = path.parent
+    while not folder.exists() and folder != folder.parent:   # made by the writer
+        folder = folder.parent
+    if not folder.is_dir():
+        raise ValueError(f"{what} {path}: {folder} is not a directory")
+    probe = temporary_path(folder / path.name)
+    try:
+        with open(probe, "x"):
+            pass
+    except OSError as exc:
+        raise ValueError(f"{what} {path}: cannot write in {folder}: {exc.strerror or exc}") from None
+    os.remove(probe)
+    return path
 
 
 def write_result(path: str | os.PathLike, data: np.ndarray, complete: bool) -> Path | None:
@@ -103,31 +175,62 @@ def write_result(path: str | os.PathLike, data: np.ndarray, complete: bool) -> P
     return write_csv(target, data) if data.size else None
 
 
-def read_csv(path: str | os.PathLike) -> np.ndarray:
-    """A result file as a structured array: numeric columns as float64, others as text."""
+def _row_chunks(reader: Iterator[list[str]], header: list[str], path, rows: int) -> Iterator[list[list[str]]]:
+    chunk, number = [], 1
+    for row in reader:
+        number += 1
+        if not row:
+            continue
+        if len(row) != len(header):
+            raise ValueError(f"{path}, line {number}: {len(row)} values for {len(header)} columns")
+        chunk.append(row)
+        if len(chunk) == rows:
+            yield chunk
+            chunk = []
+    if chunk:
+        yield chunk
+
+
+def _read_csv(path, text: set[int]) -> np.ndarray:
+    """The file with the columns in ``text`` as text, the others as float64; raises _Textual(j)
+    for a column j not in ``text`` with a cell that is not a number."""
     with open(path, newline="") as file:
         reader = csv.reader(file)
         try:
             header = next(reader)
         except StopIteration:
             raise ValueError(f"{path}: empty result file") from None
-        rows = [row for row in reader if row]
-    for number, row in enumerate(rows, start=2):
-        if len(row) != len(header):
-            raise ValueError(f"{path}, line {number}: {len(row)} values for {len(header)} columns")
-    columns = list(zip(*rows)) if rows else [()] * len(header)
-    fields, values = [], []
-    for name, cells in zip(header, columns):
+        fields = [(name, object if j in text else np.float64) for j, name in enumerate(header)]
+        parts = []
+        for chunk in _row_chunks(reader, header, path, WRITE_ROWS):
+            part = np.empty(len(chunk), dtype=fields)
+            for j, cells in enumerate(zip(*chunk)):
+                if j in text:
+                    part[header[j]] = cells
+                    continue
+                try:
+                    part[header[j]] = np.array(cells, dtype=np.float64)
+                except ValueError:
+                    raise _Textual(j) from None
+            parts.append(part)
+    return np.concatenate(parts) if parts else np.empty(0, dtype=fields)
+
+
+class _Textual(Exception):
+    def __init__(self, column: int):
+        self.column = column
+
+
+def read_csv(path: str | os.PathLike) -> np.ndarray:
+    """A result file as a structured array: numeric columns as float64, others as text.
+
+    Read a chunk of rows at a time (memory: the result, not its text)."""
+    text: set[int] = set()
+    while True:
         try:
-            values.append(np.array([float(c) for c in cells], dtype=np.float64))
-            fields.append((name, np.float64))
-        except ValueError:
-            values.append(np.array(cells, dtype=object))
-            fields.append((name, object))
-    out = np.empty(len(rows), dtype=fields)
-    for (name, _), column in zip(fields, values):
-        out[name] = column
-    return out
+            return _read_csv(path, text)
+        except _Textual as textual:   # a column found to hold text: read again with it as text
+            text.add(textual.column)
 
 
 def resample(result: np.ndarray, times) -> np.ndarray:
