@@ -11,8 +11,9 @@ import time
 from pathlib import Path
 
 from fmus.packaging import build_all
-from orchestration.master import Execution, TimeSeriesRecorder, write_result
+from orchestration.master import Execution, TimeSeriesRecorder, check_output, write_result
 from orchestration.master import cli as master_cli
+from orchestration.master.formats import FORMATS, result_name
 from orchestration.master.cli import (MAX_STEPS, check_run, configure_logging, exit_status, positive,
                                       progress_observers, run_command, stopped_early)
 
@@ -51,6 +52,8 @@ def _check_run(args) -> None:
 
 def cmd_reference(args) -> int:
     _check_run(args)
+    for controller in _controllers(args.controller):
+        check_output(args.out / f"reference-{args.mode}-{controller}.csv", "--out")
     settings = parse_settings(args.settings)
     for controller in _controllers(args.controller):
         params = run_parameters(settings, controller)
@@ -95,6 +98,8 @@ def cmd_build(args) -> int:
 
 def cmd_simulate(args) -> int:
     _check_run(args)
+    for controller in _controllers(args.controller):
+        check_output(args.out / result_name(controller, args.format), "--out")
     settings = parse_settings(args.settings)
     fmu_dir = args.fmus if args.fmus is not None else _build(args.out / "fmus", (args.fmi,), (args.runtime,))
     results, summaries = {}, []
@@ -106,7 +111,7 @@ def cmd_simulate(args) -> int:
             system = closed_loop(fmu_dir, controller, settings, fmi=args.fmi, runtime=args.runtime)
             plant = plant_parameters(system)
             params = FigureParameters.from_plant(plant)
-            recorder = TimeSeriesRecorder()
+            recorder = TimeSeriesRecorder(path=args.out / result_name(controller, args.format))   # streamed
             started = time.perf_counter()
             stopped = None
             try:
@@ -117,10 +122,10 @@ def cmd_simulate(args) -> int:
                 stopped = exc
             wall = time.perf_counter() - started
             result = recorder.result()
-            if stopped is None:   # the workers draw while the CSV file is written
+            path = recorder.written   # finished with the run (also after a failure), before any figure
+            if stopped is None:
                 results[controller] = result
                 figures.start(results, params)
-            path = write_result(args.out / f"{controller}.csv", result, stopped is None)   # also after a failure
             if result.size:
                 summary = summarize(result, plant, wall, stopped_before=None if stopped is None else args.stop)
                 summaries.append(format_summary(controller, summary))
@@ -173,6 +178,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fmus", type=Path, default=None,
                    help="folder with the three .fmu files (default: build them into OUT/fmus)")
     add_fmu_kind_arguments(p)
+    p.add_argument("--format", choices=tuple(FORMATS), default="csv",
+                   help="the result files' format, OUT/CONTROLLER.csv or .parquet (default csv)")
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("export-ssp", help="write the closed loop as an SSP 1.0 package for other FMI tools")

@@ -11,7 +11,8 @@ exchanged, and observers watch.
 Modules, leaves first: ``errors``, ``refs``, ``values`` (import nothing of the project); ``fmi``
 (the FMI 2.0 and 3.0 tables); ``system``, ``ssp``, ``ssp_writer``, ``network``, ``algorithms``;
 ``instance``, ``fmu_log``, ``exchange``, ``interrupt``, ``timing``, ``loops``, ``stepping``;
-``execution``; ``observers``, ``recorders``, ``results`` (the CSV format); ``run``
+``execution``; ``observers``, ``results`` (the CSV format), ``streams`` (result files written while
+the run goes), ``parquet`` (the Parquet format, pyarrow), ``formats`` (either), ``recorders``; ``run``
 (:func:`simulate`); ``cli`` (``python -m orchestration.master SYSTEM``, not imported here).
 """
 
@@ -36,7 +37,8 @@ from .loops import LoopSettings
 from .observers import Observer, ProgressLog, ProgressObserver, RunInfo
 from .recorders import TimeSeriesRecorder
 from .refs import Connection, VariableRef
-from .results import partial_path, read_csv, resample, write_csv, write_result
+from .formats import read_result
+from .results import check_output, partial_path, read_csv, resample, write_csv, write_result
 from .run import simulate
 from .ssp import read_ssd, read_ssp
 from .ssp_writer import write_ssd, write_ssp
@@ -47,7 +49,8 @@ from .timing import TimingReport
 __all__ = [
     "System", "Component", "VariableRef", "Connection", "Execution", "simulate", "Algorithm", "GaussSeidel",
     "Jacobi", "LoopSettings", "StepController", "Observer", "RunInfo", "TimeSeriesRecorder", "ProgressObserver", "ProgressLog", "TimingReport",
-    "read_ssd", "read_ssp", "write_ssd", "write_ssp", "read_csv", "write_csv", "write_result", "partial_path", "resample",
+    "read_ssd", "read_ssp", "write_ssd", "write_ssp", "read_csv", "read_result", "write_csv", "write_result", "partial_path", "check_output",
+    "resample",
     "OrchestrationError", "SystemDescriptionError", "StartValueError", "DependencyError", "SSPError",
     "InvalidConnectionError", "UnknownVariableError", "CausalityError", "TypeMismatchError", "InputAlreadyConnectedError",
     "AlgebraicLoopError", "CosimulationError", "Interrupted", "raise_interrupted",

@@ -2,9 +2,11 @@
 
 SYSTEM is an SSP 1.0 system, an ``.ssp`` archive or an ``.ssd`` with its FMUs beside it,
 written by this project or another tool (:func:`~.ssp.read_ssp`, :func:`~.ssp.read_ssd`). The
-run is recorded into a CSV result file (:mod:`.results`), the format of ``dualarm simulate``:
-a failed or interrupted run keeps its rows in ``NAME.partial.csv`` and exits 2, or 128 + the
-signal after SIGINT or SIGTERM.
+run is recorded into a CSV result file (:mod:`.results`), the format of ``dualarm simulate``, or
+Parquet (``--format parquet``), streamed to ``NAME.partial.csv`` while the run goes and renamed
+when it is complete: a failed or interrupted run keeps its rows there and exits 2, or 128 + the
+signal after SIGINT or SIGTERM; a process killed keeps the rows of its last flush (a second at
+most). The target is checked before any FMU is loaded (:func:`~.results.check_output`).
 
 One parser definition serves two programs: :func:`add_arguments` adds the options to a parser
 and :func:`run` runs what it parsed. :func:`main` is ``python -m orchestration.master``; the
@@ -36,7 +38,8 @@ from .loops import LOOP_METHODS, LoopSettings
 from .observers import Observer, ProgressLog, ProgressObserver
 from .recorders import TimeSeriesRecorder
 from .refs import VariableRef
-from .results import write_result
+from .formats import FORMATS, format_of, result_name
+from .results import check_output
 from .ssp import NS, SSD_NAME, read_ssd, read_ssp
 from .system import System
 from .values import parse_text
@@ -89,9 +92,12 @@ def check_run(stop: float, step: float, max_steps: int, start: float = 0.0) -> N
 
 
 def stopped_early(name: str, exc: BaseException, result, stop: float, written: Path | None) -> str:
-    """The message for a run that did not reach its stop: why, up to which time, where its rows are."""
-    reached = f"at t = {result['time'][-1]:g} s of {stop:g} s" if result.size else f"before t = 0 (of {stop:g} s)"
-    kept = f"the {result.size} rows computed are in {written}" if written else "no row was computed"
+    """The message for a run that did not reach its stop: why, up to which time, where its rows
+    are (``result``: its rows, a structured array, or the recorder that wrote them)."""
+    rows = len(result)
+    last = result.last_time if isinstance(result, TimeSeriesRecorder) else result["time"][-1] if rows else None
+    reached = f"at t = {last:g} s of {stop:g} s" if rows else f"before t = 0 (of {stop:g} s)"
+    kept = f"the {rows} rows computed are in {written}" if written else "no row was computed"
     what = str(exc) if isinstance(exc, Interrupted) else f"the run failed: {exc}"
     return f"{name}: {what} {reached}; {kept}"
 
@@ -266,7 +272,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--record", dest="records", action="append", default=[], metavar="INSTANCE.VARIABLE",
                         help="a variable to record, in column order (repeatable; default: every output)")
     parser.add_argument("--out", type=Path, default=None, metavar="FILE.csv",
-                        help="the result file (default: SYSTEM's stem + .csv, in the current folder)")
+                        help="the result file, streamed to FILE.partial.csv during the run (default: SYSTEM's "
+                             "stem + .csv or .parquet, in the current folder)")
+    parser.add_argument("--format", choices=tuple(FORMATS), default=None,
+                        help="the result file's format (default: from --out's suffix, else csv)")
     parser.add_argument("--no-feedthrough", dest="no_feedthrough", action="append", default=[],
                         metavar="INSTANCE", help="treat INSTANCE's outputs as not depending directly on its "
                                                  "inputs, whatever its modelDescription says (repeatable)")
@@ -318,6 +327,8 @@ def run(args: argparse.Namespace) -> int:
     check_run(stop, args.step, args.max_steps, start)
     assignments = _assignments(args.settings)
     options = _execution_options(args)
+    result_format = format_of(args.out, args.format) if args.out is not None else args.format or "csv"
+    out = check_output(args.out if args.out is not None else Path(result_name(path.stem, result_format)), "--out")
 
     system = read_ssp(path) if path.suffix.lower() == ".ssp" else read_ssd(path)
     _apply_settings(system, assignments)
@@ -327,8 +338,7 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as exc:
             raise ValueError(f"--no-feedthrough {instance}: {exc}") from None
         system.set_feedthrough(instance, False)
-    recorder = TimeSeriesRecorder(_records(system, args.records))
-    out = args.out if args.out is not None else Path(f"{path.stem}.csv")
+    recorder = TimeSeriesRecorder(_records(system, args.records), path=out, format=result_format, keep=False)
 
     started = time.perf_counter()
     stopped = None
@@ -339,10 +349,9 @@ def run(args: argparse.Namespace) -> int:
     except (Exception, KeyboardInterrupt) as exc:
         stopped = exc
     wall = time.perf_counter() - started
-    result = recorder.result()   # written also after a failure: the rows before it are kept
-    written = write_result(out, result, stopped is None)
+    written = recorder.written   # streamed during the run: also after a failure, the rows before it are kept
     if stopped is not None:
-        print(f"{args.prog}: {stopped_early(path.name, stopped, result, stop, written)}", file=sys.stderr)
+        print(f"{args.prog}: {stopped_early(path.name, stopped, recorder, stop, written)}", file=sys.stderr)
         return exit_status(stopped)
     print(_summary(path.name, execution, start, wall, written))
     return 0

@@ -14,6 +14,7 @@ from xml.etree import ElementTree as ET
 
 from .errors import SSPError
 from .refs import VariableRef
+from .results import write_atomically
 from .ssp import DEPENDENCIES_ANNOTATION, FMU_TYPE, OMS, OMS_ANNOTATION, PARAMETER_SET, SSC, SSD, SSD_NAME, SSV
 from .system import Component, System
 from .values import format_text, item_name, ssp_type
@@ -214,13 +215,14 @@ def write_ssp(system: System, path: str | os.PathLike,
     build_ssd(system, sources, default_experiment, step_size).write(buffer, encoding="UTF-8", xml_declaration=True)
     files = {SSD_NAME: buffer.getvalue() + b"\n", **{arcname: fmu.read_bytes() for fmu, arcname in resources.items()}}
     path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_name(path.name + ".partial")
-    with zipfile.ZipFile(partial, "w") as archive:
-        for name in sorted(files):
-            info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED if name == SSD_NAME else zipfile.ZIP_STORED
-            info.create_system = 3  # Unix
-            info.external_attr = 0o100644 << 16
-            archive.writestr(info, files[name])
-    os.replace(partial, path)
-    return path
+
+    def write(temporary: Path) -> None:   # a name of this process and call: two writers do not race
+        with zipfile.ZipFile(temporary, "x") as archive:
+            for name in sorted(files):
+                info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
+                info.compress_type = zipfile.ZIP_DEFLATED if name == SSD_NAME else zipfile.ZIP_STORED
+                info.create_system = 3  # Unix
+                info.external_attr = 0o100644 << 16
+                archive.writestr(info, files[name])
+
+    return write_atomically(path, write)
