@@ -1,6 +1,8 @@
-"""Reliability at scale: repeated CLI runs and many Executions in one process (prints its figures).
+"""Reliability at scale: repeated CLI runs, many Executions in one process, a long run's memory and
+the result files' write throughput (prints its figures).
 
     python benchmarks/bench_reliability.py [--cli-runs 300] [--jobs 2] [--executions 3000]
+        [--long-steps 1000000] [--long-runtime c] [--write-rows 200000]
 
 Builds the three FMUs once into a temporary folder, then
 
@@ -11,12 +13,18 @@ Builds the three FMUs once into a temporary folder, then
 2. runs ``--executions`` Executions of the closed loop (MIMO-FSMC, 10 communication steps each: load,
    instantiate, initialize, step, close) one after the other in this process, as a study's worker
    does, and prints at checkpoints the resident memory, the number of memory mappings, the length
-   of ``sys.path`` and the failures so far.
+   of ``sys.path`` and the failures so far;
+3. runs ``dualarm cosim`` on the closed loop exported as SSP (``--long-runtime`` FMUs, every output
+   recorded: 68 columns) for ``--long-steps`` communication steps in a fresh process, as CSV and as
+   Parquet, and prints each one's peak resident memory (``getrusage`` of that process), beside a
+   run of 10 steps: the memory of the result streamed to its file does not grow with the run;
+4. writes a result of 68 columns and ``--write-rows`` rows as the recorder streams it (chunks of
+   10,000 rows), CSV and Parquet, and prints the throughput.
 
-Either part is skipped with a count of 0. Exit status 1 if a run failed, an Execution raised, the
+Each part is skipped with a count of 0. Exit status 1 if a run failed, an Execution raised, the
 number of mappings grew by more than ``MAPPINGS_SLACK`` (a library mapped again per Execution
-adds dozens each time; the allocator's arenas add a few once) or the resident memory grew by
-more than ``--max-rss-growth`` MiB.
+adds dozens each time; the allocator's arenas add a few once), the resident memory grew by
+more than ``--max-rss-growth`` MiB, or the long run's peak exceeded ``--max-long-rss`` MiB.
 """
 from __future__ import annotations
 
@@ -31,11 +39,16 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout, installed or not
 
 from fmus.packaging import build_all  # noqa: E402
 from orchestration.dualarm.closed_loop import closed_loop  # noqa: E402
+from orchestration.dualarm.export import export_ssp  # noqa: E402
 from orchestration.master import Execution  # noqa: E402
+from orchestration.master.formats import open_stream  # noqa: E402
+from orchestration.master.recorders import CHUNK_ROWS  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Memory mappings the Executions may add after the first one (the leak added 39 per Execution).
@@ -110,6 +123,63 @@ def executions(fmu_dir: Path, count: int, max_rss_growth: float) -> bool:
     return failures == 0 and rss - first[0] <= max_rss_growth and mappings - first[1] <= MAPPINGS_SLACK
 
 
+def _peak_rss(argv: list[str]) -> tuple[int, float, float]:
+    """Run ``argv``; its exit status, peak resident memory [MiB] (its own rusage from ``os.wait4``, Linux:
+    KiB) and wall time [s]."""
+    started = time.perf_counter()
+    process = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(process.pid, 0)
+    process.returncode = os.waitstatus_to_exitcode(status)
+    process.stderr.close()
+    return process.returncode, usage.ru_maxrss / 1024, time.perf_counter() - started
+
+
+def long_run(work: Path, steps: int, runtime: str, max_rss: float) -> bool:
+    """Part 3; True if each long run exited 0 with a peak below ``max_rss`` MiB."""
+    fmus = work / f"fmus-{runtime}"
+    build_all(fmus, runtime=runtime)
+    ssp = export_ssp(work / "loop.ssp", fmus, "fsmc", runtime=runtime)
+    print(f"\n`dualarm cosim` of the closed loop ({runtime} FMUs, every output), peak resident memory")
+    print("  " + " ".join(f"{title:>12s}" for title in ("steps", "format", "peak [MiB]", "wall [s]", "file [MB]")))
+    ok = True
+    for count in (10, steps):
+        for fmt in ("csv", "parquet"):
+            out = work / f"long.{fmt}"
+            status, peak, wall = _peak_rss([*DUALARM, "cosim", str(ssp), "--stop", repr(count * 1e-3), "--step", "1e-3",
+                                            "--out", str(out)])
+            size = out.stat().st_size / 1e6 if out.exists() else float("nan")
+            print(f"  {count:12d} {fmt:>12s} {peak:12.1f} {wall:12.1f} {size:12.1f}"
+                  + ("" if status == 0 else f"  exit status {status}"), flush=True)
+            ok &= status == 0 and (count != steps or peak < max_rss)
+            out.unlink(missing_ok=True)
+    return ok
+
+
+def write_throughput(work: Path, rows: int) -> None:
+    """Part 4: a 68-column result (66 Reals, a Boolean, time) written a chunk at a time."""
+    dtype = np.dtype([("time", np.float64)] + [(f"plant.x[{j}]", np.float64) for j in range(66)]
+                     + [("trajectory.grip", np.bool_)])
+    rng = np.random.default_rng(0)
+    data = np.empty(rows, dtype=dtype)
+    data["time"] = np.arange(rows) * 1e-3
+    for name in dtype.names[1:-1]:
+        data[name] = rng.standard_normal(rows)
+    data["trajectory.grip"] = data["time"] > 2.0
+    print(f"\nwriting {rows} rows of 68 columns in chunks of {CHUNK_ROWS} rows")
+    print("  " + " ".join(f"{title:>12s}" for title in ("format", "s", "rows/s", "MB/s", "file [MB]")))
+    for fmt in ("csv", "parquet"):
+        path = work / f"write.{fmt}"
+        started = time.perf_counter()
+        stream = open_stream(path, dtype, fmt)
+        for start in range(0, rows, CHUNK_ROWS):
+            stream.append(data[start:start + CHUNK_ROWS])
+        stream.finish(complete=True)
+        wall = time.perf_counter() - started
+        size = path.stat().st_size / 1e6
+        print(f"  {fmt:>12s} {wall:12.2f} {rows / wall:12.0f} {size / wall:12.1f} {size:12.1f}")
+        path.unlink()
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cli-runs", type=int, default=300, help="CLI runs (default 300; 0 skips)")
@@ -118,6 +188,14 @@ def main(argv=None) -> int:
                         help="Executions in this process (default 3000; 0 skips)")
     parser.add_argument("--max-rss-growth", type=float, default=100.0, metavar="MIB",
                         help="resident memory the Executions may add after the first one (default 100 MiB)")
+    parser.add_argument("--long-steps", type=int, default=1_000_000,
+                        help="communication steps of the long run (default 1e6; 0 skips)")
+    parser.add_argument("--long-runtime", choices=("c", "python"), default="c",
+                        help="the FMUs of the long run (default c: the standalone ones, the faster)")
+    parser.add_argument("--max-long-rss", type=float, default=400.0, metavar="MIB",
+                        help="the long run's peak resident memory allowed (default 400 MiB)")
+    parser.add_argument("--write-rows", type=int, default=200_000,
+                        help="rows of the write-throughput part (default 200000; 0 skips)")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="bench_reliability_") as tmp:
         fmu_dir = Path(tmp, "fmus")
@@ -127,6 +205,10 @@ def main(argv=None) -> int:
             ok &= cli_runs(fmu_dir, args.cli_runs, max(args.jobs, 1), Path(tmp))
         if args.executions > 0:
             ok &= executions(fmu_dir, args.executions, args.max_rss_growth)
+        if args.long_steps > 0:
+            ok &= long_run(Path(tmp), args.long_steps, args.long_runtime, args.max_long_rss)
+        if args.write_rows > 0:
+            write_throughput(Path(tmp), args.write_rows)
     return 0 if ok else 1
 
 

@@ -10,8 +10,8 @@ the same field names (what :class:`~orchestration.master.recorders.TimeSeriesRec
 and :func:`read_csv` returns), so two results compare column by column. The same result may
 be written as Parquet (:mod:`.parquet`); :func:`.formats.read_result` reads either.
 
-Rows are formatted a chunk at a time (:func:`csv_text`), so writing takes memory for one chunk,
-not for the result: a recorder streams them while the run goes (:mod:`.streams`).
+Rows are formatted a block at a time (:func:`csv_blocks`), so writing takes memory for one block,
+not for the result (the writer that built every cell first took twelve times the result's size): a recorder streams them while the run goes (:mod:`.streams`).
 :func:`write_csv` writes a whole result atomically (to a temporary file in the same folder,
 then renamed), so an interrupted write leaves the previous file or none, never a truncated one.
 A run that did not reach its stop is written by :func:`write_result` as ``NAME.partial.csv``
@@ -33,10 +33,10 @@ from typing import Callable, Iterator
 import numpy as np
 
 __all__ = ["write_csv", "write_atomically", "write_result", "partial_path", "read_csv",
-           "resample", "csv_header", "csv_text", "check_output", "temporary_path", "WRITE_ROWS"]
+           "resample", "csv_header", "csv_blocks", "csv_text", "check_output", "temporary_path", "BLOCK_ROWS"]
 
-#: Rows formatted at a time when a whole result is written.
-WRITE_ROWS = 10_000
+#: Rows formatted (and parsed) at a time: the text of one block is what writing holds in memory.
+BLOCK_ROWS = 1_000
 
 
 def _cells(column: np.ndarray) -> list[str]:
@@ -72,8 +72,14 @@ def csv_header(dtype: np.dtype) -> str:
     return text.getvalue()
 
 
+def csv_blocks(data: np.ndarray) -> Iterator[str]:
+    """The lines of the rows of ``data``, :data:`BLOCK_ROWS` rows at a time."""
+    for start in range(0, data.size, BLOCK_ROWS):
+        yield csv_text(data[start:start + BLOCK_ROWS])
+
+
 def csv_text(data: np.ndarray) -> str:
-    """The lines of the rows of ``data`` (a structured array; format it a chunk at a time)."""
+    """The lines of the rows of ``data`` (a structured array: a block of rows, see :func:`csv_blocks`)."""
     columns = [_cells(data[name]) for name in data.dtype.names]
     if _quoted(data.dtype):
         text = io.StringIO()
@@ -95,8 +101,7 @@ def write_csv(path: str | os.PathLike, data: np.ndarray) -> Path:
     def write(temporary: Path) -> None:
         with open(temporary, "x", newline="") as file:
             file.write(header)
-            for start in range(0, data.size, WRITE_ROWS):
-                file.write(csv_text(data[start:start + WRITE_ROWS]))
+            file.writelines(csv_blocks(data))
 
     return write_atomically(path, write)
 
@@ -202,7 +207,7 @@ def _read_csv(path, text: set[int]) -> np.ndarray:
             raise ValueError(f"{path}: empty result file") from None
         fields = [(name, object if j in text else np.float64) for j, name in enumerate(header)]
         parts = []
-        for chunk in _row_chunks(reader, header, path, WRITE_ROWS):
+        for chunk in _row_chunks(reader, header, path, 10 * BLOCK_ROWS):
             part = np.empty(len(chunk), dtype=fields)
             for j, cells in enumerate(zip(*chunk)):
                 if j in text:

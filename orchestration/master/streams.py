@@ -21,7 +21,7 @@ from typing import BinaryIO
 
 import numpy as np
 
-from .results import csv_header, csv_text, partial_path
+from .results import csv_blocks, csv_header, partial_path
 
 try:
     import fcntl
@@ -132,7 +132,8 @@ class CsvStream(ResultStream):
         file.flush()
 
     def _write(self, file: BinaryIO, rows: np.ndarray) -> None:
-        file.write(csv_text(rows).encode())
+        for text in csv_blocks(rows):
+            file.write(text.encode())
 
     def _resume(self, file: BinaryIO) -> None:
         file.seek(0, os.SEEK_END)
