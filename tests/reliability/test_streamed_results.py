@@ -271,3 +271,27 @@ def test_a_failed_parquet_run_keeps_its_rows_in_the_partial_file(ssp, tmp_path):
     out = tmp_path / "run.parquet"
     assert cli.main([str(ssp), "--step", str(H), "--set", "src.fail_time=0.2", "--out", str(out)]) == 2
     assert read_result(tmp_path / "run.partial.parquet")["time"].tolist() == [k * H for k in range(4)]
+
+
+# ---------------------------------------------------------------- memory independent of the run's length
+
+def peak_rss_mib(argv) -> float:
+    """The peak resident memory [MiB] of the process ``argv`` (its own rusage), which must exit 0."""
+    process = subprocess.Popen(argv, env=environment(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(process.pid, 0)
+    process.returncode = os.waitstatus_to_exitcode(status)
+    assert process.returncode == 0, process.stderr.read().decode()
+    process.stderr.close()
+    return usage.ru_maxrss / 1024
+
+
+@pytest.mark.slow
+def test_the_memory_of_a_cosim_of_the_closed_loop_does_not_grow_with_its_length(fmu_dir, standalone_fmus, tmp_path):
+    from orchestration.dualarm.export import export_ssp
+    loop = export_ssp(tmp_path / "loop.ssp", fmu_dir, "fsmc", runtime="c")
+    out = tmp_path / "run.csv"
+    cosim = [sys.executable, "-m", "orchestration.master", str(loop), "--step", "0.001", "--out", str(out)]
+    short = peak_rss_mib([*cosim, "--stop", "0.2"])
+    long = peak_rss_mib([*cosim, "--stop", "30"])   # 30,001 rows of 68 columns, 16 MB as numbers, 35 MB as text
+    assert data_rows(out) == 30_001 and len(read_csv(out).dtype.names) == 68
+    assert long - short < 40, f"peak resident memory {short:.0f} MiB for 200 steps, {long:.0f} MiB for 30,000"
