@@ -101,8 +101,8 @@ class TimeSeriesRecorder(Observer):
         self._buffers: list[np.ndarray] = []
         self._time = np.empty(0)
         self._n = 0           # rows in the chunk
-        self._rows = 0        # rows recorded in all
-        self._last_time: float | None = None
+        self._handed = 0      # rows handed on before them
+        self._handed_last: float | None = None   # the time of the last of those
         self._kept: list[np.ndarray] = []
         self._stream: ResultStream | None = None
         self._due = float("inf")
@@ -114,12 +114,12 @@ class TimeSeriesRecorder(Observer):
         return ["time"] + [str(r) for r in self._refs]
 
     def __len__(self) -> int:
-        return self._rows
+        return self._handed + self._n
 
     @property
     def last_time(self) -> float | None:
         """The time of the last row recorded (None before the first)."""
-        return self._last_time
+        return float(self._time[self._n - 1]) if self._n else self._handed_last
 
     def variables(self, system: "System") -> list[VariableRef]:
         if self._requested is None:
@@ -143,8 +143,8 @@ class TimeSeriesRecorder(Observer):
         self._reader = values.reader(self._refs)
         self._buffers = self._reader.allocate(self._chunk)
         self._time = np.empty(self._chunk)
-        self._n = self._rows = 0
-        self._last_time = None
+        self._n = self._handed = 0
+        self._handed_last = None
         self._kept = []
         if self.path is not None:
             self._stream = open_stream(self.path, self._dtype(), self.format)
@@ -155,10 +155,8 @@ class TimeSeriesRecorder(Observer):
         n = self._n
         self._time[n] = time
         self._reader.read_into(self._buffers, n)
-        self._n = n + 1
-        self._rows += 1
-        self._last_time = time
-        if self._n == self._chunk or (self._stream is not None and _time.monotonic() >= self._due):
+        self._n = n = n + 1
+        if n == self._chunk or (self._stream is not None and _time.monotonic() >= self._due):
             self._hand_on()
 
     def room(self) -> int:
@@ -168,15 +166,16 @@ class TimeSeriesRecorder(Observer):
 
     def filled(self, rows: int, last_step: int, last_time: float) -> None:
         """``rows`` rows after ``_n`` were written by someone else, the last one at communication
-        point ``last_step`` (time ``last_time``); they are handed on if the chunk is full or a
-        flush is due."""
+        point ``last_step`` (time ``last_time``, which that row's time must be); they are handed
+        on if the chunk is full or a flush is due."""
         if not 0 <= rows <= self.room():
             raise ValueError(f"filled({rows}) with {self.room()} rows free in the chunk")
         if rows == 0:
             return
+        if self._time[self._n + rows - 1] != last_time:
+            raise ValueError(f"filled({rows}, {last_step}, {last_time!r}): the last row filled has time "
+                             f"{float(self._time[self._n + rows - 1])!r}")
         self._n += rows
-        self._rows += rows
-        self._last_time = float(last_time)
         if self._n == self._chunk or (self._stream is not None and _time.monotonic() >= self._due):
             self._hand_on()
 
@@ -198,6 +197,8 @@ class TimeSeriesRecorder(Observer):
                 self._stream.append(rows)
             if self.keep:
                 self._kept.append(rows)
+            self._handed += self._n
+            self._handed_last = float(self._time[self._n - 1])
             self._n = 0
         if self._stream is not None:
             self._due = _time.monotonic() + self._flush_seconds
@@ -209,7 +210,7 @@ class TimeSeriesRecorder(Observer):
             if self._stream is not None:
                 self.written = self._stream.finish(complete=error is None)
                 if self.written is not None:
-                    logger.info("wrote %d rows to %s", self._rows, self.written)
+                    logger.info("wrote %d rows to %s", len(self), self.written)
 
     # ------------------------------------------------------------------ the result
     def result(self) -> np.ndarray:
@@ -220,7 +221,7 @@ class TimeSeriesRecorder(Observer):
         -> int64), Binary -> object (bytes). A recorder that does not keep its rows (``keep=False``)
         reads them back from its file, in the types of :func:`~.results.read_result`.
         """
-        if not self.keep and self._rows:
+        if not self.keep and len(self):
             if self._stream is not None:
                 self._stream.flush()
             return read_result(self._stream.path if self._stream is not None else self.written)

@@ -14,20 +14,10 @@ from orchestration.master import Execution, System, TimeSeriesRecorder, read_csv
 from orchestration.master import cli
 from orchestration.master.results import csv_header
 from orchestration.master.streams import CsvStream
-from tiny_fmus import build_tiny_fmus, chain
+from tiny_fmus import chain
 from tiny_fmus.c_fmu import build_c_fmu, c_compiler
 
 H = 0.05
-
-
-@pytest.fixture(scope="module")
-def fmus(tmp_path_factory):
-    return build_tiny_fmus(tmp_path_factory.mktemp("tiny_fmus_outputs"))
-
-
-@pytest.fixture(scope="module")
-def ssp(fmus, tmp_path_factory):
-    return write_ssp(chain(fmus), tmp_path_factory.mktemp("ssp") / "chain.ssp", default_experiment=(0.0, 0.5))
 
 
 def unwritable_folder(tmp_path):
@@ -62,7 +52,7 @@ CASES = ["an existing directory", "a fifo", "a folder that is a file", "its part
 
 
 @pytest.mark.parametrize("case", CASES)
-def test_cosim_refuses_an_output_that_cannot_take_the_result_before_loading_any_fmu(ssp, tmp_path, capsys,
+def test_cosim_refuses_an_output_that_cannot_take_the_result_before_loading_any_fmu(tiny_ssp, tmp_path, capsys,
                                                                                     monkeypatch, case):
     cases = targets(tmp_path)
     if case not in cases:
@@ -74,7 +64,7 @@ def test_cosim_refuses_an_output_that_cannot_take_the_result_before_loading_any_
         raise AssertionError("the system was loaded")
 
     monkeypatch.setattr(cli, "read_ssp", no_loading)
-    assert cli.main([str(ssp), "--out", str(out)]) == 2
+    assert cli.main([str(tiny_ssp), "--out", str(out)]) == 2
     lines = capsys.readouterr().err.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"{cli.PROG}: error: --out ") and message in lines[0], lines
     assert {p: (p.stat().st_mode, p.stat().st_ino) for p in tmp_path.iterdir()} == before
@@ -99,20 +89,20 @@ def test_simulate_refuses_a_result_name_that_is_a_directory_before_building(tmp_
     assert "smc.csv is a directory" in capsys.readouterr().err
 
 
-def test_a_second_run_writing_the_same_result_is_refused(ssp, tmp_path, capsys):
+def test_a_second_run_writing_the_same_result_is_refused(tiny_ssp, tmp_path, capsys):
     out = tmp_path / "run.csv"
     first = CsvStream(out, np.dtype([("time", np.float64)]))   # a run that is writing out
     try:
-        assert cli.main([str(ssp), "--step", str(H), "--out", str(out)]) == 2
+        assert cli.main([str(tiny_ssp), "--step", str(H), "--out", str(out)]) == 2
     finally:
         first.finish(complete=False)
     assert "run.partial.csv is being written by another run" in capsys.readouterr().err
 
 
-def test_a_partial_file_that_a_dead_run_left_is_taken_over(ssp, tmp_path):
+def test_a_partial_file_that_a_dead_run_left_is_taken_over(tiny_ssp, tmp_path):
     out = tmp_path / "run.csv"
     (tmp_path / "run.partial.csv").write_text("time\n0.0\n")
-    assert cli.main([str(ssp), "--step", str(H), "--out", str(out)]) == 0
+    assert cli.main([str(tiny_ssp), "--step", str(H), "--out", str(out)]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv"] and len(read_csv(out)) == 11
 
 
@@ -126,9 +116,9 @@ def test_the_builders_archive_takes_a_temporary_name_of_its_own(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["DualArmPlant.fmu", "DualArmPlant.fmu.partial"]
 
 
-def test_an_ssp_takes_a_temporary_name_of_its_own(fmus, tmp_path):
+def test_an_ssp_takes_a_temporary_name_of_its_own(tiny_fmus, tmp_path):
     (tmp_path / "chain.ssp.partial").mkdir()
-    path = write_ssp(chain(fmus), tmp_path / "chain.ssp")
+    path = write_ssp(chain(tiny_fmus), tmp_path / "chain.ssp")
     assert zipfile.is_zipfile(path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["chain.ssp", "chain.ssp.partial"]
 

@@ -17,25 +17,15 @@ import pytest
 from orchestration.master import (Execution, Interrupted, Observer, TimeSeriesRecorder, partial_path,
                                   raise_interrupted, read_csv, read_result, write_ssp)
 from orchestration.master import cli
-from tiny_fmus import build_tiny_fmus, chain
+from tiny_fmus import chain
 
 H = 0.05
 ROOT = Path(__file__).resolve().parents[2]
 
 
-@pytest.fixture(scope="module")
-def fmus(tmp_path_factory):
-    return build_tiny_fmus(tmp_path_factory.mktemp("tiny_fmus_streamed"))
-
-
-@pytest.fixture(scope="module")
-def ssp(fmus, tmp_path_factory):
-    return write_ssp(chain(fmus), tmp_path_factory.mktemp("ssp") / "chain.ssp", default_experiment=(0.0, 0.5))
-
-
-def in_memory(fmus, stop, step=H):
+def in_memory(tiny_fmus, stop, step=H):
     recorder = TimeSeriesRecorder()
-    with Execution(chain(fmus), step=step, observers=[recorder], stop=stop) as execution:
+    with Execution(chain(tiny_fmus), step=step, observers=[recorder], stop=stop) as execution:
         execution.run(stop)
     return recorder.result()
 
@@ -66,37 +56,37 @@ class RowsOnDisk(Observer):
 
 # ---------------------------------------------------------------- the bound: a chunk or a second
 
-def test_a_full_chunk_is_on_disk_at_once(fmus, tmp_path):
+def test_a_full_chunk_is_on_disk_at_once(tiny_fmus, tmp_path):
     out = tmp_path / "run.csv"
     watch = RowsOnDisk(out)
     recorder = TimeSeriesRecorder(path=out, capacity=4, flush_seconds=math.inf)
-    with Execution(chain(fmus), step=H, observers=[recorder, watch], stop=1.0) as execution:
+    with Execution(chain(tiny_fmus), step=H, observers=[recorder, watch], stop=1.0) as execution:
         execution.run(1.0)
     assert watch.seen == [4 * (rows // 4) for rows in range(1, 22)]
     assert not partial_path(out).exists()
-    assert_same(read_csv(out), in_memory(fmus, 1.0))
+    assert_same(read_csv(out), in_memory(tiny_fmus, 1.0))
 
 
-def test_the_rows_of_a_chunk_not_full_are_on_disk_once_the_flush_interval_has_passed(fmus, tmp_path):
+def test_the_rows_of_a_chunk_not_full_are_on_disk_once_the_flush_interval_has_passed(tiny_fmus, tmp_path):
     out = tmp_path / "run.csv"
     watch = RowsOnDisk(out)
     recorder = TimeSeriesRecorder(path=out, capacity=1000, flush_seconds=0.0)
-    with Execution(chain(fmus), step=H, observers=[recorder, watch], stop=1.0) as execution:
+    with Execution(chain(tiny_fmus), step=H, observers=[recorder, watch], stop=1.0) as execution:
         execution.run(1.0)
     assert watch.seen == list(range(1, 22))
 
 
-def test_memory_holds_one_chunk_and_result_reads_the_file_back(fmus, tmp_path):
+def test_memory_holds_one_chunk_and_result_reads_the_file_back(tiny_fmus, tmp_path):
     out = tmp_path / "run.csv"
     recorder = TimeSeriesRecorder(path=out, capacity=3, keep=False)
-    with Execution(chain(fmus), step=H, observers=[recorder], stop=1.0) as execution:
+    with Execution(chain(tiny_fmus), step=H, observers=[recorder], stop=1.0) as execution:
         execution.run(1.0)
         assert recorder._time.shape == (3,) and all(b.shape[0] == 3 for b in recorder._buffers)
     assert len(recorder) == 21 and recorder.last_time == 1.0
-    assert_same(recorder.result(), in_memory(fmus, 1.0))
+    assert_same(recorder.result(), in_memory(tiny_fmus, 1.0))
 
 
-def test_rows_filled_by_someone_else_are_handed_on_as_the_recorders_own(fmus, tmp_path):
+def test_rows_filled_by_someone_else_are_handed_on_as_the_recorders_own(tiny_fmus, tmp_path):
     out = tmp_path / "run.csv"
     recorder = TimeSeriesRecorder(path=out, capacity=4, flush_seconds=math.inf)
 
@@ -107,12 +97,15 @@ def test_rows_filled_by_someone_else_are_handed_on_as_the_recorders_own(fmus, tm
         recorder.filled(1, step, time)
 
     recorder.communication_point = fill
-    with Execution(chain(fmus), step=H, observers=[recorder], stop=1.0) as execution:
+    with Execution(chain(tiny_fmus), step=H, observers=[recorder], stop=1.0) as execution:
         execution.run(1.0)
         with pytest.raises(ValueError, match="filled\\(5\\) with 4 rows free"):
             recorder.filled(5, 21, 1.05)
+        recorder._time[recorder._n] = 1.5
+        with pytest.raises(ValueError, match="the last row filled has time 1.5"):
+            recorder.filled(1, 22, 1.05)
     assert len(recorder) == 21 and recorder.last_time == 1.0
-    assert_same(read_csv(out), in_memory(fmus, 1.0))
+    assert_same(read_csv(out), in_memory(tiny_fmus, 1.0))
 
 
 # ---------------------------------------------------------------- a process that dies keeps its rows
@@ -140,19 +133,19 @@ def environment():
 
 
 @pytest.mark.parametrize("death", DEATHS.values(), ids=DEATHS.keys())
-def test_a_process_that_dies_leaves_every_chunk_handed_on_in_the_partial_file(ssp, tmp_path, death):
+def test_a_process_that_dies_leaves_every_chunk_handed_on_in_the_partial_file(tiny_ssp, tmp_path, death):
     out = tmp_path / "run.csv"
-    subprocess.run([sys.executable, "-c", DIES.format(death=death), str(ssp), str(out)], env=environment(),
+    subprocess.run([sys.executable, "-c", DIES.format(death=death), str(tiny_ssp), str(out)], env=environment(),
                    capture_output=True, timeout=120)
     assert not out.exists()
     rows = read_csv(partial_path(out))   # every line whole
     assert rows["time"].tolist() == [k * 0.001 for k in range(2000)]   # the two chunks of 1000 before the death
-    assert np.array_equal(rows["int.x"], in_memory_rows(ssp, 2000)["int.x"])
+    assert np.array_equal(rows["int.x"], in_memory_rows(tiny_ssp, 2000)["int.x"])
 
 
-def test_kill_9_of_the_command_line_mid_run_leaves_the_rows_streamed_so_far(ssp, tmp_path):
+def test_kill_9_of_the_command_line_mid_run_leaves_the_rows_streamed_so_far(tiny_ssp, tmp_path):
     out = tmp_path / "run.csv"
-    process = subprocess.Popen([sys.executable, "-m", "orchestration.master", str(ssp), "--stop", "1000",
+    process = subprocess.Popen([sys.executable, "-m", "orchestration.master", str(tiny_ssp), "--stop", "1000",
                                 "--step", "0.001", "--out", str(out)], env=environment(),
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     partial, sizes = partial_path(out), set()
@@ -169,14 +162,14 @@ def test_kill_9_of_the_command_line_mid_run_leaves_the_rows_streamed_so_far(ssp,
     rows = read_csv(partial)
     assert rows.size >= max(sizes)
     assert rows["time"].tolist() == [k * 0.001 for k in range(rows.size)]
-    assert np.array_equal(rows["int.x"], in_memory_rows(ssp, rows.size)["int.x"])
+    assert np.array_equal(rows["int.x"], in_memory_rows(tiny_ssp, rows.size)["int.x"])
 
 
-def in_memory_rows(ssp, rows):
+def in_memory_rows(tiny_ssp, rows):
     from orchestration.master import read_ssp
     recorder = TimeSeriesRecorder(["int.x"])
     stop = (rows - 1) * 0.001
-    with Execution(read_ssp(ssp), step=0.001, observers=[recorder], stop=stop) as execution:
+    with Execution(read_ssp(tiny_ssp), step=0.001, observers=[recorder], stop=stop) as execution:
         execution.run(stop)
     return recorder.result()
 
@@ -205,31 +198,31 @@ def sigterm_unwinds():
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
-def test_a_signal_after_the_steps_waits_until_the_result_file_is_complete(fmus, tmp_path, sigterm_unwinds):
+def test_a_signal_after_the_steps_waits_until_the_result_file_is_complete(tiny_fmus, tmp_path, sigterm_unwinds):
     out = tmp_path / "run.csv"
     recorder = TimeSeriesRecorder(path=out)
     with pytest.raises(Interrupted, match="SIGTERM"):
-        with Execution(chain(fmus), step=H, observers=[SignalAtTheEnd(signal.SIGTERM), recorder],
+        with Execution(chain(tiny_fmus), step=H, observers=[SignalAtTheEnd(signal.SIGTERM), recorder],
                        stop=0.5) as execution:
             execution.run(0.5)
     assert not partial_path(out).exists()
-    assert_same(read_csv(out), in_memory(fmus, 0.5))
+    assert_same(read_csv(out), in_memory(tiny_fmus, 0.5))
 
 
-def test_a_second_signal_stops_at_once(fmus, tmp_path, sigterm_unwinds):
+def test_a_second_signal_stops_at_once(tiny_fmus, tmp_path, sigterm_unwinds):
     twice = SignalAtTheEnd(signal.SIGTERM, times=2)
     with pytest.raises(Interrupted):
-        with Execution(chain(fmus), step=H, observers=[twice], stop=0.5) as execution:
+        with Execution(chain(tiny_fmus), step=H, observers=[twice], stop=0.5) as execution:
             execution.run(0.5)
     assert not twice.after
 
 
-def test_sigterm_after_the_steps_of_cosim_keeps_the_complete_file_and_exits_143(ssp, tmp_path, capsys, monkeypatch):
+def test_sigterm_after_the_steps_of_cosim_keeps_the_complete_file_and_exits_143(tiny_ssp, tmp_path, capsys, monkeypatch):
     if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
         pytest.skip("SIGTERM is handled by someone else in this process")
     monkeypatch.setattr(cli, "progress_observers", lambda: [SignalAtTheEnd(signal.SIGTERM)])
     out = tmp_path / "run.csv"
-    assert cli.main([str(ssp), "--step", str(H), "--out", str(out)]) == 128 + signal.SIGTERM
+    assert cli.main([str(tiny_ssp), "--step", str(H), "--out", str(out)]) == 128 + signal.SIGTERM
     assert "interrupted by SIGTERM at t = 0.5 s of 0.5 s; the 11 rows computed are in " in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv"]
     assert data_rows(out) == 11
@@ -237,11 +230,11 @@ def test_sigterm_after_the_steps_of_cosim_keeps_the_complete_file_and_exits_143(
 
 # ---------------------------------------------------------------- Parquet
 
-def test_a_parquet_result_streams_by_row_groups_and_reads_back_in_the_recorded_types(fmus, tmp_path):
+def test_a_parquet_result_streams_by_row_groups_and_reads_back_in_the_recorded_types(tiny_fmus, tmp_path):
     import pyarrow.parquet as pq
     out = tmp_path / "run.parquet"
     recorder = TimeSeriesRecorder(path=out, capacity=4)
-    with Execution(chain(fmus), step=H, observers=[recorder], stop=1.0) as execution:
+    with Execution(chain(tiny_fmus), step=H, observers=[recorder], stop=1.0) as execution:
         execution.run(0.5)   # a run continued: the complete file goes on
         assert pq.ParquetFile(out).metadata.num_rows == 11
         execution.run(1.0)
@@ -250,26 +243,26 @@ def test_a_parquet_result_streams_by_row_groups_and_reads_back_in_the_recorded_t
     result = read_result(out)
     assert result.dtype == expected.dtype and result.dtype["src.n"] == np.int32 and result.dtype["src.flag"] == bool
     assert_same(result, expected)
-    assert_same(result, in_memory(fmus, 1.0))
+    assert_same(result, in_memory(tiny_fmus, 1.0))
 
 
-def test_cosim_format_parquet_writes_the_apis_result(ssp, fmus, tmp_path):
+def test_cosim_format_parquet_writes_the_apis_result(tiny_ssp, tiny_fmus, tmp_path):
     out = tmp_path / "run.parquet"
-    assert cli.main([str(ssp), "--step", str(H), "--format", "parquet", "--out", str(out)]) == 0
-    assert_same(read_result(out), in_memory(fmus, 0.5))
+    assert cli.main([str(tiny_ssp), "--step", str(H), "--format", "parquet", "--out", str(out)]) == 0
+    assert_same(read_result(out), in_memory(tiny_fmus, 0.5))
 
 
-def test_cosim_takes_parquet_from_the_suffix_and_names_its_default_file_so(ssp, fmus, tmp_path, monkeypatch):
+def test_cosim_takes_parquet_from_the_suffix_and_names_its_default_file_so(tiny_ssp, tiny_fmus, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    assert cli.main([str(ssp), "--step", str(H), "--format", "parquet"]) == 0
-    assert_same(read_result(tmp_path / "chain.parquet"), in_memory(fmus, 0.5))
-    assert cli.main([str(ssp), "--step", str(H), "--out", "again.parquet"]) == 0
-    assert_same(read_result(tmp_path / "again.parquet"), in_memory(fmus, 0.5))
+    assert cli.main([str(tiny_ssp), "--step", str(H), "--format", "parquet"]) == 0
+    assert_same(read_result(tmp_path / "chain.parquet"), in_memory(tiny_fmus, 0.5))
+    assert cli.main([str(tiny_ssp), "--step", str(H), "--out", "again.parquet"]) == 0
+    assert_same(read_result(tmp_path / "again.parquet"), in_memory(tiny_fmus, 0.5))
 
 
-def test_a_failed_parquet_run_keeps_its_rows_in_the_partial_file(ssp, tmp_path):
+def test_a_failed_parquet_run_keeps_its_rows_in_the_partial_file(tiny_ssp, tmp_path):
     out = tmp_path / "run.parquet"
-    assert cli.main([str(ssp), "--step", str(H), "--set", "src.fail_time=0.2", "--out", str(out)]) == 2
+    assert cli.main([str(tiny_ssp), "--step", str(H), "--set", "src.fail_time=0.2", "--out", str(out)]) == 2
     assert read_result(tmp_path / "run.partial.parquet")["time"].tolist() == [k * H for k in range(4)]
 
 
