@@ -41,7 +41,8 @@ def simulate(
     variables : sequence of str, optional
         Columns to record (default: all outputs).
     result_path : path-like, optional
-        CSV result file, written even if the run fails.
+        Result file (CSV, or Parquet for a ``.parquet`` path), streamed during the run; a run
+        that fails leaves its rows in ``NAME.partial.csv``.
     progress : bool, optional
         Progress bar (default: when stdout is a terminal).
     observers : sequence of Observer, optional

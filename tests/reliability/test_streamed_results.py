@@ -288,3 +288,31 @@ def test_the_memory_of_a_cosim_of_the_closed_loop_does_not_grow_with_its_length(
     long = peak_rss_mib([*cosim, "--stop", "30"])   # 30,001 rows of 68 columns, 16 MB as numbers, 35 MB as text
     assert data_rows(out) == 30_001 and len(read_csv(out).dtype.names) == 68
     assert long - short < 40, f"peak resident memory {short:.0f} MiB for 200 steps, {long:.0f} MiB for 30,000"
+
+
+@pytest.mark.slow
+def test_simulate_format_parquet_writes_the_csvs_rows_in_their_types(fmu_dir, tmp_path):
+    from orchestration.dualarm import cli as dualarm
+    run = ["simulate", "--fmus", str(fmu_dir), "--stop", "0.05", "--set", "plant.noise_std=0"]
+    assert dualarm.main([*run, "--out", str(tmp_path / "csv")]) == 0
+    assert dualarm.main([*run, "--format", "parquet", "--out", str(tmp_path / "parquet")]) == 0
+    result = read_result(tmp_path / "parquet" / "fsmc.parquet")
+    assert result.dtype["trajectory.grip"] == bool and len(result.dtype.names) == 68
+    assert_same(read_csv(tmp_path / "csv" / "fsmc.csv"), result)
+    assert (tmp_path / "parquet" / "fig07_angles.png").exists()
+
+
+@pytest.mark.slow
+def test_sigterm_while_simulate_draws_its_figures_keeps_the_complete_csv_and_exits_143(fmu_dir, tmp_path):
+    out = tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "-m", "orchestration.dualarm.cli", "simulate", "--fmus", str(fmu_dir),
+                                "--stop", "1", "--out", str(out)], env=environment(),
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+    while not (out / "fsmc.csv").exists() and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.01)
+    process.send_signal(signal.SIGTERM)   # the steps are done: the figures are being drawn
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 128 + signal.SIGTERM, stderr.decode()
+    assert data_rows(out / "fsmc.csv") == 1001 and not (out / "fsmc.partial.csv").exists()
+    assert stderr.decode().strip().splitlines()[-1] == "dualarm simulate: interrupted by SIGTERM"
