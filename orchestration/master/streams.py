@@ -113,6 +113,8 @@ class ResultStream:
         try:
             self._end(file)
             file.flush()
+            if fcntl is None:   # Windows renames no open file (and there is no lock to hold)
+                file.close()
             if not self.rows:
                 os.remove(self.partial)
                 self.path = None
