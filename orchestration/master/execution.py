@@ -17,8 +17,8 @@ An FMU may end the simulation itself: a ``fmi2DoStep`` that returns fmi2Discard 
 Faults: an FMU call returning discard, error or fatal raises
 :class:`~orchestration.master.errors.CosimulationError` (instance, FMI function, time, log
 messages), and so does an ``fmi3DoStep`` asking for event mode or returning early, which the
-master does not use. Whatever ends a run, the observers are told (a recorder with a path writes
-its rows), then every instance is terminated (where FMI allows it) and freed, except after a
+master does not use. Whatever ends a run, the observers are told (a recorder with a path finishes
+its file; a signal meanwhile waits until they all are), then every instance is terminated (where FMI allows it) and freed, except after a
 fatal status, when FMI allows no further call at all (see :meth:`.instance.FmuInstance.close`).
 """
 
@@ -292,8 +292,8 @@ class Execution:
         OrchestrationError
             ``stop`` beyond the Execution's stop, or the simulation was ended by an FMU.
         CosimulationError
-            An FMU call failed. The observers are told (a recorder with a path writes the
-            rows recorded so far) and every instance is freed; likewise for any other
+            An FMU call failed. The observers are told (a recorder with a path finishes its
+            partial file with the rows recorded so far) and every instance is freed; likewise for any other
             exception, ``KeyboardInterrupt`` included, which is re-raised.
         """
         if self._state == "closed":
