@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from fmus.packaging import build_all
-from orchestration.master import Execution, TimeSeriesRecorder, check_output, write_result
+from orchestration.master import Execution, TimeSeriesRecorder, check_output
 from orchestration.master import cli as master_cli
 from orchestration.master.formats import FORMATS, result_name
 from orchestration.master.cli import (MAX_STEPS, check_run, configure_logging, exit_status, positive,
@@ -57,7 +57,7 @@ def cmd_reference(args) -> int:
     settings = parse_settings(args.settings)
     for controller in _controllers(args.controller):
         params = run_parameters(settings, controller)
-        recorder = monolithic.RowRecorder()
+        recorder = monolithic.RowRecorder(args.out / f"reference-{args.mode}-{controller}.csv")   # streamed
         started = time.perf_counter()
         stopped = None
         try:
@@ -65,8 +65,8 @@ def cmd_reference(args) -> int:
                                 stop=args.stop, step=args.step, recorder=recorder)
         except (Exception, KeyboardInterrupt) as exc:
             stopped = exc
-        result = recorder.result()   # written also after a failure: the rows before it are kept
-        path = write_result(args.out / f"reference-{args.mode}-{controller}.csv", result, stopped is None)
+        path = recorder.finish(stopped is None)   # also after a failure: the rows before it are kept
+        result = recorder.result()
         if stopped is not None:
             print(f"dualarm reference: {stopped_early(controller, stopped, result, args.stop, path)}",
                   file=sys.stderr)

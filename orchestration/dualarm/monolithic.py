@@ -19,13 +19,21 @@ co-simulation recorder does: a structured array, one row per communication point
 """
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import time
+from pathlib import Path
 
 import numpy as np
 
 from controller.sampled import ControllerState, SampledController
 from controller.sliding_mode import ControllerParameters, SlidingModeLaw, filter_rate
 from controller.trajectory import Trajectory, TrajectoryParameters
+from orchestration.master.interrupt import deferred_interrupt
+from orchestration.master.recorders import CHUNK_ROWS, FLUSH_SECONDS
+from orchestration.master.results import partial_path
+from orchestration.master.streams import CsvStream
 from plant.model import DualArmModel, PlantState
 from plant.parameters import PlantParameters
 
@@ -40,27 +48,69 @@ class RowRecorder:
     """Collects the rows of a run; :meth:`result` gives them as a structured array.
 
     The columns (``time``, then ``instance.variable``) are fixed by the first row; Booleans are
-    kept as bool, everything else as float64, as the co-simulation recorder keeps them.
+    kept as bool, everything else as float64, as the co-simulation recorder keeps them. With a
+    ``path``, the rows are streamed to ``NAME.partial.csv`` as the co-simulation recorder streams
+    them (every ``chunk`` rows and at least every ``flush_seconds``), and :meth:`finish` renames
+    the file when the run is complete.
     """
 
-    def __init__(self):
+    def __init__(self, path: str | os.PathLike | None = None, chunk: int = CHUNK_ROWS,
+                 flush_seconds: float = FLUSH_SECONDS):
         self.columns: list[str] = ["time"]
-        self.rows: list[list] = []
+        self.rows: list[list] = []       # the rows not yet handed on
+        self.path = path
+        self._chunk, self._flush_seconds = max(int(chunk), 1), float(flush_seconds)
+        self._kept: list[np.ndarray] = []
+        self._stream: CsvStream | None = None
+        self._due = time.monotonic() + self._flush_seconds
 
     def add(self, t: float, parts: dict[str, dict]) -> None:
         values = {f"{inst}.{name}": v for inst, named in parts.items() for name, v in named.items()}
-        if not self.rows:
+        if not self.rows and not self._kept:
             self.columns = ["time", *values]
         self.rows.append([t, *values.values()])
+        if len(self.rows) == self._chunk or (self.path is not None and time.monotonic() >= self._due):
+            self._hand_on()
 
-    def result(self) -> np.ndarray:
-        first = self.rows[0] if self.rows else [0.0]
-        dtype = [(name, np.bool_ if isinstance(v, (bool, np.bool_)) else np.float64)
-                 for name, v in zip(self.columns, first)]
+    def _pending(self) -> np.ndarray:
+        if self._kept:
+            dtype = self._kept[0].dtype
+        else:
+            first = self.rows[0] if self.rows else [0.0]
+            dtype = np.dtype([(name, np.bool_ if isinstance(v, (bool, np.bool_)) else np.float64)
+                              for name, v in zip(self.columns, first)])
         out = np.empty(len(self.rows), dtype=dtype)
         for j, name in enumerate(self.columns):
             out[name] = [row[j] for row in self.rows]
         return out
+
+    def _hand_on(self) -> None:
+        if self.rows:
+            rows = self._pending()
+            if self.path is not None:
+                if self._stream is None:
+                    self._stream = CsvStream(self.path, rows.dtype)
+                self._stream.append(rows)
+            self._kept.append(rows)
+            self.rows = []
+        self._due = time.monotonic() + self._flush_seconds
+
+    def finish(self, complete: bool) -> Path | None:
+        """The last rows to the file, renamed to ``path`` if ``complete`` (a signal meanwhile waits
+        until that is done); returns the file written (the partial one if not complete), or None."""
+        with deferred_interrupt():
+            self._hand_on()
+            if self._stream is not None:
+                return self._stream.finish(complete)
+        if self.path is not None:   # no row: no file, and none of an earlier run
+            for stale in (Path(self.path), partial_path(self.path)):
+                with contextlib.suppress(FileNotFoundError):
+                    os.remove(stale)
+        return None
+
+    def result(self) -> np.ndarray:
+        parts = self._kept + ([self._pending()] if self.rows or not self._kept else [])
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
 def _grid(start: float, stop: float, step: float) -> list[float]:

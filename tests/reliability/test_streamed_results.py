@@ -316,3 +316,18 @@ def test_sigterm_while_simulate_draws_its_figures_keeps_the_complete_csv_and_exi
     assert process.returncode == 128 + signal.SIGTERM, stderr.decode()
     assert data_rows(out / "fsmc.csv") == 1001 and not (out / "fsmc.partial.csv").exists()
     assert stderr.decode().strip().splitlines()[-1] == "dualarm simulate: interrupted by SIGTERM"
+
+
+def test_the_reference_streams_its_rows_too(tmp_path):
+    from controller.sliding_mode import ControllerParameters
+    from controller.trajectory import TrajectoryParameters
+    from orchestration.dualarm import monolithic
+    from plant.parameters import PlantParameters
+    out = tmp_path / "reference.csv"
+    recorder = monolithic.RowRecorder(out, chunk=5, flush_seconds=math.inf)
+    monolithic.simulate_sampled(PlantParameters(noise_std=0.0), ControllerParameters(), TrajectoryParameters(),
+                                stop=0.012, recorder=recorder)
+    assert data_rows(partial_path(out)) == 10   # two chunks on disk, the last 3 rows in memory
+    assert recorder.finish(complete=True) == out and not partial_path(out).exists()
+    assert_same(read_csv(out), recorder.result())
+    assert len(recorder.result()) == 13
