@@ -147,6 +147,8 @@ class TimeSeriesRecorder(Observer):
         self._handed_last = None
         self._kept = []
         if self.path is not None:
+            if self._stream is not None:   # an earlier execution's, not finished (its initialization failed)
+                self._stream.finish(complete=False)
             self._stream = open_stream(self.path, self._dtype(), self.format)
             self._due = _time.monotonic() + self._flush_seconds
 

@@ -331,3 +331,14 @@ def test_the_reference_streams_its_rows_too(tmp_path):
     assert recorder.finish(complete=True) == out and not partial_path(out).exists()
     assert_same(read_csv(out), recorder.result())
     assert len(recorder.result()) == 13
+
+
+def test_a_recorder_records_a_second_execution_into_its_file_anew(tiny_fmus, tmp_path):
+    out = tmp_path / "run.csv"
+    recorder = TimeSeriesRecorder(path=out)
+    with Execution(chain(tiny_fmus), step=H, observers=[recorder], stop=0.5) as execution:
+        execution.initialize()   # never run: its file is not finished
+    with Execution(chain(tiny_fmus), step=H, observers=[recorder], stop=0.5) as execution:
+        execution.run(0.5)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv"]
+    assert_same(read_csv(out), in_memory(tiny_fmus, 0.5))
