@@ -17,8 +17,8 @@ An FMU may end the simulation itself: a ``fmi2DoStep`` that returns fmi2Discard 
 Faults: an FMU call returning discard, error or fatal raises
 :class:`~orchestration.master.errors.CosimulationError` (instance, FMI function, time, log
 messages), and so does an ``fmi3DoStep`` asking for event mode or returning early, which the
-master does not use. Whatever ends a run, the observers are told (a recorder with a path writes
-its rows), then every instance is terminated (where FMI allows it) and freed, except after a
+master does not use. Whatever ends a run, the observers are told (a recorder with a path finishes
+its file; a signal meanwhile waits until they all are), then every instance is terminated (where FMI allows it) and freed, except after a
 fatal status, when FMI allows no further call at all (see :meth:`.instance.FmuInstance.close`).
 """
 
@@ -292,8 +292,8 @@ class Execution:
         OrchestrationError
             ``stop`` beyond the Execution's stop, or the simulation was ended by an FMU.
         CosimulationError
-            An FMU call failed. The observers are told (a recorder with a path writes the
-            rows recorded so far) and every instance is freed; likewise for any other
+            An FMU call failed. The observers are told (a recorder with a path finishes its
+            partial file with the rows recorded so far) and every instance is freed; likewise for any other
             exception, ``KeyboardInterrupt`` included, which is re-raised.
         """
         if self._state == "closed":
@@ -341,20 +341,27 @@ class Execution:
         log_loop_statistics(self._exchange)
 
     def _finish(self, error: BaseException | None) -> None:
-        failure = None
+        failures: list[Exception] = []
         try:
-            for observer in self.observers:
-                try:
-                    observer.run_finished(self._k, self.time, error)
-                except Exception as exc:
-                    if error is None and failure is None:
-                        failure = exc
-                    logger.exception("observer %r failed at the end of the run", observer)
-        finally:
-            if error is not None or failure is not None:
-                self.close()
-        if failure is not None:
-            raise failure
+            # a signal waits until every observer is told (a recorder finishes its file); a second stops at once
+            with deferred_interrupt():
+                self._tell_finished(error, failures)
+        except BaseException:
+            self.close()
+            raise
+        if error is not None or failures:
+            self.close()
+        if failures:
+            raise failures[0]
+
+    def _tell_finished(self, error: BaseException | None, failures: list) -> None:
+        for observer in self.observers:
+            try:
+                observer.run_finished(self._k, self.time, error)
+            except Exception as exc:
+                if error is None and not failures:
+                    failures.append(exc)
+                logger.exception("observer %r failed at the end of the run", observer)
 
     def _step_index(self, stop: float) -> int:
         ratio = (stop - self.start) / self.step_size
