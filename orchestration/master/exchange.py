@@ -31,6 +31,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
+from .calls import CONVERT, DO_STEP2, DO_STEP3, GATHER, GET, SCATTER, SET, NativeCall
 from .errors import CosimulationError
 from .fmi import FLOAT64, STORAGES, StepResults
 from .loops import Loop, LoopSettings, LoopSolver
@@ -138,6 +139,11 @@ class Reader:
         self._where = [(group, groups[self._storages[group]][position] if whole[group] else position)
                        for group, position in self._where]
 
+    @property
+    def sources(self) -> tuple[tuple[np.ndarray, np.ndarray | None], ...]:
+        """Per buffer: (the live Signals array a row copies, the slots it copies; None: all of it)."""
+        return self._sources
+
     def allocate(self, rows: int) -> list[np.ndarray]:
         """Empty buffers for ``rows`` rows."""
         return [np.empty((rows, live.size if index is None else index.size), dtype=live.dtype)
@@ -191,7 +197,9 @@ def _fmi(instance, function: str, timed: bool) -> Callable:
             raise FMICallException(function=function, status=status)
         return status
 
-    return timed_call(call, instance.timer) if timed else call
+    call = timed_call(call, instance.timer) if timed else call
+    call.address = cast(raw, c_void_p).value   # for the compiled loop
+    return call
 
 
 def _compile_call(instance, kind: str, storage: str, vrs: Sequence[int], slots: Sequence[int],
@@ -224,11 +232,17 @@ def _compile_call(instance, kind: str, storage: str, vrs: Sequence[int], slots: 
     if storage == "bytes":
         return _compile_binary(kind, partial(call, component, c_vrs, n), n, slots, values)
     ctype, dtype = STORAGES[storage].ctype, STORAGES[storage].dtype
+    address = getattr(call, "address", None)   # None: not a call of the FMU's function (a test's)
+    native = partial(NativeCall, GET if kind == "get" else SET, address, component.value, c_vrs,
+                     counts=fmi.counts_values) if address else lambda *args, **kwargs: None
     if values.dtype == dtype and _contiguous(slots):
-        return partial(call, component, c_vrs, n, _pointer(values, slots[0], ctype), *count)
+        pointer = _pointer(values, slots[0], ctype)
+        return _native(partial(call, component, c_vrs, n, pointer, *count), native(cast(pointer, c_void_p).value))
     buffer = np.zeros(len(vrs), dtype=dtype)
     invoke = partial(call, component, c_vrs, n, _pointer(buffer, 0, ctype), *count)
     index = np.asarray(slots, dtype=np.intp)
+    move = SCATTER if kind == "get" else GATHER if values.dtype == dtype else CONVERT
+    plan = native(buffer.ctypes.data, move=move, array=values, index=index, buffer_dtype=dtype)
     take = values.take   # the method: np.take's dispatch costs more than the gather (1.8 us against 0.7)
 
     def get_scattered():
@@ -244,8 +258,14 @@ def _compile_call(instance, kind: str, storage: str, vrs: Sequence[int], slots: 
         invoke()
 
     if kind == "get":
-        return get_scattered
-    return set_gathered if values.dtype == dtype else set_converted
+        return _native(get_scattered, plan)
+    return _native(set_gathered if values.dtype == dtype else set_converted, plan)
+
+
+def _native(action: Callable, plan: NativeCall) -> Callable:
+    """``action``, with the plan of its call for the compiled loop (:mod:`.compiled`)."""
+    action.native = plan
+    return action
 
 
 def _compile_binary(kind: str, call: Callable, n: c_size_t, slots: Sequence[int], values: np.ndarray) -> Callable:
@@ -310,9 +330,16 @@ def compile_do_steps(instances: Iterable[Any], timed: bool, ended: list | None =
     actions = []
     for instance in instances:
         fmi = instance.fmi
-        action = _do_step(instance, timed)
+        action = step = _do_step(instance, timed)
+        component = instance.fmu.component
         if fmi.step_results:
             action = _checked_step(instance, action, [] if ended is None else ended)
+            results = instance.step_results
+            plan = NativeCall(DO_STEP3, step.address, component, results=results,
+                              refusal=partial(step_refused, instance, results=results))
+        else:
+            plan = NativeCall(DO_STEP2, step.address, component)
+        action.native = plan if step.address else None
         actions.append(_tag(action, instance.name, fmi.do_step))
     return actions
 
@@ -330,6 +357,7 @@ def _do_step(instance, timed: bool) -> Callable:
         point.value, size.value = t, h
         call(component, point, size, flags[no_set_prior], *outputs)
 
+    do_step.address = getattr(call, "address", None)
     return do_step
 
 
@@ -348,14 +376,15 @@ def _checked_step(instance, call: Callable, ended: list) -> Callable:
     def do_step(t, h, no_set_prior):
         call(t, h, no_set_prior, *outputs)
         if event.value or early.value:
-            raise _refused(instance, t, results)
+            raise step_refused(instance, t, results)
         if terminate.value:
             ended.append(name)
 
     return do_step
 
 
-def _refused(instance, t: float, results: StepResults) -> CosimulationError:
+def step_refused(instance, t: float, results: StepResults) -> CosimulationError:
+    """The error of an fmi3DoStep from ``t`` that asked for event mode or returned early."""
     if results.event_handling_needed.value:
         detail = ("eventHandlingNeeded = true, but the master does not support event mode (it instantiates "
                   "FMI 3.0 FMUs with eventModeUsed = false)")

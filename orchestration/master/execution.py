@@ -33,9 +33,11 @@ from typing import Any, Callable, Sequence
 from fmpy.fmi1 import FMICallException
 
 from .algorithms import Algorithm, make_algorithm
+from .compiled import CompiledLoop, Unsupported, compile_loop
 from .errors import AlgebraicLoopError, CosimulationError, OrchestrationError, SystemDescriptionError
 from .exchange import Signals, compile_do_steps, compile_transfers
 from .instance import FmuInstance, Instances, close_all
+from .native import NativeUnavailable
 from .interrupt import Interrupted, deferred_interrupt
 from .loops import LoopSettings, log_loop_statistics, loop_statistics, refuse_uniterable
 from .network import Network, warn_unconnected
@@ -89,6 +91,12 @@ class Execution:
         them, forward no message at all, errors included, when it is off).
     message_limit : int, optional
         How many recent log messages are kept per instance for error reports.
+    loop : {"auto", "compiled", "python"}, optional
+        Which loop runs fixed steps: ``"auto"`` (default) the compiled loop
+        (:mod:`~orchestration.master.compiled`) where it does all the Python loop would (else the
+        Python loop, the reason logged at DEBUG), ``"compiled"`` the compiled loop or an
+        OrchestrationError saying why not (at initialization), ``"python"`` the Python loop. They
+        give the same numbers bit for bit. Error-controlled steps always run in Python.
 
     Raises
     ------
@@ -128,6 +136,7 @@ class Execution:
         timing: bool = False,
         logging_on: bool = True,
         message_limit: int = 50,
+        loop: str = "auto",
     ):
         start, step = float(start), float(step)
         if not math.isfinite(start):
@@ -138,6 +147,11 @@ class Execution:
             stop = float(stop)
             if not (math.isfinite(stop) and stop >= start):
                 raise ValueError(f"stop time must be finite and >= the start {start!r}, got {stop!r}")
+        if loop not in ("auto", "compiled", "python"):
+            raise ValueError(f"loop must be 'auto', 'compiled' or 'python', got {loop!r}")
+        if loop == "compiled" and tolerance is not None:
+            raise ValueError("loop='compiled' runs fixed steps only; error-controlled steps run in Python")
+        self.loop = loop
         self.system = system
         self.start = start
         self.step_size = step
@@ -181,6 +195,8 @@ class Execution:
         self._steps_run = 0
         self._do_steps: list[Callable] = []
         self._exchange: list[Callable] = []
+        #: The compiled loop, if it runs the steps (after initialization).
+        self.compiled: CompiledLoop | None = None
 
     # ------------------------------------------------------------------ properties
     @property
@@ -267,6 +283,7 @@ class Execution:
             self._state = "initialized"
             for observer in self.observers:
                 observer.simulation_initialized(self.signals)
+            self.compiled = self._compile_loop(instances)
             for observer in self.observers:
                 observer.communication_point(0, t0)
             for instance in instances:
@@ -366,7 +383,58 @@ class Execution:
                        stop, self.start + n * self.step_size)
         return int(n)
 
+    def _compile_loop(self, instances: list[FmuInstance]) -> CompiledLoop | None:
+        """The compiled loop, if ``loop`` allows it and it does all the Python loop would."""
+        if self.loop == "python" or self.stepper is not None:
+            return None
+        try:
+            return compile_loop(self._do_steps, self._exchange, self.observers, instances, self.timing_enabled)
+        except (Unsupported, NativeUnavailable) as exc:
+            if self.loop == "compiled":
+                raise OrchestrationError(f"the compiled loop cannot run this execution: {exc}") from None
+            logger.debug("the Python loop steps this execution: %s", exc)
+            return None
+
     def _advance(self, stop_step: int, interrupted: list) -> None:
+        if self.compiled is None:
+            self._advance_python(stop_step, interrupted)
+        else:
+            self._advance_compiled(stop_step, interrupted)
+
+    def _advance_compiled(self, stop_step: int, interrupted: list) -> None:
+        """The Python loop's twin (:meth:`_advance_python`): stretches of steps in C
+        (:class:`~.compiled.CompiledLoop`), the signal check, the checkpoint observers and the
+        decisions on failures and ends here, as there. A recorder without room is given a Python
+        step (which makes room as the recorder does)."""
+        t0, h = self.start, self.step_size
+        compiled, ending = self.compiled, self._ending
+        notify = [o.communication_point for o in compiled.checkpoints]
+        k = self._k
+        t = t0 + k * h
+        try:
+            while k < stop_step and not ending:
+                if interrupted:
+                    raise Interrupted(interrupted[0])
+                if compiled.room() == 0:
+                    self._advance_python(k + 1, interrupted)
+                    k = self._k
+                    t = t0 + k * h
+                    continue
+                try:
+                    compiled.run(k, stop_step, t0, h, ending)
+                finally:
+                    k = self._k = compiled.k
+                t = t0 + k * h
+                for callback in notify:
+                    callback(k, t)
+        except FMICallException as exc:
+            t = t0 + k * h
+            if not self._ended_by_fmu(compiled.failed, exc, t):
+                raise self._fault(compiled.failed, exc, t) from exc
+        if ending and self.ended_by is None:
+            self._ended(ending[0], t, completed=True)
+
+    def _advance_python(self, stop_step: int, interrupted: list) -> None:
         """The hot loop: step every FMU, exchange, notify; FMI failures become CosimulationError.
 
         ``interrupted`` becomes non-empty on Ctrl-C or SIGTERM (see :func:`~.interrupt.deferred_interrupt`):
@@ -476,13 +544,17 @@ class Execution:
         if not self.timing_enabled:
             raise OrchestrationError("timing is off: create the Execution with timing=True")
         calls = {name: i.timer.calls for name, i in self._instances.items()}
+        compiled = self.compiled.calls if self.compiled is not None else 0
+        instrumentation = (sum(calls.values()) - compiled) * cost_per_call()
+        if compiled:
+            instrumentation += compiled * self.compiled.timing_cost()
         return TimingReport(
             steps=self._steps_run,
             wall=self._wall,
             fmu={name: i.timer.seconds for name, i in self._instances.items()},
             calls=calls,
             loops=self.loop_statistics(),
-            instrumentation=sum(calls.values()) * cost_per_call(),
+            instrumentation=instrumentation,
         )
 
     def __repr__(self) -> str:

@@ -26,7 +26,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .exchange import Signals
     from .system import System
 
-__all__ = ["Observer", "RunInfo", "ProgressObserver", "ProgressLog"]
+__all__ = ["Observer", "RunInfo", "ProgressObserver", "ProgressLog", "needs_every_point"]
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,17 @@ class Observer:
     :meth:`run_started`, :meth:`communication_point` at every communication point (also at
     t0, with ``step == 0``, right after initialization), and :meth:`run_finished` (always,
     with the exception if the run failed).
+
+    An observer that overrides :meth:`communication_point` is told of every communication point,
+    and the run then steps in Python; one that sets :attr:`every_step` to False is told at
+    checkpoints only, which lets the compiled loop (:mod:`~orchestration.master.compiled`) run
+    the steps in between.
     """
+
+    #: Whether :meth:`communication_point` must be called at every communication point. False:
+    #: at checkpoints only, at least every few milliseconds of wall time and at the last point
+    #: of every run (its ``step`` and ``time`` are then those of the point reached).
+    every_step: bool = True
 
     def variables(self, system: "System") -> Iterable[VariableRef]:
         """Variables this observer reads; they are read at every communication point."""
@@ -76,6 +86,12 @@ class Observer:
         (``error is None``) or with ``error``; the FMUs are still loaded."""
 
 
+def needs_every_point(observer: Observer) -> bool:
+    """Whether ``observer`` must be told of every communication point: it overrides
+    :meth:`Observer.communication_point` and keeps :attr:`Observer.every_step`."""
+    return observer.every_step and type(observer).communication_point is not Observer.communication_point
+
+
 class ProgressObserver(Observer):
     """A one-line progress bar with the simulated time and the real-time factor.
 
@@ -89,7 +105,12 @@ class ProgressObserver(Observer):
         How many times the bar is redrawn over a run (default 100).
     width : int, optional
         Width of the bar in characters.
+
+    It is told at checkpoints (:attr:`Observer.every_step` is False): at least every few
+    milliseconds, far more often than it redraws.
     """
+
+    every_step = False
 
     def __init__(self, stream: TextIO | None = None, enabled: bool | None = None, updates: int = 100,
                  width: int = 30):
@@ -151,7 +172,11 @@ class ProgressLog(Observer):
     ----------
     interval : float, optional
         Seconds between two lines (default 5); none for a run that ends sooner.
+
+    It is told at checkpoints (:attr:`Observer.every_step` is False), every few milliseconds.
     """
+
+    every_step = False
 
     logger = logging.getLogger(__name__.rpartition(".")[0] + ".progress")
 

@@ -95,6 +95,23 @@ class TimeSeriesRecorder(Observer):
         self._time = np.empty(self._capacity)
         self._n = 0
 
+    @property
+    def reader(self) -> "Reader":
+        """How a row is read (after initialization): one buffer per :attr:`~.exchange.Reader.sources`."""
+        return self._reader
+
+    def room(self) -> int:
+        """Rows free in the buffers, which another writer (the compiled loop) may fill from row
+        ``len(self)`` on, then tell :meth:`filled`."""
+        return self._time.shape[0] - self._n
+
+    def filled(self, rows: int, last_step: int, last_time: float) -> None:
+        """``rows`` more rows were written into the buffers, the last one of communication point
+        ``last_step`` at ``last_time``; full buffers grow."""
+        self._n += rows
+        if self._n == self._time.shape[0]:
+            self._grow()
+
     def communication_point(self, step: int, time: float) -> None:
         n = self._n
         if n == self._time.shape[0]:
