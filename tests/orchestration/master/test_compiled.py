@@ -1,0 +1,271 @@
+"""The compiled stepping loop equals the Python loop bit for bit, ends and fails as it does, and says
+why it does not run an execution (issue 21, item 1).
+
+The systems are the C test FMUs (Tiny3, FMI 3.0, a variable of every type; TinyLinear, FMI 2.0)
+and the pythonfmu tiny FMUs; the dual-arm closed loop is tests/orchestration/dualarm/test_compiled_loop.py.
+"""
+
+import logging
+import math
+import signal
+
+import numpy as np
+import pytest
+from tiny_fmus import build_tiny_fmus
+from tiny_fmus.c3_fmu import build_c3_fmu
+from tiny_fmus.typed import typed_gain
+
+from orchestration.master import (
+    CosimulationError,
+    Execution,
+    Observer,
+    OrchestrationError,
+    ProgressLog,
+    System,
+    TimeSeriesRecorder,
+)
+from orchestration.master.calls import CONVERT, GATHER
+
+H = 0.1
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory, c_fmus):
+    dest = tmp_path_factory.mktemp("compiled")
+    tiny = build_tiny_fmus(dest)
+    return {"tiny3": build_c3_fmu(dest), "linear": c_fmus["deps"], "typed": typed_gain(tiny["gain"], dest), **tiny}
+
+
+def twins(make_system, stop, variables, **options):
+    """The run of ``make_system()`` by each loop: loop -> (rows, the signals' bytes, steps, ended_by,
+    error or None, the execution)."""
+    outcomes = {}
+    for loop in ("python", "compiled"):
+        recorder = TimeSeriesRecorder(variables)
+        execution = Execution(make_system(), step=options.get("step", H), observers=[recorder], loop=loop,
+                              **{k: v for k, v in options.items() if k != "step"})
+        error = None
+        try:
+            with execution:
+                execution.run(stop)
+        except CosimulationError as exc:
+            error = exc
+        signals = {storage: array.tobytes() for storage, array in execution.signals.arrays.items()}
+        outcomes[loop] = (recorder.result(), signals, execution.step_count, execution.ended_by, error, execution)
+    return outcomes
+
+
+def assert_same(outcomes):
+    (rows, signals, steps, ended, error, _), (rows2, signals2, steps2, ended2, error2, compiled) = outcomes.values()
+    assert compiled.compiled is not None and compiled.compiled.steps_run > 0
+    assert rows.dtype == rows2.dtype and len(rows) == len(rows2) and rows.tobytes() == rows2.tobytes()
+    assert signals == signals2
+    assert (steps, ended) == (steps2, ended2)
+    if error is None:
+        assert error2 is None
+    else:
+        assert (type(error2), str(error2), error2.instance, error2.function, error2.status, error2.time,
+                error2.messages) == (type(error), str(error), error.instance, error.function, error.status,
+                                     error.time, error.messages)
+
+
+def typed(fmus) -> System:
+    """src, lin (FMI 2.0) -> p (FMI 3.0) -> q, r (FMI 3.0), g, e (FMI 2.0): every numeric correspondence,
+    so values are copied, scattered, gathered and cast between types (no String: that is Python's)."""
+    system = System("typed")
+    system.add_instance("src", fmus["source"])
+    system.add_instance("lin", fmus["linear"])
+    system.add_instance("p", fmus["tiny3"])
+    system.add_instance("q", fmus["tiny3"])
+    system.add_instance("r", fmus["tiny3"])
+    system.add_instance("g", fmus["gain"])
+    system.add_instance("e", fmus["typed"])
+    for name, value in {"f32_in": 0.25, "i16_in": 3, "u64_in": 2 ** 64 - 1, "u8_in": 7, "mode_in": "boost",
+                        "a": -2.0, "x0": 1.0, "d": 0.5}.items():
+        system.set_start(f"p.{name}", value)
+    system.set_start("src.flag_time", 0.25)
+    system.set_start("lin.d", 0.25)
+    for source, target in [("src.y", "p.u"), ("src.n", "p.i64_in"), ("src.flag", "p.bool_in"), ("src.y", "lin.u"),
+                           ("lin.y", "p.f32_in"), ("p.i8_out", "q.i64_in"), ("p.u32_out", "q.u64_in"),
+                           ("p.f32_out", "q.u"), ("p.y", "q.f32_in"), ("p.u8_out", "q.i16_in"),
+                           ("p.u16_out", "q.i32_in"), ("p.i16_out", "g.sign"), ("p.bool_out", "g.enable"),
+                           ("p.f32_out", "g.u"), ("p.y", "e.u"), ("p.mode_out", "e.sign"),
+                           ("q.i64_out", "r.i64_in"), ("q.mode_out", "r.mode_in")]:   # read apart: gathered
+        system.connect(source, target)
+    return system
+
+
+TYPED = ["src.y", "src.n", "src.flag", "lin.y", "lin.x", "p.x", "p.y", "p.f32_out", "p.i8_out", "p.u8_out",
+         "p.i16_out", "p.u16_out", "p.i32_out", "p.u32_out", "p.i64_out", "p.u64_out", "p.bool_out", "p.mode_out",
+         "q.x", "q.y", "q.f32_out", "q.i64_out", "q.u64_out", "q.i16_out", "q.i32_out", "g.y", "e.y", "q.u",
+         "p.bool_in", "r.i64_out", "r.mode_out"]
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_every_numeric_type_moves_as_the_python_loop_moves_it(fmus, algorithm):
+    outcomes = twins(lambda: typed(fmus), 1.0, TYPED, algorithm=algorithm)
+    assert_same(outcomes)
+    moves = {action.native.move for action in outcomes["compiled"][5]._exchange}
+    assert CONVERT in moves and (GATHER in moves or algorithm == "jacobi")   # Jacobi reads q's two in a row
+
+
+# ---------------------------------------------------------------------- ends and failures
+def chain(fmus, **starts) -> System:
+    """src -> gain -> int (pythonfmu), the source failing or ending as ``starts`` say."""
+    system = System("chain")
+    system.add_instance("src", fmus["source"])
+    system.add_instance("gain", fmus["gain"])
+    system.add_instance("int", fmus["integrator"])
+    for name, value in starts.items():
+        system.set_start(f"src.{name}", value)
+    system.connect("src.y", "gain.u")
+    system.connect("gain.y", "int.u")
+    return system
+
+
+CHAIN = ["src.y", "src.n", "src.flag", "gain.y", "int.x"]
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("mode, ended", [(0, None), (1, "src")])
+def test_a_source_that_fails_or_ends_mid_run_does_so_in_both_loops(fmus, algorithm, mode, ended):
+    """fail_mode 0 raises in the source's step (pythonfmu: fmi2Fatal), 1 returns False (a request to end)."""
+    outcomes = twins(lambda: chain(fmus, fail_time=0.45, fail_mode=mode), 1.0, CHAIN, algorithm=algorithm)
+    assert_same(outcomes)
+    rows, _, steps, ended_by, error, _ = outcomes["compiled"]
+    assert ended_by == ended and steps == 4 and rows["time"].tolist() == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4])
+    assert (error is None) == (mode == 1)
+    if error is not None:
+        assert (error.instance, error.function, error.status) == ("src", "fmi2DoStep", 4)
+        assert any("tiny source fails at t=0.4" in m for m in error.messages)
+
+
+def linear(fmu, **starts) -> System:
+    system = System("linear")
+    system.add_instance("lin", fmu)
+    for name, value in starts.items():
+        system.set_start(f"lin.{name}", value)
+    return system
+
+
+def test_a_c_fmu_that_ends_in_a_discarded_step_ends_both_loops_before_it(fmus):
+    outcomes = twins(lambda: linear(fmus["linear"], x0=1.0, stop_at=0.25), 1.0, ["lin.x", "lin.y"])
+    assert_same(outcomes)
+    assert outcomes["compiled"][3] == "lin" and outcomes["compiled"][2] == 2
+
+
+@pytest.mark.parametrize("stop_at, steps", [(0.3, 3), (0.25, 2)])   # completed at 0.3; discarded from 0.2
+def test_an_fmi3_fmu_that_ends_the_simulation_ends_both_loops_at_the_same_point(fmus, stop_at, steps, caplog):
+    def system():
+        built = typed(fmus)
+        built.set_start("q.stop_at", stop_at)
+        return built
+
+    with caplog.at_level(logging.INFO, logger="orchestration.master.execution"):
+        outcomes = twins(system, 1.0, TYPED)
+    assert_same(outcomes)
+    assert outcomes["compiled"][3] == "q" and outcomes["compiled"][2] == steps
+    ends = [r.getMessage() for r in caplog.records if "ended the simulation" in r.getMessage()]
+    assert len(ends) == 2 and ends[0] == ends[1]
+
+
+@pytest.mark.parametrize("parameter", ["event_at", "early_at"])
+def test_an_fmi3_step_asking_for_event_mode_or_returning_early_fails_both_loops_alike(fmus, parameter):
+    def system():
+        built = typed(fmus)
+        built.set_start(f"q.{parameter}", 0.35)
+        return built
+
+    outcomes = twins(system, 1.0, TYPED)
+    assert_same(outcomes)
+    error = outcomes["compiled"][4]
+    assert (error.instance, error.function, error.time) == ("q", "fmi3DoStep", pytest.approx(0.3))
+
+
+def test_the_compiled_loop_returns_to_python_to_grow_the_recorder_and_for_signals(fmus):
+    """A recorder of 1 row grows at every chunk; 20 000 steps take several slices; a Ctrl-C stops
+    the run at the end of a slice, cleanly (the rows up to there kept)."""
+    recorder = TimeSeriesRecorder(["lin.x"], capacity=1)
+    with Execution(linear(fmus["linear"]), step=1e-4, observers=[recorder], loop="compiled") as execution:
+        execution.run(2.0)
+        # the first two in Python: the chunk of 1 row is full after t0, and full again after the first step
+        assert execution.compiled.steps_run == 20000 - 2
+    result = recorder.result()
+    assert len(result) == 20001 and result["time"][-1] == 20000 * 1e-4
+
+    class CtrlC(Observer):   # told at checkpoints: presses Ctrl-C at the first
+        every_step = False
+
+        def communication_point(self, step, time):
+            if step > 0 and not self.pressed:
+                self.pressed = step
+                signal.raise_signal(signal.SIGINT)
+
+        pressed = 0
+
+    ctrl_c, recorder = CtrlC(), TimeSeriesRecorder(["lin.x"])
+    execution = Execution(linear(fmus["linear"]), step=1e-6, observers=[recorder, ctrl_c], loop="compiled")
+    with pytest.raises(KeyboardInterrupt):
+        execution.run(100.0)
+    assert execution.closed and 0 < ctrl_c.pressed == len(recorder) - 1 == execution.step_count
+
+
+# ---------------------------------------------------------------------- when it does not run
+class EveryStep(Observer):
+    def communication_point(self, step, time):
+        pass
+
+
+def loop_of(system, **options):
+    with Execution(system, step=H, **options) as execution:
+        execution.initialize()
+        return execution.compiled
+
+
+@pytest.mark.parametrize("case, words", [
+    ("string", "fmi2GetString of instance 'src' has no compiled twin"),
+    ("observer", "is told of every communication point"),
+    ("recorders", "more than one recorder"),
+    ("loop", "algebraic loop"),
+])
+def test_loop_compiled_says_why_it_cannot_run_an_execution_and_auto_falls_back(fmus, case, words, caplog):
+    system, observers = chain(fmus), [TimeSeriesRecorder(CHAIN)]
+    if case == "string":
+        observers = [TimeSeriesRecorder()]   # every output, src.label among them
+    elif case == "observer":
+        observers.append(EveryStep())
+    elif case == "recorders":
+        observers.append(TimeSeriesRecorder(["int.x"]))
+    elif case == "loop":
+        system = linear(fmus["linear"], d=0.5)
+        system.add_instance("back", fmus["linear"])
+        system.set_start("back.d", -0.5)
+        system.connect("lin.y", "back.u")
+        system.connect("back.y", "lin.u")
+        observers = []
+    with pytest.raises(OrchestrationError, match=f"the compiled loop cannot run this execution: .*{words}"):
+        loop_of(system, observers=observers, loop="compiled")
+    with caplog.at_level(logging.DEBUG, logger="orchestration.master.execution"):
+        assert loop_of(system, observers=observers) is None
+    assert any("the Python loop steps this execution" in r.getMessage() and words.split()[-1] in r.getMessage()
+               for r in caplog.records)
+
+
+def test_progress_observers_and_the_python_choice(fmus):
+    assert loop_of(chain(fmus), observers=[TimeSeriesRecorder(CHAIN), ProgressLog()]) is not None
+    assert loop_of(chain(fmus), observers=[TimeSeriesRecorder(CHAIN)], loop="python") is None
+    assert loop_of(linear(fmus["linear"]), tolerance=1e-3) is None   # error-controlled steps: Python's
+    with pytest.raises(ValueError, match="loop must be 'auto', 'compiled' or 'python'"):
+        Execution(chain(fmus), loop="c")
+
+
+def test_timing_reports_the_compiled_loops_calls(fmus):
+    with Execution(typed(fmus), step=1e-3, observers=[TimeSeriesRecorder(TYPED)], timing=True,
+                   loop="compiled") as execution:
+        execution.run(0.5)
+        report = execution.timing()
+    assert report.steps == 500 and set(report.fmu) == {"src", "lin", "p", "q", "r", "g", "e"}
+    assert report.calls["p"] == 500 * 1 + sum(a.instance == "p" for a in execution._exchange) * 500
+    assert all(seconds > 0 for seconds in report.fmu.values())
+    assert 0 < report.instrumentation < report.wall and report.master > 0
+    assert math.isfinite(report.per_step_us(report.master))
