@@ -9,14 +9,13 @@ import logging
 import math
 import signal
 
-import numpy as np
 import pytest
+from loops import assert_same, by_both_loops
 from tiny_fmus import build_tiny_fmus
 from tiny_fmus.c3_fmu import build_c3_fmu
 from tiny_fmus.typed import typed_gain
 
 from orchestration.master import (
-    CosimulationError,
     Execution,
     Observer,
     OrchestrationError,
@@ -34,39 +33,6 @@ def fmus(tmp_path_factory, c_fmus):
     dest = tmp_path_factory.mktemp("compiled")
     tiny = build_tiny_fmus(dest)
     return {"tiny3": build_c3_fmu(dest), "linear": c_fmus["deps"], "typed": typed_gain(tiny["gain"], dest), **tiny}
-
-
-def twins(make_system, stop, variables, **options):
-    """The run of ``make_system()`` by each loop: loop -> (rows, the signals' bytes, steps, ended_by,
-    error or None, the execution)."""
-    outcomes = {}
-    for loop in ("python", "compiled"):
-        recorder = TimeSeriesRecorder(variables)
-        execution = Execution(make_system(), step=options.get("step", H), observers=[recorder], loop=loop,
-                              **{k: v for k, v in options.items() if k != "step"})
-        error = None
-        try:
-            with execution:
-                execution.run(stop)
-        except CosimulationError as exc:
-            error = exc
-        signals = {storage: array.tobytes() for storage, array in execution.signals.arrays.items()}
-        outcomes[loop] = (recorder.result(), signals, execution.step_count, execution.ended_by, error, execution)
-    return outcomes
-
-
-def assert_same(outcomes):
-    (rows, signals, steps, ended, error, _), (rows2, signals2, steps2, ended2, error2, compiled) = outcomes.values()
-    assert compiled.compiled is not None and compiled.compiled.steps_run > 0
-    assert rows.dtype == rows2.dtype and len(rows) == len(rows2) and rows.tobytes() == rows2.tobytes()
-    assert signals == signals2
-    assert (steps, ended) == (steps2, ended2)
-    if error is None:
-        assert error2 is None
-    else:
-        assert (type(error2), str(error2), error2.instance, error2.function, error2.status, error2.time,
-                error2.messages) == (type(error), str(error), error.instance, error.function, error.status,
-                                     error.time, error.messages)
 
 
 def typed(fmus) -> System:
@@ -103,9 +69,9 @@ TYPED = ["src.y", "src.n", "src.flag", "lin.y", "lin.x", "p.x", "p.y", "p.f32_ou
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 def test_every_numeric_type_moves_as_the_python_loop_moves_it(fmus, algorithm):
-    outcomes = twins(lambda: typed(fmus), 1.0, TYPED, algorithm=algorithm)
+    outcomes = by_both_loops(lambda: typed(fmus), 1.0, TYPED, step=H, algorithm=algorithm)
     assert_same(outcomes)
-    moves = {action.native.move for action in outcomes["compiled"][5]._exchange}
+    moves = {action.native.move for action in outcomes["compiled"].execution._exchange}
     assert CONVERT in moves and (GATHER in moves or algorithm == "jacobi")   # Jacobi reads q's two in a row
 
 
@@ -130,7 +96,8 @@ CHAIN = ["src.y", "src.n", "src.flag", "gain.y", "int.x"]
 @pytest.mark.parametrize("mode, ended", [(0, None), (1, "src")])
 def test_a_source_that_fails_or_ends_mid_run_does_so_in_both_loops(fmus, algorithm, mode, ended):
     """fail_mode 0 raises in the source's step (pythonfmu: fmi2Fatal), 1 returns False (a request to end)."""
-    outcomes = twins(lambda: chain(fmus, fail_time=0.45, fail_mode=mode), 1.0, CHAIN, algorithm=algorithm)
+    outcomes = by_both_loops(lambda: chain(fmus, fail_time=0.45, fail_mode=mode), 1.0, CHAIN, step=H,
+                             algorithm=algorithm)
     assert_same(outcomes)
     rows, _, steps, ended_by, error, _ = outcomes["compiled"]
     assert ended_by == ended and steps == 4 and rows["time"].tolist() == pytest.approx([0.0, 0.1, 0.2, 0.3, 0.4])
@@ -149,9 +116,9 @@ def linear(fmu, **starts) -> System:
 
 
 def test_a_c_fmu_that_ends_in_a_discarded_step_ends_both_loops_before_it(fmus):
-    outcomes = twins(lambda: linear(fmus["linear"], x0=1.0, stop_at=0.25), 1.0, ["lin.x", "lin.y"])
+    outcomes = by_both_loops(lambda: linear(fmus["linear"], x0=1.0, stop_at=0.25), 1.0, ["lin.x", "lin.y"], step=H)
     assert_same(outcomes)
-    assert outcomes["compiled"][3] == "lin" and outcomes["compiled"][2] == 2
+    assert (outcomes["compiled"].ended_by, outcomes["compiled"].steps) == ("lin", 2)
 
 
 @pytest.mark.parametrize("stop_at, steps", [(0.3, 3), (0.25, 2)])   # completed at 0.3; discarded from 0.2
@@ -162,9 +129,9 @@ def test_an_fmi3_fmu_that_ends_the_simulation_ends_both_loops_at_the_same_point(
         return built
 
     with caplog.at_level(logging.INFO, logger="orchestration.master.execution"):
-        outcomes = twins(system, 1.0, TYPED)
+        outcomes = by_both_loops(system, 1.0, TYPED, step=H)
     assert_same(outcomes)
-    assert outcomes["compiled"][3] == "q" and outcomes["compiled"][2] == steps
+    assert (outcomes["compiled"].ended_by, outcomes["compiled"].steps) == ("q", steps)
     ends = [r.getMessage() for r in caplog.records if "ended the simulation" in r.getMessage()]
     assert len(ends) == 2 and ends[0] == ends[1]
 
@@ -176,9 +143,9 @@ def test_an_fmi3_step_asking_for_event_mode_or_returning_early_fails_both_loops_
         built.set_start(f"q.{parameter}", 0.35)
         return built
 
-    outcomes = twins(system, 1.0, TYPED)
+    outcomes = by_both_loops(system, 1.0, TYPED, step=H)
     assert_same(outcomes)
-    error = outcomes["compiled"][4]
+    error = outcomes["compiled"].error
     assert (error.instance, error.function, error.time) == ("q", "fmi3DoStep", pytest.approx(0.3))
 
 
