@@ -51,7 +51,11 @@ figures of the two side by side (the runs of the two interleaved, the best of ``
 - the floor: the cost of one call into an FMU that computes nothing (``trivial_slave.py``,
   built like the project's pythonfmu FMUs, its doStep taken by its entry point; and once built
   without its C twin, its doStep entering Python), called as the master calls, so the report
-  shows how close to the limit the FMUs are.
+  shows how close to the limit the FMUs are;
+- ours (Gauss-Seidel and Jacobi, the compiled loop and the Python loop), ecos and libcosim on the
+  same FMUs side by side, both runtimes, the best of ``--repeat`` fresh processes each: wall and
+  CPU time per step, the FMUs' share, the master's own time, the FMI call floor, and the ratios
+  ecos/ours and libcosim/ours (``race.py``, which also runs alone).
 
 The files are read from the page cache: a fresh process loads no file from disk.
 
@@ -81,6 +85,7 @@ from fmus.packaging import build_all, build_fmu  # noqa: E402
 from fmus.packaging.names import fmu_file_name  # noqa: E402
 from fmus.packaging.native import fmi_headers  # noqa: E402
 from fmpy_set_up import set_up_rounds  # noqa: E402
+import race  # noqa: E402
 from orchestration.dualarm.closed_loop import INSTANCES, closed_loop  # noqa: E402
 from orchestration.master import Execution, TimeSeriesRecorder  # noqa: E402
 
@@ -531,6 +536,7 @@ def main(argv=None) -> None:
         print(f"  the closed loop's 3 doSteps, 4 gets and 3 sets at that cost: {per_step:.1f} us per step "
               f"(real-time factor {1e6 * args.step / per_step:.0f}); ours (fsmc): "
               + ", ".join(f"{LABELS[r]} {1e6 * stepping['fsmc'][r] / steps:.1f} us" for r in RUNTIMES))
+        race.report(fmu_dir, args.repeat, args.stop, args.step, floor_us=per_step)
     print(f"\nload average {os.getloadavg()[0]:.2f} at the end")
 
 
