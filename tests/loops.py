@@ -20,10 +20,13 @@ class Outcome(NamedTuple):
 
 def by_both_loops(make_system: Callable, stop: float, variables=None, **options) -> dict[str, Outcome]:
     """loop ("python", "compiled") -> the Outcome of ``make_system()`` run to ``stop`` by it, every
-    variable in ``variables`` (default: every output) recorded; the compiled loop must have run steps."""
+    variable in ``variables`` (default: every output) recorded; the compiled loop must have run steps,
+    with ``threads=2`` some of them on two threads (the recorder then of 2 rows, growing: the first
+    stretch, on one thread, balances the FMUs, and ends after a step)."""
     outcomes = {}
+    threads = options.get("threads", 1)
     for loop in ("python", "compiled"):
-        recorder = TimeSeriesRecorder(variables)
+        recorder = TimeSeriesRecorder(variables, capacity=2 if threads == 2 else 1024)
         execution = Execution(make_system(), observers=[recorder], loop=loop, **options)
         error = None
         try:
@@ -33,6 +36,7 @@ def by_both_loops(make_system: Callable, stop: float, variables=None, **options)
             error = exc
         if loop == "compiled":
             assert execution.compiled is not None and execution.compiled.steps_run > 0
+            assert (execution.compiled.parallel_steps > 0) == (threads == 2)
         values = {storage: array.tobytes() for storage, array in execution.signals.arrays.items()}
         outcomes[loop] = Outcome(recorder.result(), values, execution.step_count, execution.ended_by, error, execution)
     return outcomes

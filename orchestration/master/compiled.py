@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import logging
 from ctypes import POINTER, Structure, addressof, c_double, c_int32, c_int64, c_uint8, c_void_p
 from typing import Any, Callable, Sequence
 
@@ -43,6 +44,8 @@ __all__ = ["CompiledLoop", "Unsupported", "compile_loop"]
 STOPPED, FULL, SLICE_ENDED, ENDING, FAILED, REFUSED = 0, 1, 2, 3, 4, 5
 #: Wall time between two returns to Python (signals, checkpoints).
 SLICE = 0.005
+
+logger = logging.getLogger(__name__)
 _TYPES = {np.dtype(t): code for code, t in enumerate(
     (np.float64, np.float32, np.int8, np.uint8, np.int16, np.uint16, np.int32, np.uint32, np.int64, np.uint64,
      np.bool_))}
@@ -73,7 +76,8 @@ class _Plan(Structure):
 class _Run(Structure):
     _fields_ = [("k", c_int64), ("stop_step", c_int64), ("t0", c_double), ("h", c_double), ("slice_ns", c_int64),
                 ("row", c_int64), ("rows", c_int64), ("action", c_int32), ("status", c_int32),
-                ("ended", POINTER(c_uint8)), ("seconds", POINTER(c_double)), ("calls", POINTER(c_int64))]
+                ("ended", POINTER(c_uint8)), ("seconds", POINTER(c_double)), ("calls", POINTER(c_int64)),
+                ("owner", POINTER(c_uint8))]
 
 
 @functools.cache
@@ -81,6 +85,8 @@ def _library() -> ctypes.CDLL:
     library = native.load("stepping")   # NativeUnavailable says why not
     library.cloop_run.argtypes = [POINTER(_Plan), POINTER(_Run)]
     library.cloop_run.restype = c_int32
+    library.cloop_run_parallel.argtypes = [POINTER(_Plan), POINTER(_Run), c_int64]
+    library.cloop_run_parallel.restype = c_int32
     library.cloop_timing_cost.argtypes = [c_int64]
     library.cloop_timing_cost.restype = c_double
     return library
@@ -108,8 +114,10 @@ def _action(call: NativeCall, timer: int) -> _Action:
 
 
 def compile_loop(do_steps: Sequence[Callable], exchange: Sequence[Callable], observers: Sequence[Observer],
-                 instances: Sequence[Any], timed: bool) -> "CompiledLoop":
-    """The compiled twin of the Python loop over these compiled actions and observers.
+                 instances: Sequence[Any], timed: bool, threads: int = 1) -> "CompiledLoop":
+    """The compiled twin of the Python loop over these compiled actions and observers; with
+    ``threads=2``, where the exchange is Jacobi's (every get before every set) and there are two
+    instances or more, the instances are called by two threads (:class:`CompiledLoop`).
 
     Raises
     ------
@@ -135,8 +143,14 @@ def compile_loop(do_steps: Sequence[Callable], exchange: Sequence[Callable], obs
             if live.dtype == object:
                 raise Unsupported("the recorder records Strings or Binaries, which are Python objects")
     library = _library()
+    kinds = [action.native.kind for action in exchange]
+    jacobi = kinds == sorted(kinds)   # GET (0) before SET (1)
+    if threads > 1 and not (jacobi and len(instances) > 1):
+        logger.debug("one thread steps the FMUs: %s", "the exchange is not Jacobi's" if not jacobi else "one FMU")
+    parallel = threads > 1 and jacobi and len(instances) > 1
     return CompiledLoop(library, list(do_steps), list(exchange), recorder,
-                        [o for o in observers if o is not recorder], list(instances), timed)
+                        [o for o in observers if o is not recorder], list(instances), timed,
+                        kinds.count(0) if parallel else None)
 
 
 class CompiledLoop:
@@ -152,11 +166,12 @@ class CompiledLoop:
         The action whose call failed in the last stretch (its ``instance`` and ``function``).
     k : int
         The steps done when the last stretch returned.
-    steps_run, calls : int
-        Steps this loop ran, and FMI calls it timed.
+    steps_run, parallel_steps, calls : int
+        Steps this loop ran, those of them on two threads, and FMI calls it timed.
     """
 
-    def __init__(self, library, do_steps, exchange, recorder, checkpoints, instances, timed: bool):
+    def __init__(self, library, do_steps, exchange, recorder, checkpoints, instances, timed: bool,
+                 gets: int | None = None):
         self._library = library
         self.recorder = recorder
         self.checkpoints = checkpoints
@@ -182,11 +197,15 @@ class CompiledLoop:
         self._seconds = (c_double * len(instances))()
         self._counts = (c_int64 * len(instances))()
         self._run = _Run(slice_ns=int(SLICE * 1e9), ended=self._ended)
-        if timed:
+        #: Jacobi on two threads: the exchange's gets (before its sets), and per instance the thread
+        #: that calls it, balanced by the time its calls took in the first stretch (on one thread).
+        self._gets = gets
+        self._owner: Any = None
+        if timed or gets is not None:
             self._run.seconds, self._run.calls = self._seconds, self._counts
         self.failed: Callable | None = None
         self.k = 0
-        self.steps_run = 0
+        self.steps_run = self.parallel_steps = 0
         self.calls = 0
 
     def timing_cost(self) -> float:
@@ -221,16 +240,27 @@ class CompiledLoop:
                 columns.rows = buffer.ctypes.data
             run.row, run.rows = first, first + recorder.room()
         self.failed = None
+        parallel = self._owner is not None
         try:
-            code = self._library.cloop_run(ctypes.byref(plan), ctypes.byref(run))
+            if parallel:
+                code = self._library.cloop_run_parallel(ctypes.byref(plan), ctypes.byref(run), self._gets)
+            else:
+                code = self._library.cloop_run(ctypes.byref(plan), ctypes.byref(run))
+                if self._gets is not None:
+                    self._balance()
         finally:
             self.k = run.k
             self.steps_run += run.k - k
+            if self._owner is not None and parallel:
+                self.parallel_steps += run.k - k
             written = run.row - first if recorder is not None else 0
             if written:   # a row a completed step: the last one is of step k + written
                 recorder.filled(written, k + written, t0 + (k + written) * h)
             if self._timed:
                 self._gather_timing()
+            elif self._gets is not None:   # measured for the balance only
+                for i in range(len(self._instances)):
+                    self._seconds[i], self._counts[i] = 0.0, 0
         if code == ENDING:
             ending.extend(self._do_steps[i].instance for i in range(plan.steps) if self._ended[i])
         elif code == FAILED:
@@ -240,6 +270,24 @@ class CompiledLoop:
             self.failed = self._actions[run.action]
             raise self._calls[run.action].refusal(t0 + run.k * h)
         return run.k
+
+    @property
+    def threads(self) -> int:
+        """The threads that call the FMUs (2 once the first stretch has balanced them)."""
+        return 1 if self._owner is None else 2
+
+    def _balance(self) -> None:
+        """Each instance to the thread with less work so far, the costliest first (LPT)."""
+        load, owner = [0.0, 0.0], (c_uint8 * len(self._instances))()
+        for i in sorted(range(len(self._instances)), key=lambda i: -self._seconds[i]):
+            thread = 0 if load[0] <= load[1] else 1
+            owner[i] = thread
+            load[thread] += self._seconds[i]
+        self._owner = self._run.owner = owner
+        logger.debug("two threads call the FMUs: %s", ", ".join(
+            f"{instance.name} on {'main' if owner[i] == 0 else 'worker'}" for i, instance in enumerate(self._instances)))
+        if not self._timed:
+            self._run.seconds, self._run.calls = None, None
 
     def _gather_timing(self) -> None:
         for i, instance in enumerate(self._instances):

@@ -97,6 +97,10 @@ class Execution:
         Python loop, the reason logged at DEBUG), ``"compiled"`` the compiled loop or an
         OrchestrationError saying why not (at initialization), ``"python"`` the Python loop. They
         give the same numbers bit for bit. Error-controlled steps always run in Python.
+    threads : {1, 2}, optional
+        2: the compiled loop calls the FMUs of a Jacobi exchange on two threads (each FMU always
+        on the same one, balanced by the time its calls took in the first stretch), the same
+        numbers bit for bit; Gauss-Seidel and the Python loop use one (default 1).
 
     Raises
     ------
@@ -137,6 +141,7 @@ class Execution:
         logging_on: bool = True,
         message_limit: int = 50,
         loop: str = "auto",
+        threads: int = 1,
     ):
         start, step = float(start), float(step)
         if not math.isfinite(start):
@@ -151,7 +156,10 @@ class Execution:
             raise ValueError(f"loop must be 'auto', 'compiled' or 'python', got {loop!r}")
         if loop == "compiled" and tolerance is not None:
             raise ValueError("loop='compiled' runs fixed steps only; error-controlled steps run in Python")
+        if threads not in (1, 2):
+            raise ValueError(f"threads must be 1 or 2, got {threads!r}")
         self.loop = loop
+        self.threads = threads
         self.system = system
         self.start = start
         self.step_size = step
@@ -388,7 +396,8 @@ class Execution:
         if self.loop == "python" or self.stepper is not None:
             return None
         try:
-            return compile_loop(self._do_steps, self._exchange, self.observers, instances, self.timing_enabled)
+            return compile_loop(self._do_steps, self._exchange, self.observers, instances, self.timing_enabled,
+                                self.threads)
         except (Unsupported, NativeUnavailable) as exc:
             if self.loop == "compiled":
                 raise OrchestrationError(f"the compiled loop cannot run this execution: {exc}") from None

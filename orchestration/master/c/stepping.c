@@ -13,6 +13,9 @@
    status is worse than warning or fmi3DoStep asking for event mode or returning early: the caller
    makes the same decisions as the Python loop from the action's index and the status. */
 
+#include <pthread.h>
+#include <sched.h>
+#include <stdatomic.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -71,6 +74,7 @@ typedef struct {
     uint8_t *ended;        /* per doStep: its FMU asked to end the simulation (ENDING) */
     double *seconds;       /* per timer: seconds in FMI calls; NULL: not timed */
     int64_t *calls;
+    const uint8_t *owner;  /* cloop_run_parallel: per timer, the thread that calls its instance (0 or 1) */
 } Run;
 
 static int64_t now_ns(void) {
@@ -173,6 +177,31 @@ static void record(const Plan *plan, Run *run, double t) {
     run->row = row + 1;
 }
 
+/* The actions [from, to) (of ``self``'s instances, if ``owner``): 0, or the code of the first
+   failure (FAILED, REFUSED), its index and status in *action and *status. */
+static int actions(const Plan *plan, Run *run, int64_t from, int64_t to, double t, const uint8_t *owner, int self,
+                   int *ending, int32_t *action, int32_t *status) {
+    for (int64_t i = from; i < to; i++) {
+        const Action *a = &plan->actions[i];
+        if (owner != NULL && owner[a->timer] != self) continue;
+        if (a->kind == SET) move_in(a);
+        int result = timed_call(a, t, run->h, run);
+        if (result > WARNING) {
+            *action = (int32_t)i, *status = result;
+            return FAILED;
+        }
+        if (a->kind == GET && a->move == SCATTER) move_out(a);
+        if (a->kind == DO_STEP3) {
+            if (*a->event || *a->early) {
+                *action = (int32_t)i, *status = result;
+                return REFUSED;
+            }
+            if (*a->terminate) run->ended[i] = 1, *ending = 1;
+        }
+    }
+    return 0;
+}
+
 int cloop_run(const Plan *plan, Run *run) {
     const double t0 = run->t0, h = run->h;
     const int64_t deadline = now_ns() + run->slice_ns;
@@ -185,33 +214,13 @@ int cloop_run(const Plan *plan, Run *run) {
             break;
         }
         int ending = 0;
-        for (int64_t i = 0; i < plan->steps; i++) {
-            const Action *a = &plan->actions[i];
-            int status = timed_call(a, t, h, run);
-            if (status > WARNING) {
-                run->action = (int32_t)i, run->status = status, code = FAILED;
-                goto out;
-            }
-            if (a->kind == DO_STEP3) {
-                if (*a->event || *a->early) {
-                    run->action = (int32_t)i, run->status = status, code = REFUSED;
-                    goto out;
-                }
-                if (*a->terminate) run->ended[i] = 1, ending = 1;
-            }
-        }
+        code = actions(plan, run, 0, plan->steps, t, NULL, 0, &ending, &run->action, &run->status);
+        if (code) goto out;
         k += 1;
         t = t0 + (double)k * h;
-        for (int64_t i = plan->steps; i < plan->steps + plan->exchange; i++) {
-            const Action *a = &plan->actions[i];
-            if (a->kind == SET) move_in(a);
-            int status = timed_call(a, t, h, run);
-            if (status > WARNING) {
-                run->action = (int32_t)i, run->status = status, code = FAILED;
-                goto out;
-            }
-            if (a->kind == GET && a->move == SCATTER) move_out(a);
-        }
+        code = actions(plan, run, plan->steps, plan->steps + plan->exchange, t, NULL, 0, &ending, &run->action,
+                       &run->status);
+        if (code) goto out;
         if (plan->time != NULL) record(plan, run, t);
         if (ending) {
             code = ENDING;
@@ -225,6 +234,108 @@ int cloop_run(const Plan *plan, Run *run) {
 out:
     run->k = k;
     return code;
+}
+
+/* ---------------------------------------------------------------- Jacobi on two threads
+
+   Jacobi's exchange reads every output, then sets every input: the instances are independent
+   within each of a step's three phases (doSteps, gets, sets), so two threads each call their own
+   instances (run->owner) and meet at a barrier after every phase. After the doSteps and the gets
+   every call of the phase before is done, so a get sees its FMU stepped and a set the values of
+   every get; the recorder's row is written by the main thread after the sets, while the worker
+   steps its FMUs on (a doStep touches no signal). Both threads stop at the first failure in the
+   plan's order, as the loop above would: a phase with a failure ends the stretch after it, and
+   the failure reported is the one of the lowest action index (the other thread may have made the
+   calls of its instances that come after it in that phase, which the loop above would not). */
+
+typedef struct {
+    atomic_int count, sense;
+} Barrier;
+
+static void meet(Barrier *b, int *sense) {  /* two threads; spins briefly, then yields (a loaded machine) */
+    int mine = !*sense;
+    *sense = mine;
+    if (atomic_fetch_add(&b->count, 1) == 1) {
+        atomic_store(&b->count, 0);
+        atomic_store(&b->sense, mine);
+        return;
+    }
+    for (unsigned spins = 0; atomic_load(&b->sense) != mine; spins++)
+        if (spins > 4000) sched_yield();
+}
+
+typedef struct {
+    const Plan *plan;
+    Run *run;
+    int64_t gets;          /* the exchange's gets, before its sets */
+    int64_t deadline;
+    Barrier barrier;
+    int64_t k;             /* the steps done */
+    atomic_int more;       /* the main thread's verdict before the sets' barrier: another step follows */
+    /* per phase (two in turn: a thread is at most one phase ahead of the other) and thread: the
+       first failure of its calls */
+    int code[2][2];
+    int32_t action[2][2], status[2][2];
+    int ending[2];
+} Shared;
+
+/* Phase ``p``'s actions [from, to) of thread ``self``; then, both threads, its failure of the lowest
+   action index, or 0. */
+static int phase(Shared *s, int self, int64_t p, int64_t from, int64_t to, double t, int *sense) {
+    int slot = (int)(p & 1), pick = -1;
+    s->code[slot][self] = actions(s->plan, s->run, from, to, t, s->run->owner, self, &s->ending[self],
+                                  &s->action[slot][self], &s->status[slot][self]);
+    meet(&s->barrier, sense);
+    for (int i = 0; i < 2; i++)
+        if (s->code[slot][i] && (pick < 0 || s->action[slot][i] < s->action[slot][pick])) pick = i;
+    if (pick < 0) return 0;
+    if (self == 0) s->run->action = s->action[slot][pick], s->run->status = s->status[slot][pick];
+    return s->code[slot][pick];
+}
+
+static int phases(Shared *s, int self) {
+    const Plan *plan = s->plan;
+    Run *run = s->run;
+    const int64_t sets = plan->steps + s->gets, end = plan->steps + plan->exchange;
+    const double t0 = run->t0, h = run->h;
+    int sense = 0, code;
+    int64_t p = 0;
+    for (int64_t k = run->k;; k++) {
+        double t = t0 + (double)k * h, next = t0 + (double)(k + 1) * h;
+        if ((code = phase(s, self, p++, 0, plan->steps, t, &sense))) return code;
+        if (self == 0) s->k = k + 1;
+        if ((code = phase(s, self, p++, plan->steps, sets, next, &sense))) return code;
+        if (self == 0) {   /* before the last barrier of the step: the worker reads it after */
+            int room = plan->time == NULL || run->row + 1 < run->rows;
+            atomic_store(&s->more, k + 1 < run->stop_step && room && !s->ending[0] && !s->ending[1] &&
+                                   now_ns() < s->deadline);
+        }
+        if ((code = phase(s, self, p++, sets, end, next, &sense))) return code;
+        if (self == 0 && plan->time != NULL) record(plan, run, next);
+        if (!atomic_load(&s->more)) return 0;
+    }
+}
+
+static void *worker(void *shared) {
+    phases(shared, 1);
+    return NULL;
+}
+
+/* cloop_run, Jacobi's instances called by two threads (run->owner); ``gets``: the exchange's gets,
+   which come before its sets. */
+int cloop_run_parallel(const Plan *plan, Run *run, int64_t gets) {
+    if (run->k >= run->stop_step) return STOPPED;
+    if (plan->time != NULL && run->row >= run->rows) return FULL;
+    static Shared zero;
+    Shared s = zero;
+    s.plan = plan, s.run = run, s.gets = gets, s.k = run->k, s.deadline = now_ns() + run->slice_ns;
+    pthread_t thread;
+    if (pthread_create(&thread, NULL, worker, &s) != 0) return cloop_run(plan, run);   /* one thread, then */
+    int code = phases(&s, 0);
+    pthread_join(thread, NULL);
+    run->k = s.k;
+    if (code) return code;
+    return s.ending[0] || s.ending[1] ? ENDING : SLICE;
 }
 
 /* Seconds that timing one call adds outside the interval it measures (timing.py's cost_per_call
