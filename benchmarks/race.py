@@ -8,9 +8,11 @@ contenders taking turns: the MIMO-FSMC closed loop, noise on, ``--stop`` s at ``
 pythonfmu FMUs (FMI 2.0, ``NAME.fmu``) and of the standalone ones (``NAME-c.fmu``). The
 contenders:
 
-- ours, Gauss-Seidel and Jacobi, the compiled loop (``Execution(loop="compiled")``) and, for the
-  before/after, the Python loop; every output recorded (``TimeSeriesRecorder()``);
-- ecos (ecospy, in its process; its fixed-step algorithm is our Jacobi; it records nothing);
+- ours, Gauss-Seidel and Jacobi, the compiled loop (``Execution(loop="compiled")``) on one
+  thread, Jacobi on two (``threads=2``) and, for the before/after, the Python loop; every output
+  recorded (``TimeSeriesRecorder()``);
+- ecos (ecospy, in its process; its fixed-step algorithm is our Jacobi, its FMUs stepped on two
+  threads; it records nothing);
 - libcosim (libcosimpy, on ``dualarm export-ssp``; Jacobi; it records nothing).
 
 Per step it prints the wall time and the CPU time of the stepping (after initialization; the CPU
@@ -35,14 +37,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 RUNTIMES = ("python", "c")
 LABELS = {"python": "pythonfmu", "c": "standalone"}
-#: contender -> (tool, algorithm, loop): what ``--one`` runs.
+#: contender -> (tool, algorithm, loop, threads): what ``--one`` runs.
 CONTENDERS = {
-    "ours gauss-seidel": ("ours", "gauss-seidel", "compiled"),
-    "ours jacobi": ("ours", "jacobi", "compiled"),
-    "ours gauss-seidel, Python loop": ("ours", "gauss-seidel", "python"),
-    "ours jacobi, Python loop": ("ours", "jacobi", "python"),
-    "ecos (jacobi)": ("ecos", "jacobi", None),
-    "libcosim (jacobi)": ("libcosim", "jacobi", None),
+    "ours gauss-seidel": ("ours", "gauss-seidel", "compiled", 1),
+    "ours jacobi": ("ours", "jacobi", "compiled", 1),
+    "ours jacobi, 2 threads": ("ours", "jacobi", "compiled", 2),
+    "ours gauss-seidel, Python loop": ("ours", "gauss-seidel", "python", 1),
+    "ours jacobi, Python loop": ("ours", "jacobi", "python", 1),
+    "ecos (jacobi)": ("ecos", "jacobi", None, 2),
+    "libcosim (jacobi)": ("libcosim", "jacobi", None, None),
 }
 
 
@@ -52,14 +55,15 @@ def _timed(step) -> tuple[float, float]:
     return time.perf_counter() - wall, time.process_time() - cpu
 
 
-def run_ours(fmu_dir: Path, runtime: str, algorithm: str, loop: str, stop: float, step: float) -> dict:
+def run_ours(fmu_dir: Path, runtime: str, algorithm: str, loop: str, threads: int, stop: float, step: float) -> dict:
     from orchestration.dualarm.closed_loop import closed_loop
     from orchestration.master import Execution, TimeSeriesRecorder
 
     figures = {}
     for timing in (False, True):
         execution = Execution(closed_loop(fmu_dir, "fsmc", runtime=runtime), step=step, algorithm=algorithm,
-                              observers=[TimeSeriesRecorder()], stop=stop, timing=timing, loop=loop)
+                              observers=[TimeSeriesRecorder()], stop=stop, timing=timing, loop=loop,
+                              threads=threads)
         with execution:
             execution.initialize()
             wall, cpu = _timed(lambda: execution.run(stop))
@@ -106,9 +110,9 @@ def run_libcosim(ssp: Path, stop: float, step: float) -> dict:
 
 
 def one(args) -> dict:
-    tool, algorithm, loop = CONTENDERS[args.one]
+    tool, algorithm, loop, threads = CONTENDERS[args.one]
     if tool == "ours":
-        return run_ours(args.fmus, args.runtime, algorithm, loop, args.stop, args.step)
+        return run_ours(args.fmus, args.runtime, algorithm, loop, threads, args.stop, args.step)
     if tool == "ecos":
         return run_ecos(args.fmus, args.runtime, args.stop, args.step)
     return run_libcosim(args.fmus / f"closed_loop-{args.runtime}.ssp", args.stop, args.step)
@@ -160,7 +164,7 @@ def report(fmu_dir: Path, repeat: int, stop: float, step: float, floor_us: float
               "through ctypes as the Python loop calls; the compiled loop calls from C, below it): "
               f"{floor_us:.2f} us")
     for peer in ("ecos (jacobi)", "libcosim (jacobi)"):
-        for ours in ("ours jacobi", "ours gauss-seidel"):
+        for ours in ("ours jacobi", "ours jacobi, 2 threads", "ours gauss-seidel"):
             ratios = [f"{LABELS[r]} {best[peer, r]['wall'] / best[ours, r]['wall']:.2f}" for r in RUNTIMES
                       if (peer, r) in best and (ours, r) in best]
             if ratios:
