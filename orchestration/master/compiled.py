@@ -44,6 +44,8 @@ __all__ = ["CompiledLoop", "Unsupported", "compile_loop"]
 STOPPED, FULL, SLICE_ENDED, ENDING, FAILED, REFUSED = 0, 1, 2, 3, 4, 5
 #: Wall time between two returns to Python (signals, checkpoints).
 SLICE = 0.005
+#: Two threads: the steps of the first stretch, on one thread, whose calls' times balance the FMUs.
+BALANCE_STEPS = 100
 
 logger = logging.getLogger(__name__)
 _TYPES = {np.dtype(t): code for code, t in enumerate(
@@ -198,7 +200,8 @@ class CompiledLoop:
         self._counts = (c_int64 * len(instances))()
         self._run = _Run(slice_ns=int(SLICE * 1e9), ended=self._ended)
         #: Jacobi on two threads: the exchange's gets (before its sets), and per instance the thread
-        #: that calls it, balanced by the time its calls took in the first stretch (on one thread).
+        #: that calls it, balanced by the time its calls took in the first stretch (on one thread,
+        #: :data:`BALANCE_STEPS`).
         self._gets = gets
         self._owner: Any = None
         if timed or gets is not None:
@@ -230,6 +233,8 @@ class CompiledLoop:
             An fmi3DoStep asked for event mode or returned early.
         """
         run, plan = self._run, self._plan
+        if self._gets is not None and self._owner is None:   # measure the FMUs for the balance over a few steps
+            stop_step = min(stop_step, k + BALANCE_STEPS)
         run.k, run.stop_step, run.t0, run.h = k, stop_step, t0, h
         recorder = self.recorder
         first = 0
