@@ -9,7 +9,7 @@ pythonfmu FMUs (FMI 2.0, ``NAME.fmu``) and of the standalone ones (``NAME-c.fmu`
 contenders:
 
 - ours, Gauss-Seidel and Jacobi, the compiled loop (``Execution(loop="compiled")``) on one
-  thread, Jacobi on two (``threads=2``) and, for the before/after, the Python loop; every output
+  thread and on two (``threads=2``) and, for the before/after, the Python loop; every output
   recorded (``TimeSeriesRecorder()``);
 - ecos (ecospy, in its process; its fixed-step algorithm is our Jacobi, its FMUs stepped on two
   threads; it records nothing);
@@ -41,6 +41,7 @@ LABELS = {"python": "pythonfmu", "c": "standalone"}
 CONTENDERS = {
     "ours gauss-seidel": ("ours", "gauss-seidel", "compiled", 1),
     "ours jacobi": ("ours", "jacobi", "compiled", 1),
+    "ours gauss-seidel, 2 threads": ("ours", "gauss-seidel", "compiled", 2),
     "ours jacobi, 2 threads": ("ours", "jacobi", "compiled", 2),
     "ours gauss-seidel, Python loop": ("ours", "gauss-seidel", "python", 1),
     "ours jacobi, Python loop": ("ours", "jacobi", "python", 1),
@@ -164,7 +165,7 @@ def report(fmu_dir: Path, repeat: int, stop: float, step: float, floor_us: float
               "through ctypes as the Python loop calls; the compiled loop calls from C, below it): "
               f"{floor_us:.2f} us")
     for peer in ("ecos (jacobi)", "libcosim (jacobi)"):
-        for ours in ("ours jacobi", "ours jacobi, 2 threads", "ours gauss-seidel"):
+        for ours in ("ours jacobi", "ours jacobi, 2 threads", "ours gauss-seidel", "ours gauss-seidel, 2 threads"):
             ratios = [f"{LABELS[r]} {best[peer, r]['wall'] / best[ours, r]['wall']:.2f}" for r in RUNTIMES
                       if (peer, r) in best and (ours, r) in best]
             if ratios:

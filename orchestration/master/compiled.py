@@ -41,7 +41,8 @@ from .recorders import TimeSeriesRecorder
 
 __all__ = ["CompiledLoop", "Unsupported", "compile_loop"]
 
-STOPPED, FULL, SLICE_ENDED, ENDING, FAILED, REFUSED = 0, 1, 2, 3, 4, 5
+#: c/stepping.c's codes that ask for more than going on (0, 1, 2: the stop, a full chunk, a slice's end).
+ENDING, FAILED, REFUSED = 3, 4, 5
 #: Wall time between two returns to Python (signals, checkpoints).
 SLICE = 0.005
 #: Two threads: the steps of the first stretch, on one thread, whose calls' times balance the FMUs.
@@ -110,7 +111,8 @@ def _action(call: NativeCall, timer: int) -> _Action:
         action.itemsize = np.dtype(call.buffer_dtype).itemsize
     if call.results is not None:
         results = call.results
-        action.event, action.terminate = addressof(results.event_handling_needed), addressof(results.terminate_simulation)
+        action.event = addressof(results.event_handling_needed)
+        action.terminate = addressof(results.terminate_simulation)
         action.early, action.last = addressof(results.early_return), addressof(results.last_successful_time)
     return action
 
@@ -118,8 +120,8 @@ def _action(call: NativeCall, timer: int) -> _Action:
 def compile_loop(do_steps: Sequence[Callable], exchange: Sequence[Callable], observers: Sequence[Observer],
                  instances: Sequence[Any], timed: bool, threads: int = 1) -> "CompiledLoop":
     """The compiled twin of the Python loop over these compiled actions and observers; with
-    ``threads=2``, where the exchange is Jacobi's (every get before every set) and there are two
-    instances or more, the instances are called by two threads (:class:`CompiledLoop`).
+    ``threads=2`` and two instances or more, two threads make the doSteps, and where the exchange
+    is Jacobi's (every get before every set) its gets and sets too (:class:`CompiledLoop`).
 
     Raises
     ------
@@ -146,13 +148,12 @@ def compile_loop(do_steps: Sequence[Callable], exchange: Sequence[Callable], obs
                 raise Unsupported("the recorder records Strings or Binaries, which are Python objects")
     library = _library()
     kinds = [action.native.kind for action in exchange]
-    jacobi = kinds == sorted(kinds)   # GET (0) before SET (1)
-    if threads > 1 and not (jacobi and len(instances) > 1):
-        logger.debug("one thread steps the FMUs: %s", "the exchange is not Jacobi's" if not jacobi else "one FMU")
-    parallel = threads > 1 and jacobi and len(instances) > 1
+    jacobi = kinds == sorted(kinds)   # every GET (0) before every SET (1)
+    if threads > 1 and len(instances) < 2:
+        logger.debug("one thread steps the FMUs: there is one")
+    gets = None if threads < 2 or len(instances) < 2 else kinds.count(0) if jacobi else -1
     return CompiledLoop(library, list(do_steps), list(exchange), recorder,
-                        [o for o in observers if o is not recorder], list(instances), timed,
-                        kinds.count(0) if parallel else None)
+                        [o for o in observers if o is not recorder], list(instances), timed, gets)
 
 
 class CompiledLoop:
@@ -199,9 +200,9 @@ class CompiledLoop:
         self._seconds = (c_double * len(instances))()
         self._counts = (c_int64 * len(instances))()
         self._run = _Run(slice_ns=int(SLICE * 1e9), ended=self._ended)
-        #: Jacobi on two threads: the exchange's gets (before its sets), and per instance the thread
-        #: that calls it, balanced by the time its calls took in the first stretch (on one thread,
-        #: :data:`BALANCE_STEPS`).
+        # two threads: the exchange's gets (before its sets; -1: the exchange is not Jacobi's, the
+        # main thread makes it), and per instance the thread that calls it, balanced by the time
+        # its calls took in the first stretch (on one thread, BALANCE_STEPS)
         self._gets = gets
         self._owner: Any = None
         if timed or gets is not None:
@@ -290,7 +291,8 @@ class CompiledLoop:
             load[thread] += self._seconds[i]
         self._owner = self._run.owner = owner
         logger.debug("two threads call the FMUs: %s", ", ".join(
-            f"{instance.name} on {'main' if owner[i] == 0 else 'worker'}" for i, instance in enumerate(self._instances)))
+            f"{instance.name} on {'main' if owner[i] == 0 else 'worker'}"
+            for i, instance in enumerate(self._instances)))
         if not self._timed:
             self._run.seconds, self._run.calls = None, None
 

@@ -98,9 +98,10 @@ class Execution:
         OrchestrationError saying why not (at initialization), ``"python"`` the Python loop. They
         give the same numbers bit for bit. Error-controlled steps always run in Python.
     threads : {1, 2}, optional
-        2: the compiled loop calls the FMUs of a Jacobi exchange on two threads (each FMU always
-        on the same one, balanced by the time its calls took in the first stretch), the same
-        numbers bit for bit; Gauss-Seidel and the Python loop use one (default 1).
+        2: the compiled loop makes the FMUs' doSteps on two threads, and a Jacobi exchange's
+        gets and sets too (each FMU always on the same thread, balanced by the time its calls
+        took over the first steps), the same numbers bit for bit; the Python loop uses one
+        (default 1).
 
     Raises
     ------

@@ -236,14 +236,16 @@ out:
     return code;
 }
 
-/* ---------------------------------------------------------------- Jacobi on two threads
+/* ---------------------------------------------------------------- two threads
 
-   Jacobi's exchange reads every output, then sets every input: the instances are independent
-   within each of a step's three phases (doSteps, gets, sets), so two threads each call their own
-   instances (run->owner) and meet at a barrier after every phase. After the doSteps and the gets
-   every call of the phase before is done, so a get sees its FMU stepped and a set the values of
-   every get; the recorder's row is written by the main thread after the sets, while the worker
-   steps its FMUs on (a doStep touches no signal). Both threads stop at the first failure in the
+   A step's doSteps are independent (no value is exchanged between them), and so are, in Jacobi's
+   exchange, which reads every output and then sets every input, its gets and its sets: two
+   threads each call their own instances (run->owner) in each of a step's three phases (doSteps,
+   gets, sets) and meet at a barrier after every phase; any other exchange (Gauss-Seidel's, in the
+   feedthrough graph's order) is made by the main thread alone, in the second phase. After the
+   doSteps and the gets every call of the phase before is done, so a get sees its FMU stepped and a
+   set the values of every get; the recorder's row is written by the main thread after the sets,
+   while the worker steps its FMUs on (a doStep touches no signal). Both threads stop at the first failure in the
    plan's order, as the loop above would: a phase with a failure ends the stretch after it, and
    the failure reported is the one of the lowest action index (the other thread may have made the
    calls of its instances that come after it in that phase, which the loop above would not). */
@@ -267,7 +269,7 @@ static void meet(Barrier *b, int *sense) {  /* two threads; spins briefly, then 
 typedef struct {
     const Plan *plan;
     Run *run;
-    int64_t gets;          /* the exchange's gets, before its sets */
+    int64_t gets;          /* the exchange's gets, before its sets; -1: the main thread makes the exchange */
     int64_t deadline;
     Barrier barrier;
     int64_t k;             /* the steps done */
@@ -279,11 +281,12 @@ typedef struct {
     int ending[2];
 } Shared;
 
-/* Phase ``p``'s actions [from, to) of thread ``self``; then, both threads, its failure of the lowest
-   action index, or 0. */
-static int phase(Shared *s, int self, int64_t p, int64_t from, int64_t to, double t, int *sense) {
+/* Phase ``p``'s actions [from, to): of thread ``self``'s instances, or (``alone``) all of them by
+   the main thread; then, both threads, its failure of the lowest action index, or 0. */
+static int phase(Shared *s, int self, int64_t p, int64_t from, int64_t to, int alone, double t, int *sense) {
     int slot = (int)(p & 1), pick = -1;
-    s->code[slot][self] = actions(s->plan, s->run, from, to, t, s->run->owner, self, &s->ending[self],
+    if (alone && self != 0) from = to;
+    s->code[slot][self] = actions(s->plan, s->run, from, to, t, alone ? NULL : s->run->owner, self, &s->ending[self],
                                   &s->action[slot][self], &s->status[slot][self]);
     meet(&s->barrier, sense);
     for (int i = 0; i < 2; i++)
@@ -296,21 +299,22 @@ static int phase(Shared *s, int self, int64_t p, int64_t from, int64_t to, doubl
 static int phases(Shared *s, int self) {
     const Plan *plan = s->plan;
     Run *run = s->run;
-    const int64_t sets = plan->steps + s->gets, end = plan->steps + plan->exchange;
+    const int split = s->gets >= 0;   /* Jacobi's exchange: its gets, then its sets, by both threads */
+    const int64_t end = plan->steps + plan->exchange, sets = split ? plan->steps + s->gets : end;
     const double t0 = run->t0, h = run->h;
     int sense = 0, code;
     int64_t p = 0;
     for (int64_t k = run->k;; k++) {
         double t = t0 + (double)k * h, next = t0 + (double)(k + 1) * h;
-        if ((code = phase(s, self, p++, 0, plan->steps, t, &sense))) return code;
+        if ((code = phase(s, self, p++, 0, plan->steps, 0, t, &sense))) return code;
         if (self == 0) s->k = k + 1;
-        if ((code = phase(s, self, p++, plan->steps, sets, next, &sense))) return code;
+        if ((code = phase(s, self, p++, plan->steps, sets, !split, next, &sense))) return code;
         if (self == 0) {   /* before the last barrier of the step: the worker reads it after */
             int room = plan->time == NULL || run->row + 1 < run->rows;
             atomic_store(&s->more, k + 1 < run->stop_step && room && !s->ending[0] && !s->ending[1] &&
                                    now_ns() < s->deadline);
         }
-        if ((code = phase(s, self, p++, sets, end, next, &sense))) return code;
+        if ((code = phase(s, self, p++, sets, end, 0, next, &sense))) return code;
         if (self == 0 && plan->time != NULL) record(plan, run, next);
         if (!atomic_load(&s->more)) return 0;
     }
@@ -321,8 +325,8 @@ static void *worker(void *shared) {
     return NULL;
 }
 
-/* cloop_run, Jacobi's instances called by two threads (run->owner); ``gets``: the exchange's gets,
-   which come before its sets. */
+/* cloop_run on two threads (run->owner); ``gets``: the exchange's gets, which come before its sets
+   (Jacobi's), or -1: the exchange is made by the main thread alone. */
 int cloop_run_parallel(const Plan *plan, Run *run, int64_t gets) {
     if (run->k >= run->stop_step) return STOPPED;
     if (plan->time != NULL && run->row >= run->rows) return FULL;

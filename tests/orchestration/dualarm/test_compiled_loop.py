@@ -32,10 +32,11 @@ def both_loops(fmu_dir, kind, algorithm, stop, settings=(), threads=1):
     return outcomes
 
 
-@pytest.mark.parametrize("algorithm, threads", [("gauss-seidel", 1), ("jacobi", 1), ("jacobi", 2)])
+@pytest.mark.parametrize("algorithm, threads", [("gauss-seidel", 1), ("jacobi", 1), ("gauss-seidel", 2),
+                                                ("jacobi", 2)])
 @pytest.mark.parametrize("kind", KINDS)
 def test_the_compiled_loop_gives_the_python_loops_rows_and_values_bit_for_bit(fmus, kind, algorithm, threads):
-    """Jacobi on two threads too: the FMUs called by two threads, each always by the same one."""
+    """On two threads too: the doSteps (and Jacobi's gets and sets) by two threads, each FMU always by the same one."""
     outcomes = both_loops(fmus, kind, algorithm, 1.0, threads=threads)
     assert_same(outcomes)
     rows = outcomes["compiled"].rows
@@ -45,6 +46,7 @@ def test_the_compiled_loop_gives_the_python_loops_rows_and_values_bit_for_bit(fm
 @pytest.mark.parametrize("kind, algorithm, threads", [("pythonfmu FMI 2.0", "gauss-seidel", 1),
                                                       ("standalone FMI 3.0", "gauss-seidel", 1),
                                                       ("pythonfmu FMI 2.0", "jacobi", 2),
+                                                      ("mixed", "gauss-seidel", 2),
                                                       ("standalone FMI 3.0", "jacobi", 2)])
 def test_a_plant_that_fails_mid_run_fails_both_loops_alike(fmus, kind, algorithm, threads):
     """Noise of 1e6 N m drives the state to infinity: the plant's doStep fails at t = 0.044 (Jacobi: 0.009)."""

@@ -67,7 +67,7 @@ TYPED = ["src.y", "src.n", "src.flag", "lin.y", "lin.x", "p.x", "p.y", "p.f32_ou
          "p.bool_in", "r.i64_out", "r.mode_out"]
 
 
-@pytest.mark.parametrize("algorithm, threads", [("gauss-seidel", 1), ("jacobi", 1), ("jacobi", 2)])
+@pytest.mark.parametrize("algorithm, threads", [("gauss-seidel", 1), ("jacobi", 1), ("gauss-seidel", 2), ("jacobi", 2)])
 def test_every_numeric_type_moves_as_the_python_loop_moves_it(fmus, algorithm, threads):
     outcomes = by_both_loops(lambda: typed(fmus), 1.0, TYPED, step=H, algorithm=algorithm, threads=threads)
     assert_same(outcomes)
@@ -121,34 +121,36 @@ def test_a_c_fmu_that_ends_in_a_discarded_step_ends_both_loops_before_it(fmus):
     assert (outcomes["compiled"].ended_by, outcomes["compiled"].steps) == ("lin", 2)
 
 
-@pytest.mark.parametrize("threads", [1, 2])
+THREADS = [("gauss-seidel", 1), ("gauss-seidel", 2), ("jacobi", 2)]
+
+
+@pytest.mark.parametrize("algorithm, threads", THREADS)
 @pytest.mark.parametrize("stop_at, steps", [(0.3, 3), (0.25, 2)])   # completed at 0.3; discarded from 0.2
-def test_an_fmi3_fmu_that_ends_the_simulation_ends_both_loops_at_the_same_point(fmus, stop_at, steps, threads,
-                                                                              caplog):
+def test_an_fmi3_fmu_that_ends_the_simulation_ends_both_loops_at_the_same_point(fmus, stop_at, steps, algorithm,
+                                                                              threads, caplog):
     def system():
         built = typed(fmus)
         built.set_start("q.stop_at", stop_at)
         return built
 
     with caplog.at_level(logging.INFO, logger="orchestration.master.execution"):
-        outcomes = by_both_loops(system, 1.0, TYPED, step=H, algorithm="jacobi" if threads == 2 else "gauss-seidel",
-                                 threads=threads)
+        outcomes = by_both_loops(system, 1.0, TYPED, step=H, algorithm=algorithm, threads=threads)
     assert_same(outcomes)
     assert (outcomes["compiled"].ended_by, outcomes["compiled"].steps) == ("q", steps)
     ends = [r.getMessage() for r in caplog.records if "ended the simulation" in r.getMessage()]
     assert len(ends) == 2 and ends[0] == ends[1]
 
 
-@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("algorithm, threads", THREADS)
 @pytest.mark.parametrize("parameter", ["event_at", "early_at"])
-def test_an_fmi3_step_asking_for_event_mode_or_returning_early_fails_both_loops_alike(fmus, parameter, threads):
+def test_an_fmi3_step_asking_for_event_mode_or_returning_early_fails_both_loops_alike(fmus, parameter, algorithm,
+                                                                                    threads):
     def system():
         built = typed(fmus)
         built.set_start(f"q.{parameter}", 0.35)
         return built
 
-    outcomes = by_both_loops(system, 1.0, TYPED, step=H, algorithm="jacobi" if threads == 2 else "gauss-seidel",
-                             threads=threads)
+    outcomes = by_both_loops(system, 1.0, TYPED, step=H, algorithm=algorithm, threads=threads)
     assert_same(outcomes)
     error = outcomes["compiled"].error
     assert (error.instance, error.function, error.time) == ("q", "fmi3DoStep", pytest.approx(0.3))
