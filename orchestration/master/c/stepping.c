@@ -242,7 +242,7 @@ out:
    exchange, which reads every output and then sets every input, its gets and its sets: two
    threads each call their own instances (run->owner) in each of a step's three phases (doSteps,
    gets, sets) and meet at a barrier after every phase; any other exchange (Gauss-Seidel's, in the
-   feedthrough graph's order) is made by the main thread alone, in the second phase. After the
+   feedthrough graph's order) is made by the main thread alone, the second and last phase. After the
    doSteps and the gets every call of the phase before is done, so a get sees its FMU stepped and a
    set the values of every get; the recorder's row is written by the main thread after the sets,
    while the worker steps its FMUs on (a doStep touches no signal). Both threads stop at the first failure in the
@@ -296,6 +296,15 @@ static int phase(Shared *s, int self, int64_t p, int64_t from, int64_t to, int a
     return s->code[slot][pick];
 }
 
+/* Whether another step follows this one (k -> k + 1), the main thread's verdict before the step's
+   last barrier: the worker reads it after that barrier. */
+static void verdict(Shared *s, int64_t k) {
+    const Run *run = s->run;
+    int room = s->plan->time == NULL || run->row + 1 < run->rows;
+    atomic_store(&s->more, k + 1 < run->stop_step && room && !s->ending[0] && !s->ending[1] &&
+                           now_ns() < s->deadline);
+}
+
 static int phases(Shared *s, int self) {
     const Plan *plan = s->plan;
     Run *run = s->run;
@@ -308,13 +317,12 @@ static int phases(Shared *s, int self) {
         double t = t0 + (double)k * h, next = t0 + (double)(k + 1) * h;
         if ((code = phase(s, self, p++, 0, plan->steps, 0, t, &sense))) return code;
         if (self == 0) s->k = k + 1;
+        if (self == 0 && !split) verdict(s, k);
         if ((code = phase(s, self, p++, plan->steps, sets, !split, next, &sense))) return code;
-        if (self == 0) {   /* before the last barrier of the step: the worker reads it after */
-            int room = plan->time == NULL || run->row + 1 < run->rows;
-            atomic_store(&s->more, k + 1 < run->stop_step && room && !s->ending[0] && !s->ending[1] &&
-                                   now_ns() < s->deadline);
+        if (split) {   /* the sets, by both */
+            if (self == 0) verdict(s, k);
+            if ((code = phase(s, self, p++, sets, end, 0, next, &sense))) return code;
         }
-        if ((code = phase(s, self, p++, sets, end, 0, next, &sense))) return code;
         if (self == 0 && plan->time != NULL) record(plan, run, next);
         if (!atomic_load(&s->more)) return 0;
     }
