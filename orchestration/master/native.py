@@ -50,15 +50,30 @@ def _compiler() -> list[str]:
     return named.split()
 
 
-@functools.lru_cache(maxsize=None)
 def load(name: str) -> ctypes.CDLL:
-    """The library of ``c/NAME.c``, compiled into the cache if it is not there yet.
+    """The library of ``c/NAME.c``, compiled into the cache if it is not there yet (once per
+    process: a failure is remembered, so that a study does not compile again at every run).
 
     Raises
     ------
     NativeUnavailable
         If there is no compiler, it fails, or the library does not load.
     """
+    library = _loaded(name)
+    if isinstance(library, NativeUnavailable):
+        raise library
+    return library
+
+
+@functools.lru_cache(maxsize=None)
+def _loaded(name: str) -> ctypes.CDLL | NativeUnavailable:
+    try:
+        return _load(name)
+    except NativeUnavailable as exc:
+        return exc
+
+
+def _load(name: str) -> ctypes.CDLL:
     if not sys.platform.startswith("linux"):
         raise NativeUnavailable(f"the master's C is built on Linux only (this is {sys.platform})")
     source = (SOURCES / f"{name}.c").read_bytes()

@@ -8,6 +8,7 @@ and the pythonfmu tiny FMUs; the dual-arm closed loop is tests/orchestration/dua
 import logging
 import math
 import signal
+from pathlib import Path
 
 import pytest
 from loops import assert_same, by_both_loops
@@ -23,6 +24,7 @@ from orchestration.master import (
     System,
     TimeSeriesRecorder,
 )
+from orchestration.master import compiled, native
 from orchestration.master.calls import CONVERT, GATHER
 
 H = 0.1
@@ -243,3 +245,27 @@ def test_timing_reports_the_compiled_loops_calls(fmus):
     assert all(seconds > 0 for seconds in report.fmu.values())
     assert 0 < report.instrumentation < report.wall and report.master > 0
     assert math.isfinite(report.per_step_us(report.master))
+
+
+# ---------------------------------------------------------------------- the C part
+def test_the_c_part_compiles_into_its_cache_and_says_why_it_cannot(tmp_path, monkeypatch, fmus, caplog):
+    monkeypatch.setenv("ORCHESTRATION_MASTER_CACHE", str(tmp_path / "cache"))
+    library = native._load("stepping")
+    assert [p.name for p in (tmp_path / "cache").iterdir()] == [Path(library._name).name]
+    assert hasattr(library, "cloop_run") and hasattr(library, "cloop_run_parallel")
+    monkeypatch.setenv("CC", "false")   # a compiler that fails
+    with pytest.raises(native.NativeUnavailable, match=r"compiling stepping.c failed \(false "):
+        native._load("stepping")
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
+    with pytest.raises(native.NativeUnavailable, match="compiling stepping.c into .* failed"):
+        native._load("stepping")
+
+    def unavailable():
+        raise native.NativeUnavailable("no C compiler (set CC, or install gcc)")
+
+    monkeypatch.setattr(compiled, "_library", unavailable)
+    with caplog.at_level(logging.DEBUG, logger="orchestration.master.execution"):
+        assert loop_of(chain(fmus), observers=[TimeSeriesRecorder(CHAIN)]) is None
+    assert any("the Python loop steps this execution: no C compiler" in r.getMessage() for r in caplog.records)
+    with pytest.raises(OrchestrationError, match="the compiled loop cannot run this execution: no C compiler"):
+        loop_of(chain(fmus), loop="compiled")
