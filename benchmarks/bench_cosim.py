@@ -536,7 +536,8 @@ def main(argv=None) -> None:
         print(f"  the closed loop's 3 doSteps, 4 gets and 3 sets at that cost: {per_step:.1f} us per step "
               f"(real-time factor {1e6 * args.step / per_step:.0f}); ours (fsmc): "
               + ", ".join(f"{LABELS[r]} {1e6 * stepping['fsmc'][r] / steps:.1f} us" for r in RUNTIMES))
-        race.report(fmu_dir, args.repeat, args.stop, args.step, floor_us=per_step)
+        race.report(fmu_dir, args.repeat, args.stop, args.step, floor_us=per_step,
+                    trivial=next((fmu_dir / "floor" / "native").glob("*.fmu")))
     print(f"\nload average {os.getloadavg()[0]:.2f} at the end")
 
 

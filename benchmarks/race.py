@@ -129,9 +129,44 @@ def _fresh(fmu_dir: Path, contender: str, runtime: str, stop: float, step: float
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def report(fmu_dir: Path, repeat: int, stop: float, step: float, floor_us: float | None = None) -> dict:
-    """The table, of the FMUs in ``fmu_dir`` (the four kinds built there); returns (contender,
-    runtime) -> the best run's figures (seconds per step)."""
+def compiled_floor(trivial: Path, repeat: int, steps: int = 20000) -> dict[str, float]:
+    """The compiled loop on three FMUs that compute nothing (``trivial``, ``trivial_slave.py``'s
+    FMU), wired as the closed loop is (t -> c, p -> c, c -> p: 3 doSteps, 3 gets, 2 sets a step,
+    their 24 outputs recorded), Gauss-Seidel, in this process: seconds per step, best of
+    ``repeat``: ``wall`` and ``cpu``, and ``fmus`` and ``master`` from a run with ``timing=True``."""
+    from orchestration.master import Execution, System, TimeSeriesRecorder
+
+    system = System("floor")
+    for name in ("t", "c", "p"):
+        system.add_instance(name, trivial)
+    for i in (1, 2):
+        system.connect(f"t.y[{i}]", f"c.u[{i}]")
+        system.connect(f"p.y[{i}]", f"c.u[{i + 2}]")
+    for i in range(1, 5):
+        system.connect(f"c.y[{i}]", f"p.u[{i}]")
+    best: dict[str, float] = {}
+    for _ in range(max(repeat, 1)):
+        for timing in (False, True):
+            with Execution(system, step=1e-3, observers=[TimeSeriesRecorder()], timing=timing,
+                           loop="compiled") as execution:
+                execution.initialize()
+                wall, cpu = _timed(lambda: execution.run(steps * 1e-3))
+                if timing:
+                    report = execution.timing()
+                    figures = {"fmus": sum(report.fmu.values()) / steps, "master": report.master / steps}
+                else:
+                    figures = {"wall": wall / steps, "cpu": cpu / steps}
+            for name, value in figures.items():
+                best[name] = min(best.get(name, value), value)
+    return best
+
+
+def report(fmu_dir: Path, repeat: int, stop: float, step: float, floor_us: float | None = None,
+           trivial: Path | None = None) -> dict:
+    """The table, of the FMUs in ``fmu_dir`` (the four kinds built there); with ``floor_us`` the FMI
+    call floor through ctypes per step, with ``trivial`` (the FMU of ``trivial_slave.py``) the
+    compiled loop's own floor (:func:`compiled_floor`). Returns (contender, runtime) -> the best
+    run's figures (seconds per step)."""
     from orchestration.dualarm.export import export_ssp
 
     for runtime in RUNTIMES:
@@ -164,6 +199,12 @@ def report(fmu_dir: Path, repeat: int, stop: float, step: float, floor_us: float
         print(f"  FMI call floor (a step's 3 doSteps, 4 gets and 3 sets into an FMU that computes nothing, called "
               "through ctypes as the Python loop calls; the compiled loop calls from C, below it): "
               f"{floor_us:.2f} us")
+    if trivial is not None:
+        floor = compiled_floor(trivial, repeat)
+        print(f"  the compiled loop on three FMUs that compute nothing, wired as the closed loop (3 doSteps, 3 gets, "
+              f"2 sets, 24 outputs recorded; best of {max(repeat, 1)}): {1e6 * floor['wall']:.2f} us per step "
+              f"(CPU {1e6 * floor['cpu']:.2f} us), of which the FMI calls {1e6 * floor['fmus']:.2f} us and the "
+              f"master {1e6 * floor['master']:.2f} us (timing=True)")
     for peer in ("ecos (jacobi)", "libcosim (jacobi)"):
         for ours in ("ours jacobi", "ours jacobi, 2 threads", "ours gauss-seidel", "ours gauss-seidel, 2 threads"):
             ratios = [f"{LABELS[r]} {best[peer, r]['wall'] / best[ours, r]['wall']:.2f}" for r in RUNTIMES
