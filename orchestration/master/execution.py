@@ -5,8 +5,10 @@ An :class:`Execution` loads every FMU of a :class:`~orchestration.master.system.
 initialization mode with the initial outputs propagated in dependency order), and at every
 communication point t_k = t0 + k*h (computed, never accumulated) runs the algorithm's data
 exchange (compiled once, :mod:`.exchange`; algebraic loops solved, :mod:`.loops`), tells the
-observers and steps every FMU. With a ``tolerance``, the communication step is error-controlled
-instead (:mod:`.stepping`).
+observers and steps every FMU. Fixed steps run in C (:mod:`.compiled`) where that loop does all
+the Python loop (:meth:`Execution._advance_python`, its readable twin) would, the same numbers
+bit for bit. With a ``tolerance``, the communication step is error-controlled instead
+(:mod:`.stepping`).
 
 An FMU may end the simulation itself: a ``fmi2DoStep`` that returns fmi2Discard while
 ``fmi2GetBooleanStatus(fmi2Terminated)`` is true, or a discarded ``fmi3DoStep`` with
@@ -37,9 +39,9 @@ from .compiled import CompiledLoop, Unsupported, compile_loop
 from .errors import AlgebraicLoopError, CosimulationError, OrchestrationError, SystemDescriptionError
 from .exchange import Signals, compile_do_steps, compile_transfers
 from .instance import FmuInstance, Instances, close_all
-from .native import NativeUnavailable
 from .interrupt import Interrupted, deferred_interrupt
 from .loops import LoopSettings, log_loop_statistics, loop_statistics, refuse_uniterable
+from .native import NativeUnavailable
 from .network import Network, warn_unconnected
 from .observers import Observer, RunInfo
 from .refs import RefLike, VariableRef
