@@ -6,6 +6,7 @@ TinyGain.fmu                y = sign*k*u if enable else 0 (feedthrough from u, s
 TinyIntegrator.fmu          x(t+h) = x(t) + h*u(t); x has no direct feedthrough (dependencies="")
 TinyIntegratorDefaultXml    the same with pythonfmu's XML: x without a dependencies attribute
 TinyGainTyped.fmu           typed.typed_gain: TinyGain whose XML declares sign an Enumeration, k min/max
+TinyFlaky.fmu               y = u; setting u above set_limit, or reading y with u above get_limit, fails
 TinyLinear.fmu              in C, c_fmu.build_c_fmu: x' = ax + bu, y = cx + du (exact); stop_at
 ==========================  =====================================================================
 """
@@ -24,6 +25,7 @@ SOURCES = {
     "gain": ("tiny_gain.py", ()),
     "integrator": ("tiny_integrator.py", ()),
     "integrator_default_xml": ("tiny_integrator_default_xml.py", ("tiny_integrator.py",)),
+    "flaky": ("tiny_flaky.py", ()),
 }
 
 

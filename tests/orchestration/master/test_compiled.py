@@ -269,3 +269,27 @@ def test_the_c_part_compiles_into_its_cache_and_says_why_it_cannot(tmp_path, mon
     assert any("the Python loop steps this execution: no C compiler" in r.getMessage() for r in caplog.records)
     with pytest.raises(OrchestrationError, match="the compiled loop cannot run this execution: no C compiler"):
         loop_of(chain(fmus), loop="compiled")
+
+
+@pytest.mark.parametrize("algorithm, threads", [("gauss-seidel", 1), ("jacobi", 1), ("jacobi", 2)])
+@pytest.mark.parametrize("limit", ["set_limit", "get_limit"])
+def test_a_get_or_set_that_fails_mid_run_fails_both_loops_alike(fmus, limit, algorithm, threads):
+    """src.y = t drives flaky.u; past 0.35 the set of u, or the get of y, fails (the exchange's
+    call, after the step: the point is the one after it, as in the Python loop)."""
+    def system():
+        built = chain(fmus)
+        built.add_instance("flaky", fmus["flaky"])
+        built.set_start(f"flaky.{limit}", 0.35)
+        built.connect("src.y", "flaky.u")
+        return built
+
+    outcomes = by_both_loops(system, 1.0, [*CHAIN, "flaky.y"], step=H, algorithm=algorithm, threads=threads)
+    assert_same(outcomes)
+    error = outcomes["compiled"].error
+    function = "fmi2SetReal" if limit == "set_limit" else "fmi2GetReal"
+    # Jacobi reads y before it sets u: y of u = 0.4 is read at the point after
+    failing = 0.5 if (limit, algorithm) == ("get_limit", "jacobi") else 0.4
+    assert (error.instance, error.function, error.time) == ("flaky", function, pytest.approx(failing))
+    assert any("tiny flaky" in m for m in error.messages)
+    assert outcomes["compiled"].steps == round(failing / H)   # the step done, its exchange failed
+    assert outcomes["compiled"].rows["time"][-1] == pytest.approx(failing - H)
