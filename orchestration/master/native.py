@@ -26,8 +26,7 @@ __all__ = ["NativeUnavailable", "load", "cache_folder"]
 
 SOURCES = Path(__file__).parent / "c"
 #: No floating-point contraction: a fused multiply-add would round differently from Python.
-FLAGS = ("-shared", "-fPIC", "-O2", "-std=c11", "-D_POSIX_C_SOURCE=200809L", "-ffp-contract=off", "-Wall",
-         "-pthread")
+FLAGS = ("-shared", "-fPIC", "-O2", "-std=c11", "-D_GNU_SOURCE", "-ffp-contract=off", "-Wall", "-pthread")
 
 
 class NativeUnavailable(RuntimeError):

@@ -13,14 +13,16 @@
    status is worse than warning or fmi3DoStep asking for event mode or returning early: the caller
    makes the same decisions as the Python loop from the action's index and the status. */
 
+#include <linux/futex.h>
 #include <pthread.h>
-#include <sched.h>
 #include <stdatomic.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <string.h>
+#include <sys/syscall.h>
 #include <time.h>
+#include <unistd.h>
 
 enum { GET = 0, SET = 1, DO_STEP2 = 2, DO_STEP3 = 3 };
 /* How values move between a call's buffer and its signals array (exchange.py's _compile_call). */
@@ -251,19 +253,29 @@ out:
    calls of its instances that come after it in that phase, which the loop above would not). */
 
 typedef struct {
-    atomic_int count, sense;
+    atomic_int count, sense, sleeping;
 } Barrier;
 
-static void meet(Barrier *b, int *sense) {  /* two threads; spins briefly, then yields (a loaded machine) */
+/* Two threads meet: the first to arrive spins a while (some 10 us), then sleeps on a futex
+   (a loaded machine may not run the other thread soon); the second flips the sense and wakes it if
+   a thread sleeps. Either the second sees ``sleeping`` or the first sees the new sense (both
+   sequentially consistent), so no wake-up is lost. */
+static void meet(Barrier *b, int *sense) {
     int mine = !*sense;
     *sense = mine;
     if (atomic_fetch_add(&b->count, 1) == 1) {
         atomic_store(&b->count, 0);
         atomic_store(&b->sense, mine);
+        if (atomic_load(&b->sleeping)) syscall(SYS_futex, (int *)&b->sense, FUTEX_WAKE_PRIVATE, 1, NULL, NULL, 0);
         return;
     }
-    for (unsigned spins = 0; atomic_load(&b->sense) != mine; spins++)
-        if (spins > 4000) sched_yield();
+    for (unsigned spins = 0; atomic_load(&b->sense) != mine; spins++) {
+        if (spins < 20000) continue;
+        atomic_fetch_add(&b->sleeping, 1);   /* a count, not a flag: this thread's own, late decrement */
+        if (atomic_load(&b->sense) != mine)  /* must not undo the other's increment at the next barrier */
+            syscall(SYS_futex, (int *)&b->sense, FUTEX_WAIT_PRIVATE, !mine, NULL, NULL, 0);
+        atomic_fetch_sub(&b->sleeping, 1);
+    }
 }
 
 typedef struct {
