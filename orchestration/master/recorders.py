@@ -152,6 +152,11 @@ class TimeSeriesRecorder(Observer):
             self._stream = open_stream(self.path, self._dtype(), self.format)
             self._due = _time.monotonic() + self._flush_seconds
 
+    @property
+    def reader(self) -> "Reader":
+        """How a row is read (after initialization): one buffer per :attr:`~.exchange.Reader.sources`."""
+        return self._reader
+
     # ------------------------------------------------------------------ rows
     def communication_point(self, step: int, time: float) -> None:
         n = self._n
@@ -162,9 +167,14 @@ class TimeSeriesRecorder(Observer):
             self._hand_on()
 
     def room(self) -> int:
-        """Rows free in the chunk: a loop that fills rows itself may write rows
-        ``[_n, _n + room())`` of ``_time`` and ``_buffers``, then call :meth:`filled`."""
+        """Rows free in the chunk: a loop that fills rows itself may write that many rows from
+        the first free one (:meth:`free_rows`), then call :meth:`filled`."""
         return self._chunk - self._n
+
+    def free_rows(self) -> tuple[np.ndarray, list[np.ndarray], int]:
+        """Where another writer fills rows: the time column, the buffers (one per
+        :attr:`~.exchange.Reader.sources` of :attr:`reader`) and the index of the first free row."""
+        return self._time, self._buffers, self._n
 
     def filled(self, rows: int, last_step: int, last_time: float) -> None:
         """``rows`` rows after ``_n`` were written by someone else, the last one at communication
