@@ -158,14 +158,14 @@ def test_an_fmi3_step_asking_for_event_mode_or_returning_early_fails_both_loops_
     assert (error.instance, error.function, error.time) == ("q", "fmi3DoStep", pytest.approx(0.3))
 
 
-def test_the_compiled_loop_returns_to_python_to_grow_the_recorder_and_for_signals(fmus):
-    """A recorder of 1 row grows at every chunk; 20 000 steps take several slices; a Ctrl-C stops
-    the run at the end of a slice, cleanly (the rows up to there kept)."""
+def test_the_compiled_loop_returns_to_python_at_every_full_chunk_and_for_signals(fmus):
+    """A recorder's chunk of 1 row is handed on at every row, so every stretch is one step, all
+    compiled; 20 000 steps take several slices; a Ctrl-C stops the run at the end of a slice,
+    cleanly (the rows up to there kept)."""
     recorder = TimeSeriesRecorder(["lin.x"], capacity=1)
     with Execution(linear(fmus["linear"]), step=1e-4, observers=[recorder], loop="compiled") as execution:
         execution.run(2.0)
-        # the first two in Python: the chunk of 1 row is full after t0, and full again after the first step
-        assert execution.compiled.steps_run == 20000 - 2
+        assert execution.compiled.steps_run == 20000
     result = recorder.result()
     assert len(result) == 20001 and result["time"][-1] == 20000 * 1e-4
 
