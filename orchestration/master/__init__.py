@@ -8,7 +8,8 @@ connected (checked when the connection is made), an :class:`Execution` runs it, 
 ``Algorithm`` (:class:`GaussSeidel`, :class:`Jacobi`) decides in which order values are
 exchanged, and observers watch.
 
-Modules, leaves first: ``errors``, ``refs``, ``values`` (import nothing of the project); ``fmi``
+Modules, leaves first: ``errors``, ``refs``, ``values`` (import nothing of the project); ``archives``
+(FMUs and .ssp files from elsewhere: extracted within limits, their XML without entities); ``fmi``
 (the FMI 2.0 and 3.0 tables); ``system``, ``ssp``, ``ssp_writer``, ``network``, ``algorithms``;
 ``instance``, ``fmu_log``, ``exchange``, ``interrupt``, ``timing``, ``loops``, ``stepping``;
 ``execution``; ``observers``, ``recorders``, ``results`` (the CSV format); ``run``
@@ -18,6 +19,7 @@ Modules, leaves first: ``errors``, ``refs``, ``values`` (import nothing of the p
 from .algorithms import Algorithm, GaussSeidel, Jacobi
 from .errors import (
     AlgebraicLoopError,
+    ArchiveError,
     CausalityError,
     CosimulationError,
     DependencyError,
@@ -48,7 +50,7 @@ __all__ = [
     "System", "Component", "VariableRef", "Connection", "Execution", "simulate", "Algorithm", "GaussSeidel",
     "Jacobi", "LoopSettings", "StepController", "Observer", "RunInfo", "TimeSeriesRecorder", "ProgressObserver", "ProgressLog", "TimingReport",
     "read_ssd", "read_ssp", "write_ssd", "write_ssp", "read_csv", "write_csv", "write_result", "partial_path", "resample",
-    "OrchestrationError", "SystemDescriptionError", "StartValueError", "DependencyError", "SSPError",
+    "OrchestrationError", "SystemDescriptionError", "StartValueError", "DependencyError", "SSPError", "ArchiveError",
     "InvalidConnectionError", "UnknownVariableError", "CausalityError", "TypeMismatchError", "InputAlreadyConnectedError",
     "AlgebraicLoopError", "CosimulationError", "Interrupted", "raise_interrupted",
 ]

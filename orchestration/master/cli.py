@@ -24,11 +24,10 @@ import signal
 import sys
 import threading
 import time
-import zipfile
 from pathlib import Path
 from typing import Callable
-from xml.etree import ElementTree as ET
 
+from .archives import parse_xml, read_member, read_xml_file
 from .errors import OrchestrationError, SSPError
 from .execution import Execution
 from .interrupt import Interrupted, raise_interrupted
@@ -143,17 +142,13 @@ def default_experiment(path: str | Path) -> tuple[float, float | None]:
     """``(startTime, stopTime)`` of the ``ssd:DefaultExperiment`` of an .ssd, or of the .ssd in
     an .ssp: 0 and None where not given (SSPError if unreadable or not a finite number)."""
     path = Path(path)
-    try:
-        if path.suffix.lower() == ".ssp":
-            with zipfile.ZipFile(path) as archive:
-                if SSD_NAME not in archive.namelist():
-                    raise SSPError(f"{path} has no {SSD_NAME}")
-                text = archive.read(SSD_NAME)
-        else:
-            text = path.read_bytes()
-        root = ET.fromstring(text)
-    except (OSError, zipfile.BadZipFile, ET.ParseError) as exc:
-        raise SSPError(f"cannot read {path}: {exc}") from exc
+    if path.suffix.lower() == ".ssp":
+        text = read_member(path, SSD_NAME)
+        if text is None:
+            raise SSPError(f"{path} has no {SSD_NAME}")
+        root = parse_xml(text, f"{path}: {SSD_NAME}")
+    else:
+        root = read_xml_file(path)
     element = root.find("ssd:DefaultExperiment", NS)
     times = []
     for name in ("startTime", "stopTime"):

@@ -38,6 +38,12 @@ class SSPError(SystemDescriptionError):
     """An SSP file (.ssd or .ssp) cannot be read, or uses a feature that is not supported."""
 
 
+class ArchiveError(SSPError):
+    """An FMU or .ssp archive, or an XML file of either, is corrupt, over a limit of
+    :mod:`.archives`, or holds what is refused (XML entities, a modelIdentifier that is a path);
+    an SSPError, as every SSP input that cannot be read is."""
+
+
 class InvalidConnectionError(SystemDescriptionError):
     """A connection ``source -> target`` is rejected when it is made.
 

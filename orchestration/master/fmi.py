@@ -27,7 +27,6 @@ the status values are the same: 2 discard, 3 error, 4 fatal).
 from __future__ import annotations
 
 import os
-import zipfile
 from ctypes import (
     byref,
     c_bool,
@@ -47,12 +46,12 @@ from ctypes import (
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping
-from xml.etree import ElementTree as ET
 
 import numpy as np
 from fmpy.fmi2 import FMU2Slave, fmi2Terminated
 from fmpy.fmi3 import FMU3Slave, fmi3IntermediateUpdateCallback, fmi3ValueReference
 
+from .archives import model_description_xml
 from .values import FLOAT_TYPES, INTEGER_RANGES
 
 __all__ = ["Storage", "STORAGES", "FLOAT64", "FmiVersion", "FMI2", "FMI3", "version_of", "unsupported",
@@ -323,13 +322,7 @@ def read_unsigned_bounds(model_description, fmu: str | os.PathLike) -> None:
                 if v.type.startswith("UInt") and v.min is None and v.max is None}
     if not unsigned:
         return
-    path = Path(fmu)
-    if path.is_dir():
-        xml = (path / "modelDescription.xml").read_bytes()
-    else:
-        with zipfile.ZipFile(path) as archive:
-            xml = archive.read("modelDescription.xml")
-    for element in ET.fromstring(xml).iterfind("ModelVariables/*"):
+    for element in model_description_xml(fmu).iterfind("ModelVariables/*"):
         variable = unsigned.get(element.get("name"))
         if variable is not None:
             variable.min, variable.max = element.get("min"), element.get("max")

@@ -24,9 +24,9 @@ import threading
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-import fmpy
 from fmpy.fmi1 import FMICallException
 
+from .archives import extract
 from .errors import CosimulationError, OrchestrationError
 from .fmi import DISCARD, FATAL, FmiVersion, StepResults
 from .fmu_log import FmuLog
@@ -50,7 +50,7 @@ def extracted(fmu: str | Path) -> str:
     with _extractions_lock:
         folder = _extractions.get(digest)
         if folder is None or not os.path.isdir(folder):
-            folder = _extractions[digest] = fmpy.extract(str(fmu))
+            folder = _extractions[digest] = extract(fmu)
         return folder
 
 

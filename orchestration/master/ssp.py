@@ -52,8 +52,9 @@ dictionaries, connections to system connectors, connection transformations, para
 mappings.
 
 An .ssp is a zip archive holding ``SystemStructure.ssd`` and the FMUs under ``resources/``; it
-is extracted to a temporary directory that lives as long as the returned System, and a source
-that points outside it (``../x.fmu``, an absolute ``file:`` URI) is refused. Archives written
+is extracted (within the limits of :mod:`.archives`) to a temporary directory that lives as long
+as the returned System, and a source that points outside it (``../x.fmu``, an absolute ``file:``
+URI) is refused. The XML files are parsed with entities refused (:func:`.archives.parse_xml`). Archives written
 here are reproducible (sorted entries, fixed dates): the same system gives the same bytes.
 """
 
@@ -64,11 +65,11 @@ import os
 import shutil
 import tempfile
 import weakref
-import zipfile
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 from xml.etree import ElementTree as ET
 
+from .archives import extract, read_xml_file
 from .errors import SSPError
 from .refs import VariableRef
 from .system import System
@@ -131,10 +132,7 @@ def read_ssd(path: str | os.PathLike, base: str | os.PathLike | None = None, *,
     path = Path(path)
     base = Path(base) if base is not None else path.parent
     within = Path(within).resolve() if within is not None else None
-    try:
-        root = ET.parse(path).getroot()
-    except (OSError, ET.ParseError) as exc:
-        raise SSPError(f"cannot read {path}: {exc}") from exc
+    root = read_xml_file(path)
     if root.tag != f"{{{SSD}}}SystemStructureDescription":
         raise SSPError(f"{path}: the root element is {root.tag}, not ssd:SystemStructureDescription")
     element = root.find("ssd:System", NS)
@@ -261,10 +259,7 @@ def _read_binding(binding: ET.Element, base: Path, path: Path,
         if binding.get("sourceBase", "SSD") != "SSD":
             raise SSPError(f"{path}: parameter source {source!r} relative to the component is not supported")
         ssv = _resolve(source, base, path, within)
-        try:
-            parameter_set = ET.parse(ssv).getroot()
-        except (OSError, ET.ParseError) as exc:
-            raise SSPError(f"{path}: cannot read parameter source {ssv}: {exc}") from exc
+        parameter_set = read_xml_file(ssv)
     else:
         parameter_set = binding.find("ssd:ParameterValues/ssv:ParameterSet", NS)
         if parameter_set is None:
@@ -305,16 +300,11 @@ def read_ssp(path: str | os.PathLike) -> System:
     collected.
     """
     path = Path(path)
-    try:
-        archive = zipfile.ZipFile(path)
-    except (OSError, zipfile.BadZipFile) as exc:
-        raise SSPError(f"cannot open {path}: {exc}") from exc
     directory = tempfile.mkdtemp(prefix="ssp_")
     try:
-        with archive:
-            if SSD_NAME not in archive.namelist():
-                raise SSPError(f"{path} has no {SSD_NAME}")
-            archive.extractall(directory)
+        extract(path, directory)   # within the limits (ArchiveError)
+        if not (Path(directory) / SSD_NAME).is_file():
+            raise SSPError(f"{path} has no {SSD_NAME}")
         system = read_ssd(Path(directory) / SSD_NAME, within=directory)
     except BaseException:
         shutil.rmtree(directory, ignore_errors=True)

@@ -23,7 +23,9 @@ from typing import Any, Iterable, Iterator
 from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ModelVariable
 
+from .archives import check_model_identifier, model_description_xml
 from .errors import (
+    ArchiveError,
     CausalityError,
     DependencyError,
     InputAlreadyConnectedError,
@@ -145,6 +147,10 @@ class System:
             raise SystemDescriptionError(f"an instance named '{name}' already exists")
         path = Path(fmu_path)
         try:
+            model_description_xml(path)   # read within the limits, entities refused
+        except ArchiveError as exc:
+            raise ArchiveError(f"instance '{name}': {exc}") from None
+        try:
             md = read_model_description(str(path), validate=validate)
         except Exception as exc:  # fmpy raises bare Exceptions and ValidationError
             raise SystemDescriptionError(f"instance '{name}': cannot read the FMU {path}: {exc}") from exc
@@ -153,6 +159,7 @@ class System:
                 f"instance '{name}': {path} is not an FMI 2.0 or 3.0 co-simulation FMU "
                 f"(fmiVersion={md.fmiVersion!r}, co-simulation={md.coSimulation is not None})"
             )
+        check_model_identifier(md.coSimulation.modelIdentifier, f"instance '{name}': {path}")
         if version_of(md) is FMI3:
             read_unsigned_bounds(md, path)
         component = Component(name, path, md)

@@ -59,7 +59,7 @@ def test_instance_names_are_unique_and_dot_free(fmus, tmp_path):
         system.add_instance("a.b", fmus["gain"])
     not_an_fmu = tmp_path / "nothing.fmu"
     not_an_fmu.write_text("not a zip")
-    with pytest.raises(SystemDescriptionError, match="cannot read the FMU"):
+    with pytest.raises(SystemDescriptionError, match="instance 'bad': cannot open .*nothing.fmu"):
         system.add_instance("bad", not_an_fmu)
     assert system.instances == ("src",)
 
