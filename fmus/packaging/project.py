@@ -63,5 +63,5 @@ def build_all(out_dir: str | Path, names=None, native: bool = True, fmi: int = 2
         else:
             built[name] = build_fmu(adapter_path(name), out_dir, packages=[_ROOT / p for p in LIBRARIES],
                                      native=native, fmi=fmi)
-        log.info("built %s", built[name])
+        log.debug("built %s", built[name])   # the command line says it (dualarm build)
     return built

@@ -21,9 +21,9 @@ from .closed_loop import closed_loop, plant_parameters
 from .export import PARAMETER_SET, export_ssp
 from .figures import FigureParameters, FigureWriter, write_figures
 from .options import add_fmu_kind_arguments
-from .settings import CONTROLLERS, parse_settings, run_parameters
+from .settings import CONTROLLERS, DEFAULT_CONTROLLER, parse_settings, run_parameters
 from .study import command as study_command
-from .summary import format_summary, summarize
+from .summary import format_summary, grip_failure, summarize
 
 log = logging.getLogger("dualarm")
 
@@ -32,9 +32,9 @@ def _controllers(choice: str) -> list[str]:
     return list(CONTROLLERS) if choice == "both" else [choice]
 
 
-def _add_run_options(p: argparse.ArgumentParser, default_controller: str) -> None:
-    p.add_argument("--controller", choices=("fsmc", "smc", "both"), default=default_controller,
-                   help=f"MIMO-FSMC, classical SMC, or both (default {default_controller})")
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--controller", choices=("fsmc", "smc", "both"), default=DEFAULT_CONTROLLER,
+                   help=f"MIMO-FSMC, classical SMC, or both (default {DEFAULT_CONTROLLER})")
     p.add_argument("--stop", type=positive, default=6.0, help="stop time [s] (default 6)")
     p.add_argument("--step", type=positive, default=1e-3, help="communication step h [s] (default 0.001)")
     p.add_argument("--set", dest="settings", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
@@ -47,6 +47,14 @@ def _add_run_options(p: argparse.ArgumentParser, default_controller: str) -> Non
 def _check_run(args) -> None:
     """Refuse, before anything is built, a run that cannot be what was meant."""
     check_run(args.stop, args.step, args.max_steps)
+
+
+def _failure(controller: str, stopped: BaseException, result, stop: float, path, plant) -> str:
+    """Why a run stopped early: in physical words where there are some (a grip that cannot hold
+    the load), then what the master or the reference says (the numbers)."""
+    physical = grip_failure(stopped, plant, float(result["time"][-1]) if result.size else 0.0)
+    detail = stopped_early(controller, stopped, result, stop, path)
+    return detail if physical is None else f"{controller}: {physical}\n{detail}"
 
 
 def cmd_reference(args) -> int:
@@ -65,7 +73,7 @@ def cmd_reference(args) -> int:
         result = recorder.result()   # written also after a failure: the rows before it are kept
         path = write_result(args.out / f"reference-{args.mode}-{controller}.csv", result, stopped is None)
         if stopped is not None:
-            print(f"dualarm reference: {stopped_early(controller, stopped, result, args.stop, path)}",
+            print(f"dualarm reference: {_failure(controller, stopped, result, args.stop, path, params.plant)}",
                   file=sys.stderr)
             return exit_status(stopped)
         print(f"{controller}: {result.size} rows in {time.perf_counter() - started:.2f} s -> {path}")
@@ -96,6 +104,8 @@ def cmd_build(args) -> int:
 def cmd_simulate(args) -> int:
     _check_run(args)
     settings = parse_settings(args.settings)
+    for controller in _controllers(args.controller):   # a bad value refused before anything is built,
+        run_parameters(settings, controller)            # in the words of reference
     fmu_dir = args.fmus if args.fmus is not None else _build(args.out / "fmus", (args.fmi,), (args.runtime,))
     results, summaries = {}, []
     failure = None
@@ -125,7 +135,7 @@ def cmd_simulate(args) -> int:
                 summary = summarize(result, plant, wall, stopped_before=None if stopped is None else args.stop)
                 summaries.append(format_summary(controller, summary))
             if stopped is not None:
-                failure = stopped_early(controller, stopped, result, args.stop, path), exit_status(stopped)
+                failure = _failure(controller, stopped, result, args.stop, path, plant), exit_status(stopped)
                 break
             print(f"{controller}: wrote {path}")
         if results:
@@ -154,11 +164,15 @@ def build_parser() -> argparse.ArgumentParser:
                     "co-simulate any SSP system (cosim).",
         epilog="Examples: dualarm simulate --controller both --out results; "
                "dualarm reference --mode continuous --set plant.noise_std=0")
-    parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages, show tracebacks")
     sub = parser.add_subparsers(dest="command", required=True)
+    # -v after the subcommand too (dualarm simulate -v); SUPPRESS: not given, it leaves dualarm -v alone
+    verbose = argparse.ArgumentParser(add_help=False)
+    verbose.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
+                         help="log debug messages, show tracebacks")
 
-    p = sub.add_parser("build", help="build the three FMUs")
-    p.add_argument("--out", type=Path, default=Path("fmus-build"), help="folder for the .fmu files")
+    p = sub.add_parser("build", parents=[verbose], help="build the three FMUs")
+    p.add_argument("--out", type=Path, default=Path("fmus-build"), help="folder for the .fmu files (default fmus-build/)")
     p.add_argument("--fmi", choices=tuple(FMI_CHOICES), default="2",
                    help="FMI 2.0 (NAME.fmu, the default), FMI 3.0 (NAME-fmi3.fmu) or both")
     p.add_argument("--runtime", choices=tuple(RUNTIME_CHOICES), default="python",
@@ -166,18 +180,18 @@ def build_parser() -> argparse.ArgumentParser:
                         "and Windows binaries and their sources (NAME-c.fmu, NAME-c-fmi3.fmu); or both")
     p.set_defaults(func=cmd_build)
 
-    p = sub.add_parser("simulate", help="co-simulate the closed loop of the FMUs (fmpy master)")
-    _add_run_options(p, "fsmc")
-    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
-                   help="master algorithm (default gauss-seidel)")
+    p = sub.add_parser("simulate", parents=[verbose], help="co-simulate the closed loop of the FMUs (fmpy master)")
+    _add_run_options(p)
+    master_cli.add_algorithm_argument(p)
     p.add_argument("--fmus", type=Path, default=None,
                    help="folder with the three .fmu files (default: build them into OUT/fmus)")
     add_fmu_kind_arguments(p)
     p.set_defaults(func=cmd_simulate)
 
-    p = sub.add_parser("export-ssp", help="write the closed loop as an SSP 1.0 package for other FMI tools")
+    p = sub.add_parser("export-ssp", parents=[verbose], help="write the closed loop as an SSP 1.0 package for other FMI tools")
     p.add_argument("--out", type=Path, required=True, metavar="FILE.ssp", help="the .ssp file to write")
-    p.add_argument("--controller", choices=CONTROLLERS, default="fsmc", help="MIMO-FSMC or SMC (default fsmc)")
+    p.add_argument("--controller", choices=CONTROLLERS, default=DEFAULT_CONTROLLER,
+                   help=f"MIMO-FSMC or SMC (default {DEFAULT_CONTROLLER})")
     p.add_argument("--set", dest="settings", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
                    help="a start value other than the FMU's default (repeatable)")
     p.add_argument("--fmus", type=Path, default=None,
@@ -185,13 +199,13 @@ def build_parser() -> argparse.ArgumentParser:
     add_fmu_kind_arguments(p)
     p.set_defaults(func=cmd_export_ssp)
 
-    p = sub.add_parser("reference", help="run the monolithic reference (no FMUs)")
+    p = sub.add_parser("reference", parents=[verbose], help="run the monolithic reference (no FMUs)")
     p.add_argument("--mode", choices=monolithic.MODES, default="sampled",
-                   help="sampled-data controller (as in the co-simulation) or continuous")
-    _add_run_options(p, "both")
+                   help="sampled-data controller (as in the co-simulation) or continuous (default sampled)")
+    _add_run_options(p)
     p.set_defaults(func=cmd_reference)
 
-    p = sub.add_parser("study", help="run many co-simulations (grids, Monte Carlo) on Dask and tabulate them",
+    p = sub.add_parser("study", parents=[verbose], help="run many co-simulations (grids, Monte Carlo) on Dask and tabulate them",
                        description="Run a study of the closed loop: a grid of parameters from --grid or a study "
                                    "file, Monte Carlo draws, both controllers, on a local Dask cluster or an "
                                    "existing one (--scheduler); one row per run in DIR/runs.parquet and runs.csv, "
@@ -200,8 +214,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=study_command.run)
 
     p = sub.add_parser("cosim", help="co-simulate any SSP system, .ssp or .ssd (python -m orchestration.master)",
-                       description="Co-simulate an SSP system of FMI 2.0 co-simulation FMUs and write the result "
-                                   "as CSV: the master's command line, python -m orchestration.master.")
+                       description="Co-simulate an SSP system of FMI 2.0 and FMI 3.0 co-simulation FMUs (mixed at "
+                                   "will) and write the result as CSV: the master's command line, "
+                                   "python -m orchestration.master.")
     master_cli.add_arguments(p)
     p.set_defaults(func=master_cli.run)
     return parser

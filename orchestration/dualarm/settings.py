@@ -16,11 +16,13 @@ from controller.trajectory import TrajectoryParameters
 from orchestration.master.values import parse_text
 from plant.parameters import PlantParameters
 
-__all__ = ["INSTANCES", "CONTROLLERS", "Setting", "RunParameters", "parse_setting", "parse_settings",
+__all__ = ["INSTANCES", "CONTROLLERS", "DEFAULT_CONTROLLER", "Setting", "RunParameters", "parse_setting", "parse_settings",
            "apply_settings", "check_settings", "run_parameters"]
 
 INSTANCES = ("plant", "controller", "trajectory")
 CONTROLLERS = ("fsmc", "smc")
+#: The ``--controller`` of every command (simulate, reference, study, export-ssp) and of a study file.
+DEFAULT_CONTROLLER = "fsmc"
 _KEY = re.compile(r"^(?P<instance>[A-Za-z_]\w*)\.(?P<name>[A-Za-z_]\w*)(\[(?P<index>\d+)\])?$")
 
 

@@ -7,7 +7,7 @@ import numpy as np
 
 from plant.parameters import PlantParameters
 
-__all__ = ["summarize", "format_summary"]
+__all__ = ["summarize", "format_summary", "grip_failure"]
 
 
 def summarize(result: np.ndarray, plant: PlantParameters, wall_time: float | None = None,
@@ -57,3 +57,16 @@ def format_summary(name: str, s: dict) -> str:
                      f"(real-time factor {s['real_time_factor']:.2f}; loading, initializing and "
                      f"stepping the FMUs)")
     return "\n".join(lines)
+
+
+def grip_failure(exc: BaseException, plant: PlantParameters, t: float) -> str | None:
+    """The physical reading of a run that failed as the plant's force solve did not converge
+    (``ForceSolveError``, in the plant's message or the FMU's): the grip cannot hold the load,
+    and the friction force that holding it takes, m g / mu; None for any other failure."""
+    if "ForceSolveError" not in str(exc) and type(exc).__name__ != "ForceSolveError":
+        return None
+    mass = plant.load_mass(t)
+    return (f"the grip cannot hold the load: holding m = {mass:g} kg by friction with mu = {plant.mu:g} takes a grip "
+            f"force F1 + F2 >= m g / mu = {mass * plant.g / plant.mu:.1f} N (more while the load accelerates), "
+            f"and at t = {t:g} s the arms reach no force balance that gives it (the plant's interaction-force "
+            "equations have no solution)")

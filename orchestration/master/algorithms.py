@@ -10,7 +10,7 @@ does no graph work.
 
 Two algorithms are provided:
 
-* :class:`GaussSeidel` (default): outputs are read and inputs set in the order of the
+* :class:`GaussSeidel` (``"ordered"``, the default; ``"gauss-seidel"`` is an alias): outputs are read and inputs set in the order of the
   direct-feedthrough graph, so a value crosses any chain of feedthrough FMUs within the same
   communication point (no artificial delay). A cycle of direct feedthrough (an algebraic loop)
   is scheduled as a :class:`~orchestration.master.loops.Loop` and solved by iteration at each
@@ -32,7 +32,7 @@ from .loops import Loop
 from .network import Network, Transfer
 from .refs import VariableRef
 
-__all__ = ["Algorithm", "GaussSeidel", "Jacobi", "ALGORITHMS", "make_algorithm", "dependency_schedule",
+__all__ = ["Algorithm", "GaussSeidel", "Jacobi", "ALGORITHMS", "ALIASES", "make_algorithm", "dependency_schedule",
            "jacobi_schedule"]
 
 def dependency_schedule(network: Network, initial: bool = False, loops: bool = True) -> list[Transfer | Loop]:
@@ -301,7 +301,12 @@ class _Scheduled:
 
 
 class GaussSeidel(_Scheduled):
-    """Exchange in direct-feedthrough order: no delay along feedthrough chains.
+    """Exchange in direct-feedthrough order: no delay along feedthrough chains (named
+    ``"ordered"``; ``"gauss-seidel"`` is its old name, an alias).
+
+    Every FMU steps from values of t_k: this is not the sequential scheme that other masters
+    call Gauss-Seidel (one FMU stepped to t_{k+1}, its new outputs fed to the next before that
+    one steps); docs/master.md, "The two algorithms".
 
     Parameters
     ----------
@@ -310,7 +315,7 @@ class GaussSeidel(_Scheduled):
         a loop raises :class:`~orchestration.master.errors.AlgebraicLoopError` in :meth:`setup`.
     """
 
-    name = "gauss-seidel"
+    name = "ordered"
 
     def __init__(self, loops: bool = True):
         self.loops = loops
@@ -337,14 +342,18 @@ class Jacobi(_Scheduled):
         self._step = jacobi_schedule(network)
 
 
-ALGORITHMS = {"gauss-seidel": GaussSeidel, "jacobi": Jacobi}
+ALGORITHMS = {"ordered": GaussSeidel, "jacobi": Jacobi}
+#: Old names of the algorithms -> their names.
+ALIASES = {"gauss-seidel": "ordered"}
 
 
 def make_algorithm(algorithm: str | Algorithm) -> Algorithm:
-    """An algorithm instance from a name (``"gauss-seidel"``, ``"jacobi"``) or an instance."""
+    """An algorithm instance from a name (``"ordered"``, ``"jacobi"``, or the alias
+    ``"gauss-seidel"`` of ``"ordered"``) or an instance."""
     if isinstance(algorithm, str):
+        name = algorithm.lower()
         try:
-            return ALGORITHMS[algorithm.lower()]()
+            return ALGORITHMS[ALIASES.get(name, name)]()
         except KeyError:
             raise ValueError(
                 f"unknown algorithm {algorithm!r}; choose one of {', '.join(ALGORITHMS)}"

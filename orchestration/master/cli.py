@@ -24,9 +24,13 @@ import signal
 import sys
 import threading
 import time
+import traceback
 from pathlib import Path
 from typing import Callable
 
+from fmpy.fmi2 import fmi2Discard, fmi2Error, fmi2Fatal
+
+from .algorithms import ALGORITHMS, ALIASES
 from .archives import parse_xml, read_member, read_xml_file
 from .errors import OrchestrationError, SSPError
 from .execution import Execution
@@ -41,7 +45,7 @@ from .system import System
 from .values import parse_text
 
 __all__ = ["PROG", "MAX_STEPS", "DEFAULT_STOP", "add_arguments", "build_parser", "run", "main", "run_command",
-           "configure_logging", "positive", "positive_int", "check_run", "stopped_early", "exit_status", "progress_observers",
+           "configure_logging", "add_algorithm_argument", "positive", "positive_int", "check_run", "stopped_early", "one_traceback", "exit_status", "progress_observers",
            "default_experiment"]
 
 PROG = "python -m orchestration.master"
@@ -92,7 +96,14 @@ def stopped_early(name: str, exc: BaseException, result, stop: float, written: P
     reached = f"at t = {result['time'][-1]:g} s of {stop:g} s" if result.size else f"before t = 0 (of {stop:g} s)"
     kept = f"the {result.size} rows computed are in {written}" if written else "no row was computed"
     what = str(exc) if isinstance(exc, Interrupted) else f"the run failed: {exc}"
+    logging.getLogger(__name__).debug("%s: the run stopped:\n%s", name, one_traceback(exc))   # with -v
     return f"{name}: {what} {reached}; {kept}"
+
+
+def one_traceback(exc: BaseException) -> str:
+    """The traceback of ``exc`` alone (not those of the exceptions it was raised from, whose
+    messages it carries): one traceback for one failure."""
+    return "".join(traceback.format_exception(exc, chain=False)).rstrip()
 
 
 def exit_status(exc: BaseException) -> int:
@@ -108,8 +119,24 @@ def progress_observers() -> list[Observer]:
 
 
 def configure_logging(verbose: bool) -> None:
+    """Log to stderr: INFO and up, or everything with ``verbose`` (``-v``). Without it, an FMU
+    instance's messages of status discard, error and fatal are not logged as they come: the
+    failed call's error carries them (its "FMU log messages"), and the command prints that once."""
     logging.basicConfig(level=logging.DEBUG if verbose else logging.INFO,
                         format="%(levelname)s %(name)s: %(message)s")
+    for handler in logging.getLogger().handlers:
+        if type(handler) is logging.StreamHandler:   # basicConfig's, on stderr
+            for held in [f for f in handler.filters if isinstance(f, _HeldBack)]:
+                handler.removeFilter(held)
+            if not verbose:
+                handler.addFilter(_HeldBack())
+
+
+class _HeldBack(logging.Filter):
+    """Drops an FMU instance's discard, error and fatal messages (the failed call's error reports them)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return getattr(record, "fmi_status", None) not in (fmi2Discard, fmi2Error, fmi2Fatal)
 
 
 def run_command(prog: str, command: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
@@ -132,6 +159,12 @@ def run_command(prog: str, command: Callable[[argparse.Namespace], int], args: a
     except KeyboardInterrupt as exc:
         print(f"{prog}: {exc or 'interrupted'}", file=sys.stderr)
         return exit_status(exc)
+    except Exception as exc:   # a fault of the program, not of the input: its traceback once, with -v
+        if getattr(args, "verbose", False):
+            print(one_traceback(exc), file=sys.stderr)
+        hint = "" if getattr(args, "verbose", False) else " (-v shows the traceback)"
+        print(f"{prog}: internal error: {type(exc).__name__}: {exc}{hint}", file=sys.stderr)
+        return 1
     finally:
         if handle_term:
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
@@ -246,6 +279,16 @@ def _execution_options(args: argparse.Namespace) -> dict:
     return options
 
 
+def add_algorithm_argument(parser: argparse.ArgumentParser) -> None:
+    """``--algorithm ordered|jacobi`` (``gauss-seidel``: the old name of ``ordered``)."""
+    parser.add_argument("--algorithm", choices=(*ALGORITHMS, *ALIASES), default="ordered",
+                        help="the order of the exchange at each communication point t_k, every FMU then stepping "
+                             "from values of t_k: ordered, along the direct-feedthrough graph (no delay through "
+                             "feedthrough FMUs); jacobi, every output read before any input is set (one step of "
+                             "delay a connection); gauss-seidel, the old name of ordered (not the sequential "
+                             "scheme other masters call so: docs/master.md) (default ordered)")
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add SYSTEM and the options of a run to ``parser``; :func:`run` runs what it parses."""
     parser.add_argument("system", type=Path, metavar="SYSTEM",
@@ -254,8 +297,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"stop time [s] (default: the SSD's DefaultExperiment stopTime, else {DEFAULT_STOP:g})")
     parser.add_argument("--step", type=positive, default=1e-3, metavar="H",
                         help="communication step h [s] (default 0.001)")
-    parser.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
-                        help="master algorithm (default gauss-seidel)")
+    add_algorithm_argument(parser)
     parser.add_argument("--set", dest="settings", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
                         help="a start value, converted to the variable's type (repeatable)")
     parser.add_argument("--record", dest="records", action="append", default=[], metavar="INSTANCE.VARIABLE",

@@ -62,7 +62,7 @@ class Execution:
     step : float, optional
         Fixed communication step h > 0 (default 1e-3); t_k = t0 + k*h. With a ``tolerance``,
         the first step.
-    algorithm : {"gauss-seidel", "jacobi"} or Algorithm, optional
+    algorithm : {"ordered", "jacobi"} or Algorithm, optional
         How values are exchanged at each communication point (default Gauss-Seidel).
     observers : sequence of Observer, optional
         Who watches the run (a :class:`~orchestration.master.recorders.TimeSeriesRecorder` to
@@ -117,7 +117,7 @@ class Execution:
         system: System,
         start: float = 0.0,
         step: float = 1e-3,
-        algorithm: str | Algorithm = "gauss-seidel",
+        algorithm: str | Algorithm = "ordered",
         observers: Sequence[Observer] = (),
         *,
         stop: float | None = None,

@@ -88,7 +88,8 @@ class FmuLog:
         text, cat = _text(message), _text(category)
         label = STATUS_NAMES.get(status, str(status))
         self.messages.append(f"[{label}] {cat + ': ' if cat else ''}{text}")
-        fmu_logger.log(_LEVELS.get(status, logging.ERROR), "%s: [%s] %s", self.instance, label, text)
+        fmu_logger.log(_LEVELS.get(status, logging.ERROR), "%s: [%s] %s", self.instance, label, text,
+                       extra={"fmi_status": status})   # the command line holds back what an error reports
 
     def callbacks(self) -> fmi2CallbackFunctions:
         """Callback functions for fmi2Instantiate that route this instance's messages here.

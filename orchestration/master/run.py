@@ -23,7 +23,7 @@ def simulate(
     *,
     start: float = 0.0,
     step: float = 1e-3,
-    algorithm: str | Algorithm = "gauss-seidel",
+    algorithm: str | Algorithm = "ordered",
     variables: Sequence[RefLike] | None = None,
     result_path: str | os.PathLike | None = None,
     progress: bool | None = None,
@@ -37,7 +37,7 @@ def simulate(
     stop : float
     start, step : float, optional
         t0 and the communication step h.
-    algorithm : {"gauss-seidel", "jacobi"} or Algorithm, optional
+    algorithm : {"ordered", "jacobi"} or Algorithm, optional
     variables : sequence of str, optional
         Columns to record (default: all outputs).
     result_path : path-like, optional

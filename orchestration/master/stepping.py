@@ -21,6 +21,13 @@ it rejected like a too large error. An FMI 3.0 FMU that asks to end the simulati
 completed step (terminateSimulation with status OK) does so at the end of the accepted step (a
 request made in a step that is rolled back is void; one made at the end of the first half step
 ends the step there). Each accepted step costs three steps of the system.
+
+Outputs declared ``variability="discrete"`` (piecewise constant: they change only at events)
+are not compared. An output that is held over each step and resampled at the next, as a
+sampled-data controller's is, but declared continuous, makes an error of the step's own order
+(per unit step, one that does not shrink with h): the step is then refused as soon as shrinking
+it 16 times has not divided the error by 4 (it would by 16), naming the output, rather than shrunk
+to ``min_step``.
 """
 
 from __future__ import annotations
@@ -99,13 +106,22 @@ class StepController:
         self._ended = ended if ended is not None else []
         self._arrays = signals.arrays
         self._real = signals.arrays[FLOAT64]
-        compared = [signals.slot(ref) for ref in dict.fromkeys(network.sources.values())]
-        slots = [index for storage, index in compared if storage == FLOAT64]
-        self._compared = np.asarray(slots if slots else range(self._real.size), dtype=np.intp)
+        refs = [ref for ref in dict.fromkeys(network.sources.values()) if not self._discrete(ref)]
+        compared = [(ref, *signals.slot(ref)) for ref in refs]
+        compared = [(ref, index) for ref, storage, index in compared if storage == FLOAT64]
+        self._compared_refs = [ref for ref, _ in compared]   # none: every exchanged Real is compared
+        self._compared = np.asarray([index for _, index in compared] or range(self._real.size), dtype=np.intp)
+        self._worst = 0
+
+    def _discrete(self, ref) -> bool:
+        """The output ``ref`` is declared piecewise constant (variability discrete)."""
+        variable = self._instances[ref.instance].component.variables.get(ref.name)
+        return variable is not None and variable.variability == "discrete"
 
     def step(self, stop_time: float) -> None:
         """Advance to the next accepted communication point (at most ``stop_time``)."""
         t = self.time
+        tried: list[tuple[float, float]] = []   # (h, error) of the rejected attempts from t
         while True:
             remaining = stop_time - t
             final = self.h >= remaining * (1 - 1e-12)
@@ -126,11 +142,25 @@ class StepController:
                     with contextlib.suppress(Exception):   # a failure to free hides no other error
                         free(state)
             self.rejected += 1
+            if math.isfinite(error):
+                earlier = next(((h0, e0) for h0, e0 in tried if h <= h0 / 16 and error >= e0 / 4), None)
+                if earlier is not None:
+                    raise OrchestrationError(self._no_order(t, earlier, h, error))
+                tried.append((h, error))
             if h <= self.min_step * (1 + 1e-12):
                 raise OrchestrationError(
                     f"error-controlled step at t={t!r}: the error is {error:.3g} times the tolerance "
                     f"{self.tolerance:g} even at the minimum step {self.min_step:g}")
             self.h = max(self.min_step, h * _factor(error))
+
+    def _no_order(self, t: float, first: tuple[float, float], h: float, error: float) -> str:
+        worst = self._compared_refs[self._worst] if self._compared_refs else "an exchanged value"
+        return (f"error-controlled step at t={t!r}: the error does not shrink with the step as error control needs "
+                f"({first[1]:.3g} times the tolerance {self.tolerance:g} at h = {first[0]:g} s, still {error:.3g} at "
+                f"h = {h:g} s), most on {worst}: an output held over each step and resampled at the next (a "
+                "sampled-data controller's) changes by an amount of the step's own order, which only steps far "
+                "below any useful size bring below the tolerance; run it with a fixed "
+                "step (no tolerance), or declare such outputs variability=\"discrete\" (they are then not compared)")
 
     def _attempt(self, t: float, h: float, states, saved) -> tuple[float, float | None]:
         """One step of h, roll back, two of h/2: the error estimate (inf if an FMU discarded),
@@ -152,7 +182,9 @@ class StepController:
         half = self._real[self._compared]
         if half.size == 0:
             return 0.0, None
-        return float(np.max(np.abs(half - full) / (self.tolerance * h * (1 + np.abs(half))))), None
+        errors = np.abs(half - full) / (self.tolerance * h * (1 + np.abs(half)))
+        self._worst = int(np.argmax(errors))
+        return float(errors[self._worst]), None
 
     def _advance(self, t: float, h: float) -> None:
         for action in self._do_steps:

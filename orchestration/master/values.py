@@ -15,8 +15,9 @@ Three conversions, used wherever a value crosses a boundary:
 - :func:`format_text`: a Python value to that text, so that reading it back gives the same value
   (Reals in Python's shortest round-trip form, Binary values in hexadecimal).
 
-The FMI 3.0 integer types and Float32 bound their values as C does (an Int8 holds -128 ... 127);
-an FMI 2.0 Integer is converted as before, without such a check.
+The integer types and Float32 bound their values as C does (an Int8 holds -128 ... 127, an FMI 2.0
+Integer, a C int, -2**31 ... 2**31 - 1): a value beyond is refused with the value given, never
+wrapped, whether it comes from Python (:func:`check_value`) or from text (:func:`parse_text`).
 """
 from __future__ import annotations
 
@@ -133,8 +134,8 @@ def check_value(variable, value: Any) -> None:
 
 
 def _check_representable(kind: str, value) -> None:
-    """Refuse a value the C type of an FMI 3.0 type cannot hold (FMI 2.0's Integer: unchecked, as always)."""
-    if kind in INTEGER_RANGES and kind != "Integer":
+    """Refuse a value the C type of an integer type or Float32 cannot hold (it would wrap)."""
+    if kind in INTEGER_RANGES:
         low, high = INTEGER_RANGES[kind]
         if not low <= value <= high:
             raise ValueError(f"{value!r} is outside the range of {kind} [{low}, {high}]")
@@ -188,9 +189,11 @@ def parse_text(kind: str, text: str) -> Any:
             raise ValueError(f"expected a number, got {text!r}") from None
     if kind in INTEGER_RANGES:
         try:
-            return int(text)
+            value = int(text)
         except ValueError:
             raise ValueError(f"expected an integer, got {text!r}") from None
+        _check_representable(kind, value)
+        return value
     if kind == "Boolean":
         low = text.strip().lower()
         if low not in _TRUE + _FALSE:

@@ -19,7 +19,7 @@ from orchestration.master.cli import MAX_STEPS, check_run, exit_status, positive
 
 from ..closed_loop import closed_loop, fmu_paths
 from ..options import add_fmu_kind_arguments
-from ..settings import parse_settings
+from ..settings import DEFAULT_CONTROLLER, parse_settings
 from .design import Study, controllers_of, parse_grid
 from .progress import StudyProgress
 from .studyfile import read_study
@@ -43,7 +43,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...|KEY=START:STOP:COUNT",
                    help="a grid factor, e.g. plant.load_mass_final=0.5,1,2 or plant.mu=0.2:0.6:5 (repeatable)")
     p.add_argument("--controller", choices=("fsmc", "smc", "both"), default=None,
-                   help="MIMO-FSMC, classical SMC or both (default: the file's, else both)")
+                   help=f"MIMO-FSMC, classical SMC or both (default: the file's, else {DEFAULT_CONTROLLER})")
     p.add_argument("--stop", type=positive, default=None, metavar="T",
                    help="stop time [s] (default: the file's, else 6)")
     p.add_argument("--step", type=positive, default=None, metavar="H",
@@ -75,7 +75,7 @@ def study_of(args: argparse.Namespace) -> Study:
     if args.study is not None:
         return read_study(args.study, grid=grid, settings=settings, controllers=controllers, stop=args.stop,
                           step=args.step, errors_from=args.errors_from)
-    return Study(grid=grid, controllers=controllers or controllers_of("both"), stop=args.stop or 6.0,
+    return Study(grid=grid, controllers=controllers or controllers_of(DEFAULT_CONTROLLER), stop=args.stop or 6.0,
                  step=args.step or 1e-3, settings=settings, errors_from=args.errors_from or 0.0)
 
 

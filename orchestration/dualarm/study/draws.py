@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from typing import Sequence
 
 import numpy as np
@@ -20,6 +21,8 @@ __all__ = ["NOISE_SEED", "DISTRIBUTIONS", "Distribution", "check_key", "draw_sam
 NOISE_SEED = "plant.noise_seed"
 #: The distributions a factor may be drawn from, with their parameters.
 DISTRIBUTIONS = {"normal": ("mean", "std"), "uniform": ("low", "high"), "lognormal": ("median", "sigma")}
+#: How far from its centre, in its standard deviations, a draw must still be a finite number.
+_SPREAD = 10.0
 _SEED_RANGE = (1, 2 ** 31 - 1)  # the plant's noise_seed is an FMI Integer (32 bits)
 
 
@@ -57,6 +60,18 @@ class Distribution:
             raise ValueError(f"{what}: {self.kind} needs {names[1]} > 0, got {self.b:g}")
         if self.kind == "lognormal" and not self.a > 0:
             raise ValueError(f"{what}: lognormal needs median > 0, got {self.a:g}")
+        if not self._draws_are_finite():
+            reach = "its range" if self.kind == "uniform" else f"a draw {_SPREAD:g} standard deviations from its centre"
+            raise ValueError(f"{what}: {self.kind}({names[0]} {self.a:g}, {names[1]} {self.b:g}) draws values "
+                             f"beyond the largest float ({reach} must be a finite number)")
+
+    def _draws_are_finite(self) -> bool:
+        """Every draw within :data:`_SPREAD` standard deviations (the uniform's whole range) is finite."""
+        if self.kind == "normal":
+            return math.isfinite(abs(self.a) + _SPREAD * self.b)
+        if self.kind == "uniform":
+            return math.isfinite(self.b - self.a)
+        return math.log(self.a) + _SPREAD * self.b < math.log(sys.float_info.max)
 
     def draw(self, rng: np.random.Generator) -> float:
         if self.kind == "normal":

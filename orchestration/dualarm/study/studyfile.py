@@ -2,7 +2,7 @@
 
 ::
 
-    controller = "both"     # fsmc, smc or both (default both)
+    controller = "both"     # fsmc, smc or both (default fsmc)
     stop = 6.0              # [s] (default 6)
     step = 0.001            # [s] (default 0.001)
     errors_from = 3.0       # [s] |e| and |u| of t >= 3 s only (default 0: the whole run)
@@ -29,7 +29,7 @@ import tomllib
 from pathlib import Path
 from typing import Any, Callable
 
-from ..settings import parse_setting
+from ..settings import DEFAULT_CONTROLLER, parse_setting
 from .design import Grid, Study, controllers_of, grid_values
 from .draws import DISTRIBUTIONS, Distribution
 
@@ -137,7 +137,7 @@ def _study(data: dict, overrides: dict) -> Study:
                              f"\"plant.noise_std\" = 0") from None
     return Study(grid=(*grid, *overrides.get("grid", ())), draws=tuple(draws),
                  samples=_option(data, "samples", int, 0), seed=_option(data, "seed", int, 0),
-                 controllers=overrides.get("controllers") or controllers_of(_option(data, "controller", str, "both")),
+                 controllers=overrides.get("controllers") or controllers_of(_option(data, "controller", str, DEFAULT_CONTROLLER)),
                  stop=overrides.get("stop") or _option(data, "stop", float, 6.0),
                  step=overrides.get("step") or _option(data, "step", float, 1e-3),
                  errors_from=_option(data, "errors_from", float, 0.0) if overrides.get("errors_from") is None
