@@ -6,8 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import pytest
-
+from external import skip_without_compiler
 from fmus.packaging.native import compile_twin
 from fmus.runtime.store import KIND_REAL
 from plant.layout import parameter_values
@@ -19,7 +18,7 @@ def compiled_twin(module, tmp_path_factory, skip: str = "no C compiler here"):
     cannot be compiled here."""
     data = compile_twin(Path(module.__file__).with_suffix(".c"))
     if data is None:
-        pytest.skip(skip)
+        skip_without_compiler(skip)
     path = tmp_path_factory.mktemp(module.__name__.replace(".", "_")) / module.LIBRARY.name
     path.write_bytes(data)
     return module.NativeLibrary(path)

@@ -21,6 +21,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi3 import FMU3Slave
 
 from fmi_harness import Instance
+from external import skip_without_compiler
 from fmus.packaging import build_all
 from fmus.packaging.native import compiler, native_supported
 from orchestration.dualarm.closed_loop import closed_loop
@@ -46,7 +47,7 @@ def _libraries(fmu) -> set[str]:
 
 def test_the_native_build_carries_its_libraries_and_the_pure_build_none(fmu_dir, pure_fmu_dir):
     if not native_supported() or compiler() is None:
-        pytest.skip("no C compiler here: every build is pure Python")
+        skip_without_compiler("no C compiler here: every build is pure Python")
     for name, libraries in NATIVE.items():
         assert _libraries(fmu_dir / f"{name}.fmu") == libraries, name
         assert _libraries(pure_fmu_dir / f"{name}.fmu") == set(), name
@@ -126,7 +127,7 @@ def _drive(fmu: Instance, name: str, steps, first: int = 0) -> list[list]:
 @pytest.fixture
 def native_build():
     if not native_supported() or compiler() is None:
-        pytest.skip("no C compiler here: every build is pure Python")
+        skip_without_compiler("no C compiler here: every build is pure Python")
 
 
 @pytest.mark.parametrize("name", list(DRIVES))

@@ -7,6 +7,7 @@ import math
 import pytest
 
 from fmi_harness import ERROR, HERE, OK, Instance, status_of, temporary_folder
+from external import skip_without_compiler
 from fmus.packaging.builder import build_fmu
 from fmus.packaging.native import compiler, native_supported
 
@@ -23,7 +24,7 @@ def _counts(fmu: Instance) -> tuple[int, int]:
 @pytest.fixture
 def shim_fmu():
     if not native_supported() or compiler() is None:
-        pytest.skip("no C compiler: no shim, every call goes to Python")
+        skip_without_compiler("no C compiler: no shim, every call goes to Python")
     fmu = Instance(probe(True)).start()
     yield fmu
     fmu.close()

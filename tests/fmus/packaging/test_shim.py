@@ -23,6 +23,7 @@ from types import SimpleNamespace
 import pytest
 from fmpy import extract, read_model_description
 
+from external import skip_without_compiler
 from fmus.packaging.builder import build_fmu
 from fmus.packaging.native import compiler
 from fmus.packaging.shim import (CORE_UNITS, SHIM_FOLDER, VERSION_UNITS, Declared, PythonBinding, canonical_python,
@@ -34,8 +35,13 @@ MODEL = "ShimProbe"
 PLATFORMS = {2: "linux64", 3: "x86_64-linux"}
 OTHER_PYTHON = Path(sys.base_prefix).parent / "3.12.1" / "bin" / "python3.12"   # pyenv's, if there
 
-pytestmark = pytest.mark.skipif(compiler() is None or python_binding() is None,
-                                reason="the shim needs a C compiler and a shared libpython with its headers")
+pytestmark = pytest.mark.skipif(python_binding() is None, reason="the shim needs a shared libpython with its headers")
+
+
+@pytest.fixture(autouse=True)
+def _a_compiler():
+    if compiler() is None:
+        skip_without_compiler("the shim needs a C compiler")
 
 
 # ---------------------------------------------------------------- the units

@@ -32,6 +32,7 @@ from fmpy.validation import validate_fmu
 from pythonfmu3.builder import FmuBuilder
 
 import reliability.test_endurance as endurance
+from external import skip_without_compiler
 from fmus.packaging.native import compiler
 from fmus.packaging.shim import REAL_LIBRARY_NAME, Declared, compile_shim, python_binding
 
@@ -55,7 +56,7 @@ def fmu3(tmp_path_factory) -> Path:
     with zipfile.ZipFile(built) as archive:
         shim = compile_shim(Declared.of(archive.read("modelDescription.xml")))
     if shim is None:
-        pytest.skip("no C compiler (or not Linux): the FMI 3.0 shim cannot be built here")
+        skip_without_compiler("no C compiler (or not Linux): the FMI 3.0 shim cannot be built here")
     path = folder / f"{MODEL}.fmu"
     with zipfile.ZipFile(built) as source, zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as target:
         for item in source.infolist():

@@ -240,3 +240,34 @@ def test_worker_processes_write_the_same_files_as_one_process(tmp_path):
     _check_written(paths, tmp_path / "workers")
     for one, other in zip(alone, paths):
         assert one.read_bytes() == other.read_bytes(), one.name
+
+
+# --------------------------------------------------------------------------- what is plotted
+@pytest.mark.parametrize("name, axis, line, x, y", [
+    ("fig07_angles", 0, 0, "time", "plant.theta[1]"),
+    ("fig07_angles", 3, 1, "time", "trajectory.theta_ref[4]"),
+    ("fig05_load_and_noise", None, None, "time", "plant.Td[2]"),
+])
+def test_a_figure_plots_the_numbers_of_the_csv_file(name, axis, line, x, y, tmp_path, monkeypatch):
+    """A result written as CSV and read back, drawn: the line's points are the file's column, and
+    the PNG is written (the drawn figure kept before render clears it)."""
+    from orchestration.dualarm.figures import render as render_module
+    from orchestration.master import read_csv, write_csv
+
+    path = write_csv(tmp_path / "fsmc.csv", FSMC)
+    table = read_csv(path)
+    drawn = []
+
+    class Kept(render_module.Figure):
+        def clear(self, keep_observers=False):
+            drawn.append([[(ln.get_xdata(), ln.get_ydata()) for ln in ax.get_lines()] for ax in self.axes])
+            super().clear(keep_observers)
+
+    monkeypatch.setattr(render_module, "Figure", Kept)
+    png = render_module.render(name, {"fsmc": table}, tmp_path / f"{name}.png", FigureParameters.from_plant(PlantParameters()))
+    assert _png_size(png) == (round(FIGSIZE[0] * DPI), round(FIGSIZE[1] * DPI))
+    axes = drawn[-1]   # (Figure() clears itself when made, too)
+    lines = [axes[axis][line]] if axis is not None else [ln for ax in axes for ln in ax]
+    expected_x, expected_y = np.asarray(table[x], dtype=float), np.asarray(table[y], dtype=float)
+    assert any(len(lx) == len(expected_x) and np.array_equal(np.asarray(lx, float), expected_x)
+               and np.array_equal(np.asarray(ly, float), expected_y) for lx, ly in lines), f"{y} is not plotted"
