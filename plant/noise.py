@@ -21,7 +21,7 @@ import numpy as np
 
 from .layout import Header, array
 
-__all__ = ["INDEX_TOLERANCE", "NoiseTorque", "philox", "normals", "rows", "HEADER"]
+__all__ = ["INDEX_TOLERANCE", "LARGEST_NORMAL", "NoiseTorque", "philox", "normals", "rows", "HEADER"]
 
 #: Relative tolerance (in periods) when mapping a time to an interval index:
 #: a communication point k h is not always an exact multiple of P in floating point.
@@ -53,6 +53,9 @@ SQRT2 = math.sqrt(2.0)
 PI_2 = math.pi / 2.0
 
 _M64 = (1 << 64) - 1
+#: The largest magnitude a normal of :func:`normals` takes, sqrt(-2 ln 2^-53) (u = 2^-53, the
+#: smallest): a noise torque is at most this many times its standard deviation.
+LARGEST_NORMAL = math.sqrt(-2.0 * math.log(2.0 ** -53))
 _U32 = np.uint64(0xFFFFFFFF)
 _S32 = np.uint64(32)
 _CHUNK = 4096          # rows a chunk (a power of two: a chunk never straddles a counter carry)

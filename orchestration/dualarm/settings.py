@@ -8,12 +8,15 @@ quote: mu, g, d2...).
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
+import sys
 from typing import Sequence
 
 from controller.sliding_mode import ControllerParameters
 from controller.trajectory import TrajectoryParameters
 from orchestration.master.values import parse_text
+from plant.noise import LARGEST_NORMAL
 from plant.parameters import PlantParameters
 
 __all__ = ["INSTANCES", "CONTROLLERS", "DEFAULT_CONTROLLER", "Setting", "RunParameters", "parse_setting", "parse_settings",
@@ -124,10 +127,16 @@ class RunParameters:
 
 def run_parameters(settings: Sequence[Setting], controller: str) -> RunParameters:
     """The parameters of a run of ``controller`` ("fsmc" or "smc") with ``settings`` applied to the
-    defaults (which are the FMUs' start values); ValueError naming a bad setting."""
+    defaults (which are the FMUs' start values); ValueError naming a bad setting (one the
+    parameters' rules refuse, or a noise_std whose noise torque no float holds)."""
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
     check_settings(settings)
-    return RunParameters(apply_settings(PlantParameters(), settings, "plant"),
+    plant = apply_settings(PlantParameters(), settings, "plant")
+    if not math.isfinite(plant.noise_std * LARGEST_NORMAL):
+        given = next((f"--set {s.key}={s.text}" for s in settings if s.key == "plant.noise_std"), "plant.noise_std")
+        raise ValueError(f"{given}: the noise torque, up to {LARGEST_NORMAL:.2f} times noise_std, would be beyond "
+                         f"the largest float; noise_std is at most {sys.float_info.max / LARGEST_NORMAL:.3g} N m")
+    return RunParameters(plant,
                          apply_settings(ControllerParameters(fuzzy=(controller == "fsmc")), settings, "controller"),
                          apply_settings(TrajectoryParameters(), settings, "trajectory"))

@@ -48,6 +48,15 @@ def test_an_integer_beyond_its_c_type_is_refused_in_one_line_never_wrapped(comma
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("command", ["simulate", "reference"])
+def test_a_noise_std_whose_torque_no_float_holds_is_one_line_naming_the_option(command, tmp_path, capsys):
+    status, _, err = run(capsys, command, "--set", "plant.noise_std=1e308", "--stop", "0.01", "--out", tmp_path / "o")
+    assert status == 2 and err == [
+        f"dualarm {command}: error: --set plant.noise_std=1e308: the noise torque, up to 8.57 times noise_std, would "
+        "be beyond the largest float; noise_std is at most 2.1e+307 N m"]
+    assert not (tmp_path / "o").exists()
+
+
 def test_the_master_refuses_an_integer_start_value_beyond_its_type(tmp_path, capsys):
     fmus = build_tiny_fmus(tmp_path / "fmus")
     ssp = write_ssp(chain(fmus), tmp_path / "chain.ssp")
