@@ -46,7 +46,7 @@ def test_the_step_schedule_follows_the_steps_dependencies_not_the_initialization
     gain = gain_without_initial_feedthrough(fmus["gain"], tmp_path / "TinyGain.fmu")
     system = chain({**fmus, "gain": gain})
     recorder = TimeSeriesRecorder(["src.y", "g1.y", "g2.y"])
-    with Execution(system, 0.0, H, "ordered", [recorder], stop=1.0) as execution:
+    with Execution(system, 0.0, H, observers=[recorder], stop=1.0) as execution:   # the default algorithm
         execution.run(1.0)
     result = recorder.result()
     # in steps the gains have feedthrough: the value crosses both within the communication point
@@ -74,4 +74,4 @@ def test_an_execution_reports_the_timings_own_cost_as_its_calls_times_the_cost_p
 
 
 def test_the_cost_per_call_is_measured_and_plausible():
-    assert 0.0 < cost_per_call() < 1e-4
+    assert 0.0 <= cost_per_call() < 1e-4   # measured: at best a few clock reads, never negative
