@@ -80,6 +80,18 @@ def test_a_study_draw_beyond_the_floats_is_one_line_naming_the_file_and_key(draw
     assert text.startswith(f"study file {path}: ") and "plant.mu" in text and message in text and "\n" not in text
 
 
+def test_a_grid_value_its_fmu_variable_cannot_hold_is_refused_before_any_run(fmu_dir, tmp_path, capsys):
+    """Today each such run fails on its own, after the cluster started (and wrapped, before the
+    integer check)."""
+    path = tmp_path / "seeds.toml"
+    path.write_text('stop = 0.01\n[grid]\n"plant.noise_seed" = [1, 99999999999]\n')
+    status, _, err = run(capsys, "study", path, "--fmus", fmu_dir, "--out", tmp_path / "study")
+    assert status == 2 and err == [
+        "dualarm study: error: grid factor plant.noise_seed = 99999999999: 99999999999 is outside the range of "
+        "Integer [-2147483648, 2147483647]"]
+    assert not (tmp_path / "study" / "runs.parquet").exists()
+
+
 # ---------------------------------------------------------------- -v, tracebacks, messages once
 
 SUBCOMMANDS = {"build": [], "simulate": [], "export-ssp": ["--out", "x.ssp"], "reference": [], "study": [],

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from fmus.packaging import build_all
 from orchestration.master.cli import MAX_STEPS, check_run, exit_status, positive, positive_int
+from orchestration.master.values import coerce_value
 
 from ..closed_loop import closed_loop, fmu_paths
 from ..options import add_fmu_kind_arguments
@@ -99,6 +100,13 @@ def factor_types(study: Study, fmu_dir: Path, fmi: int = 2, runtime: str = "pyth
             if variable.causality != "parameter":
                 raise ValueError(f"factor {key} is {variable.causality}, not a parameter of its FMU")
             types[key] = variable.type
+        for grid in study.grid:   # every value, before any run: one the FMU variable cannot hold is refused
+            variable = system.find_variable(grid.key)
+            for value in grid.values:
+                try:
+                    coerce_value(variable, value)
+                except (TypeError, ValueError) as exc:
+                    raise ValueError(f"grid factor {grid.key} = {value!r}: {exc}") from None
     return types
 
 
