@@ -100,14 +100,20 @@ def factor_types(study: Study, fmu_dir: Path, fmi: int = 2, runtime: str = "pyth
             if variable.causality != "parameter":
                 raise ValueError(f"factor {key} is {variable.causality}, not a parameter of its FMU")
             types[key] = variable.type
-        for grid in study.grid:   # every value, before any run: one the FMU variable cannot hold is refused
-            variable = system.find_variable(grid.key)
-            for value in grid.values:
-                try:
-                    coerce_value(variable, value)
-                except (TypeError, ValueError) as exc:
-                    raise ValueError(f"grid factor {grid.key} = {value!r}: {exc}") from None
     return types
+
+
+def check_grid_values(study: Study, fmu_dir: Path, fmi: int = 2, runtime: str = "python") -> None:
+    """Every grid value within what its FMU variable holds (an Integer's range, its min and max),
+    before any run: ValueError naming the factor and the value."""
+    system = closed_loop(fmu_dir, study.controllers[0], study.settings, fmi=fmi, runtime=runtime)
+    for grid in study.grid:
+        variable = system.find_variable(grid.key)
+        for value in grid.values:
+            try:
+                coerce_value(variable, value)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"grid factor {grid.key} = {value!r}: {exc}") from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -132,6 +138,7 @@ def run(args: argparse.Namespace) -> int:
     files = read_fmus(fmu_paths(fmu_dir, args.fmi, args.runtime))
     types = factor_types(study, fmu_dir, args.fmi, args.runtime)
     study = study.with_types(types)
+    check_grid_values(study, fmu_dir, args.fmi, args.runtime)
     runs = study.runs()
     order = [r.run_id for r in runs]
     rows.expect({k: types[k] for k in study.factors}, {"study": study.as_dict(), "fmus_sha256": digest(files)})

@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[3]
 STOP = "0.3"
 # controller.Gamma_smc = 1e7 makes SMC's torques diverge at once: a failed run (MIMO-FSMC takes its gains from
 # the fuzzy unit, so its runs there are ok)
-GRID = ["--grid", "plant.mu=0.3,0.5", "--grid", "controller.Gamma_smc=200,1e7"]
+GRID = ["--grid", "plant.mu=0.3,0.5", "--grid", "controller.Gamma_smc=200,1e7", "--controller", "both"]
 VOLATILE = {"wall_time_s", "worker"}
 
 
@@ -144,7 +144,7 @@ def test_resume_runs_only_what_the_folder_has_no_row_of(grid_study, study, tmp_p
     code, _, stderr, _ = study(*GRID, out=out)                      # without --resume: refused
     assert code == 2 and "holds a study already" in stderr and "--resume" in stderr
 
-    code, stdout, stderr, _ = study("--grid", "plant.mu=0.3,0.5,0.4", GRID[2], GRID[3], "--resume", out=out)
+    code, stdout, stderr, _ = study("--grid", "plant.mu=0.3,0.5,0.4", *GRID[2:], "--resume", out=out)
     assert code == 0, stderr
     assert "ran 4 in" in stdout and "8 were done already" in stdout and "12 runs: 9 ok, 3 failed" in stdout
     after, _ = _rows(out)
@@ -153,11 +153,11 @@ def test_resume_runs_only_what_the_folder_has_no_row_of(grid_study, study, tmp_p
     assert all(kept[r["run_id"]] == r for r in before)              # wall times and workers too: not run again
     assert [r["plant.mu"] for r in after] == [0.3] * 4 + [0.5] * 4 + [0.4] * 4   # the study's order
 
-    code, stdout, stderr, _ = study("--grid", "plant.mu=0.3,0.5,0.4", GRID[2], GRID[3], "--resume", out=out)
+    code, stdout, stderr, _ = study("--grid", "plant.mu=0.3,0.5,0.4", *GRID[2:], "--resume", out=out)
     assert code == 0 and "nothing to run: the 12 runs were done already" in stdout
     assert _rows(out)[0] == after
 
-    code, _, stderr, _ = study("--grid", "plant.mu=0.3", "--resume", out=out)
+    code, _, stderr, _ = study("--grid", "plant.mu=0.3", "--controller", "both", "--resume", out=out)
     assert code == 2 and "varies plant.mu, controller.Gamma_smc, this one plant.mu" in stderr
 
 
