@@ -44,9 +44,9 @@ from .ssp import NS, SSD_NAME, read_ssd, read_ssp
 from .system import System
 from .values import parse_text
 
-__all__ = ["PROG", "MAX_STEPS", "DEFAULT_STOP", "add_arguments", "build_parser", "run", "main", "run_command",
-           "configure_logging", "add_algorithm_argument", "positive", "positive_int", "check_run", "stopped_early", "one_traceback", "exit_status", "progress_observers",
-           "default_experiment"]
+__all__ = ["PROG", "MAX_STEPS", "DEFAULT_STOP", "add_arguments", "add_algorithm_argument", "build_parser", "run",
+           "main", "run_command", "configure_logging", "positive", "positive_int", "check_run", "stopped_early",
+           "one_traceback", "exit_status", "progress_observers", "default_experiment"]
 
 PROG = "python -m orchestration.master"
 #: The default of --max-steps: more communication steps than this are refused.
@@ -96,7 +96,9 @@ def stopped_early(name: str, exc: BaseException, result, stop: float, written: P
     reached = f"at t = {result['time'][-1]:g} s of {stop:g} s" if result.size else f"before t = 0 (of {stop:g} s)"
     kept = f"the {result.size} rows computed are in {written}" if written else "no row was computed"
     what = str(exc) if isinstance(exc, Interrupted) else f"the run failed: {exc}"
-    logging.getLogger(__name__).debug("%s: the run stopped:\n%s", name, one_traceback(exc))   # with -v
+    log = logging.getLogger(__name__)
+    if log.isEnabledFor(logging.DEBUG):   # -v: the failure's traceback, once
+        log.debug("%s: the run stopped:\n%s", name, one_traceback(exc))
     return f"{name}: {what} {reached}; {kept}"
 
 
