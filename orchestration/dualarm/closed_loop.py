@@ -88,7 +88,7 @@ def closed_loop(fmu_dir: str | Path, controller: str = "fsmc", settings: Sequenc
             value = s.text if variable is None else parse_text(variable.type, s.text)
             system.set_start(s.key, value)
         except (KeyError, ValueError, TypeError) as exc:
-            raise ValueError(f"--set {s.key}={s.text}: {exc}") from None
+            raise ValueError(f"{s.given}: {exc}") from None
     return system
 
 

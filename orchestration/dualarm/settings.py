@@ -31,21 +31,28 @@ _KEY = re.compile(r"^(?P<instance>[A-Za-z_]\w*)\.(?P<name>[A-Za-z_]\w*)(\[(?P<in
 
 @dataclasses.dataclass(frozen=True)
 class Setting:
-    """One ``--set``: the instance, the FMU variable (``m[1]``), its base name and index, the text."""
+    """One ``--set``: the instance, the FMU variable (``m[1]``), its base name and index, the text,
+    and where it was given (``--set``, or a study file's ``[set]``: what an error names)."""
 
     instance: str
     variable: str
     name: str
     index: int | None
     text: str
+    origin: str = dataclasses.field(default="--set", compare=False)
 
     @property
     def key(self) -> str:
         return f"{self.instance}.{self.variable}"
 
+    @property
+    def given(self) -> str:
+        """``--set plant.mu=0.3``, or ``study file S.toml: [set] plant.mu=0.3``: the setting as given."""
+        return f"{self.origin} {self.key}={self.text}"
 
-def parse_setting(option: str) -> Setting:
-    """Parse ``instance.variable=value`` (``variable`` may be ``name[i]``)."""
+
+def parse_setting(option: str, origin: str = "--set") -> Setting:
+    """Parse ``instance.variable=value`` (``variable`` may be ``name[i]``), given at ``origin``."""
     key, sep, text = option.partition("=")
     key = key.strip()
     match = _KEY.match(key)
@@ -53,7 +60,7 @@ def parse_setting(option: str) -> Setting:
         raise ValueError(f"--set expects INSTANCE.VARIABLE=VALUE (e.g. plant.noise_std=0), got {option!r}")
     index = match["index"]
     return Setting(instance=match["instance"], variable=key.split(".", 1)[1], name=match["name"],
-                   index=int(index) if index is not None else None, text=text.strip())
+                   index=int(index) if index is not None else None, text=text.strip(), origin=origin)
 
 
 def parse_settings(options) -> list[Setting]:
@@ -81,7 +88,7 @@ def apply_settings(params, settings: Sequence[Setting], instance: str):
         if s.instance != instance:
             continue
         if s.name not in names:
-            raise ValueError(f"--set {s.key}: {instance} has no parameter {s.name!r}")
+            raise ValueError(f"{s.origin} {s.key}: {instance} has no parameter {s.name!r}")
         current = changes.get(s.name, getattr(params, s.name))
         try:
             if isinstance(current, tuple):
@@ -95,7 +102,7 @@ def apply_settings(params, settings: Sequence[Setting], instance: str):
                     raise ValueError("is a scalar: give it without an index")
                 changes[s.name] = parse_text(_fmi_type(current), s.text)
         except ValueError as exc:
-            raise ValueError(f"--set {s.key}={s.text}: {exc}") from None
+            raise ValueError(f"{s.given}: {exc}") from None
     if not changes:
         return params
     try:
@@ -111,7 +118,7 @@ def check_settings(settings: Sequence[Setting], instances=INSTANCES) -> None:
     """
     for s in settings:
         if s.instance not in instances:
-            raise ValueError(f"--set {s.key}: unknown instance {s.instance!r} (one of {', '.join(instances)})")
+            raise ValueError(f"{s.origin} {s.key}: unknown instance {s.instance!r} (one of {', '.join(instances)})")
         if s.key == "controller.fuzzy":
             raise ValueError("--set controller.fuzzy: choose the controller with --controller fsmc|smc")
 
@@ -134,7 +141,7 @@ def run_parameters(settings: Sequence[Setting], controller: str) -> RunParameter
     check_settings(settings)
     plant = apply_settings(PlantParameters(), settings, "plant")
     if not math.isfinite(plant.noise_std * LARGEST_NORMAL):
-        given = next((f"--set {s.key}={s.text}" for s in settings if s.key == "plant.noise_std"), "plant.noise_std")
+        given = next((s.given for s in settings if s.key == "plant.noise_std"), "plant.noise_std")
         raise ValueError(f"{given}: the noise torque, up to {LARGEST_NORMAL:.2f} times noise_std, would be beyond "
                          f"the largest float; noise_std is at most {sys.float_info.max / LARGEST_NORMAL:.3g} N m")
     return RunParameters(plant,

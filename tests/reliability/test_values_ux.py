@@ -92,6 +92,15 @@ def test_a_grid_value_its_fmu_variable_cannot_hold_is_refused_before_any_run(fmu
     assert not (tmp_path / "study" / "runs.parquet").exists()
 
 
+def test_a_bad_value_in_a_study_files_set_table_names_the_file_not_set(fmu_dir, tmp_path, capsys):
+    path = tmp_path / "fixed.toml"
+    path.write_text('stop = 0.01\n[set]\n"plant.noise_seed" = 99999999999\n')
+    status, _, err = run(capsys, "study", path, "--fmus", fmu_dir, "--out", tmp_path / "study")
+    assert status == 2 and err == [
+        f"dualarm study: error: study file {path}: [set] plant.noise_seed=99999999999: 99999999999 is outside the "
+        "range of Integer [-2147483648, 2147483647]"]
+
+
 # ---------------------------------------------------------------- -v, tracebacks, messages once
 
 SUBCOMMANDS = {"build": [], "simulate": [], "export-ssp": ["--out", "x.ssp"], "reference": [], "study": [],

@@ -114,7 +114,7 @@ def _option(data: dict, name: str, kind: type, default: Any) -> Any:
     return value
 
 
-def _study(data: dict, overrides: dict) -> Study:
+def _study(data: dict, overrides: dict, path: Path) -> Study:
     unknown = [k for k in data if k not in TOP_LEVEL]
     if unknown:
         raise ValueError(f"unknown key {unknown[0]!r} (the keys and tables of a study file: {', '.join(TOP_LEVEL)})")
@@ -131,7 +131,7 @@ def _study(data: dict, overrides: dict) -> Study:
     for k, v in _flatten(data.get("set", {}), lambda v: False).items():
         text = _setting_text(v, f"[set] {k}")
         try:
-            settings.append(parse_setting(f"{k}={text}"))
+            settings.append(parse_setting(f"{k}={text}", origin=f"study file {path}: [set]"))
         except ValueError:
             raise ValueError(f"[set] {k}: expected \"INSTANCE.VARIABLE\" = VALUE, e.g. "
                              f"\"plant.noise_std\" = 0") from None
@@ -159,6 +159,6 @@ def read_study(path: str | Path, **overrides) -> Study:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{what}: not valid TOML: {exc}") from None
     try:
-        return _study(data, overrides)
+        return _study(data, overrides, path)
     except ValueError as exc:
         raise ValueError(f"{what}: {exc}") from None
