@@ -20,10 +20,11 @@ from pathlib import Path
 
 from fmus.packaging import build_all
 from orchestration.master.cli import MAX_STEPS, check_run, exit_status, positive, positive_int
+from orchestration.master.values import coerce_value
 
 from ..closed_loop import closed_loop, fmu_paths
 from ..options import add_fmu_kind_arguments
-from ..settings import parse_settings
+from ..settings import DEFAULT_CONTROLLER, parse_settings
 from .design import MAX_RUNS, Study, controllers_of, parse_grid
 from .onsets import idle_warning
 from .progress import StudyProgress
@@ -50,7 +51,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...|KEY=START:STOP:COUNT",
                    help="a grid factor, e.g. plant.load_mass_final=0.5,1,2 or plant.mu=0.2:0.6:5 (repeatable)")
     p.add_argument("--controller", choices=("fsmc", "smc", "both"), default=None,
-                   help="MIMO-FSMC, classical SMC or both (default: the file's, else both)")
+                   help=f"MIMO-FSMC, classical SMC or both (default: the file's, else {DEFAULT_CONTROLLER})")
     p.add_argument("--stop", type=positive, default=None, metavar="T",
                    help="stop time [s] (default: the file's, else 6)")
     p.add_argument("--step", type=positive, default=None, metavar="H",
@@ -90,7 +91,7 @@ def study_of(args: argparse.Namespace) -> Study:
     if args.study is not None:
         return read_study(args.study, args.max_runs, grid=grid, settings=settings, controllers=controllers,
                           stop=args.stop, step=args.step, errors_from=args.errors_from)
-    return Study(grid=grid, controllers=controllers or controllers_of("both"), stop=args.stop or 6.0,
+    return Study(grid=grid, controllers=controllers or controllers_of(DEFAULT_CONTROLLER), stop=args.stop or 6.0,
                  step=args.step or 1e-3, settings=settings, errors_from=args.errors_from or 0.0)
 
 
@@ -115,6 +116,19 @@ def factor_types(study: Study, fmu_dir: Path, fmi: int = 2, runtime: str = "pyth
                 raise ValueError(f"factor {key} is {variable.causality}, not a parameter of its FMU")
             types[key] = variable.type
     return types
+
+
+def check_grid_values(study: Study, fmu_dir: Path, fmi: int = 2, runtime: str = "python") -> None:
+    """Every grid value within what its FMU variable holds (an Integer's range, its min and max),
+    before any run: ValueError naming the factor and the value."""
+    system = closed_loop(fmu_dir, study.controllers[0], study.settings, fmi=fmi, runtime=runtime)
+    for grid in study.grid:
+        variable = system.find_variable(grid.key)
+        for value in grid.values:
+            try:
+                coerce_value(variable, value)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"grid factor {grid.key} = {value!r}: {exc}") from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -157,6 +171,7 @@ def _run(args: argparse.Namespace) -> int:
     files = read_fmus(fmu_paths(fmu_dir, args.fmi, args.runtime))
     types = factor_types(study, fmu_dir, args.fmi, args.runtime)
     study = study.with_types(types)
+    check_grid_values(study, fmu_dir, args.fmi, args.runtime)
     runs = study.runs()
     order = [r.run_id for r in runs]
     rows.expect({k: types[k] for k in study.factors}, {"study": study.as_dict(), "fmus_sha256": digest(files)})

@@ -2,7 +2,7 @@
 
 ::
 
-    controller = "both"     # fsmc, smc or both (default both)
+    controller = "both"     # fsmc, smc or both (default fsmc)
     stop = 6.0              # [s] (default 6)
     step = 0.001            # [s] (default 0.001)
     errors_from = 3.0       # [s] |e| and |u| of t >= 3 s only (default 0: the whole run)
@@ -29,7 +29,7 @@ import tomllib
 from pathlib import Path
 from typing import Any, Callable
 
-from ..settings import parse_setting
+from ..settings import DEFAULT_CONTROLLER, parse_setting
 from .design import MAX_RUNS, Grid, Study, controllers_of, grid_values
 from .draws import DISTRIBUTIONS, Distribution
 
@@ -115,7 +115,7 @@ def _option(data: dict, name: str, kind: type, default: Any) -> Any:
     return value
 
 
-def _study(data: dict, overrides: dict, max_runs: int) -> Study:
+def _study(data: dict, overrides: dict, path: Path, max_runs: int) -> Study:
     unknown = [k for k in data if k not in TOP_LEVEL]
     if unknown:
         raise ValueError(f"unknown key {unknown[0]!r} (the keys and tables of a study file: {', '.join(TOP_LEVEL)})")
@@ -132,13 +132,13 @@ def _study(data: dict, overrides: dict, max_runs: int) -> Study:
     for k, v in _flatten(data.get("set", {}), lambda v: False).items():
         text = _setting_text(v, f"[set] {k}")
         try:
-            settings.append(parse_setting(f"{k}={text}"))
+            settings.append(parse_setting(f"{k}={text}", origin=f"study file {path}: [set]"))
         except ValueError:
             raise ValueError(f"[set] {k}: expected \"INSTANCE.VARIABLE\" = VALUE, e.g. "
                              f"\"plant.noise_std\" = 0") from None
     return Study(grid=(*grid, *overrides.get("grid", ())), draws=tuple(draws),
                  samples=_option(data, "samples", int, 0), seed=_option(data, "seed", int, 0),
-                 controllers=overrides.get("controllers") or controllers_of(_option(data, "controller", str, "both")),
+                 controllers=overrides.get("controllers") or controllers_of(_option(data, "controller", str, DEFAULT_CONTROLLER)),
                  stop=overrides.get("stop") or _option(data, "stop", float, 6.0),
                  step=overrides.get("step") or _option(data, "step", float, 1e-3),
                  errors_from=_option(data, "errors_from", float, 0.0) if overrides.get("errors_from") is None
@@ -161,6 +161,6 @@ def read_study(path: str | Path, max_runs: int = MAX_RUNS, **overrides) -> Study
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{what}: not valid TOML: {exc}") from None
     try:
-        return _study(data, overrides, max_runs)
+        return _study(data, overrides, path, max_runs)
     except ValueError as exc:
         raise ValueError(f"{what}: {exc}") from None
