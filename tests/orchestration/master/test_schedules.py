@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from orchestration.master import Execution, TimeSeriesRecorder, TimingReport
+from orchestration.master import compiled as compiled_module
 from orchestration.master import execution as execution_module
 from orchestration.master.timing import cost_per_call
 from tiny_fmus import build_tiny_fmus, chain
@@ -63,9 +64,13 @@ def test_the_master_time_of_the_report_is_the_rest_less_the_timings_own_cost():
     assert re.search(r"timing \(its own cost\)\s*0\.1250\s+12\.5%", str(report))
 
 
-def test_an_execution_reports_the_timings_own_cost_as_its_calls_times_the_cost_per_call(fmus, monkeypatch):
+@pytest.mark.parametrize("loop", ["python", "compiled"])
+def test_an_execution_reports_the_timings_own_cost_as_its_calls_times_the_cost_per_call(fmus, monkeypatch, loop):
+    """Either loop's timing cost (the Python wrapper's, or the compiled loop's clock reads) is
+    taken off the master's time, call by call."""
     monkeypatch.setattr(execution_module, "cost_per_call", lambda: 1e-3)
-    with Execution(chain(fmus), 0.0, H, stop=1.0, timing=True) as execution:
+    monkeypatch.setattr(compiled_module, "_timing_cost", lambda: 1e-3)
+    with Execution(chain(fmus), 0.0, H, stop=1.0, timing=True, loop=loop) as execution:
         execution.run(1.0)
     report = execution.timing()
     calls = sum(report.calls.values())
