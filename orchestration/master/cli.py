@@ -2,9 +2,11 @@
 
 SYSTEM is an SSP 1.0 system, an ``.ssp`` archive or an ``.ssd`` with its FMUs beside it,
 written by this project or another tool (:func:`~.ssp.read_ssp`, :func:`~.ssp.read_ssd`). The
-run is recorded into a CSV result file (:mod:`.results`), the format of ``dualarm simulate``:
-a failed or interrupted run keeps its rows in ``NAME.partial.csv`` and exits 2, or 128 + the
-signal after SIGINT or SIGTERM.
+run is recorded into a CSV result file (:mod:`.results`), the format of ``dualarm simulate``, or
+Parquet (``--format parquet``), streamed to ``NAME.partial.csv`` while the run goes and renamed
+when it is complete: a failed or interrupted run keeps its rows there and exits 2, or 128 + the
+signal after SIGINT or SIGTERM; a process killed keeps the rows of its last flush (a second at
+most). The target is checked before any FMU is loaded (:func:`~.results.check_output`).
 
 One parser definition serves two programs: :func:`add_arguments` adds the options to a parser
 and :func:`run` runs what it parsed. :func:`main` is ``python -m orchestration.master``; the
@@ -24,11 +26,14 @@ import signal
 import sys
 import threading
 import time
-import zipfile
+import traceback
 from pathlib import Path
 from typing import Callable
-from xml.etree import ElementTree as ET
 
+from fmpy.fmi2 import fmi2Discard, fmi2Error, fmi2Fatal
+
+from .algorithms import ALGORITHMS, ALIASES
+from .archives import parse_xml, read_member, read_xml_file
 from .errors import OrchestrationError, SSPError
 from .execution import Execution
 from .interrupt import Interrupted, raise_interrupted
@@ -36,14 +41,16 @@ from .loops import LOOP_METHODS, LoopSettings
 from .observers import Observer, ProgressLog, ProgressObserver
 from .recorders import TimeSeriesRecorder
 from .refs import VariableRef
-from .results import write_result
+from .formats import FORMATS, format_of, result_name
+from .results import check_output
 from .ssp import NS, SSD_NAME, read_ssd, read_ssp
 from .system import System
 from .values import parse_text
 
-__all__ = ["PROG", "MAX_STEPS", "DEFAULT_STOP", "add_arguments", "build_parser", "run", "main", "run_command",
-           "configure_logging", "positive", "positive_int", "add_isolation_arguments", "isolation_options", "check_run", "stopped_early", "exit_status", "progress_observers",
-           "default_experiment"]
+__all__ = ["PROG", "MAX_STEPS", "DEFAULT_STOP", "add_arguments", "add_algorithm_argument", "build_parser", "run",
+           "main", "run_command", "configure_logging", "positive", "positive_int", "check_run", "stopped_early",
+           "one_traceback", "exit_status", "progress_observers", "default_experiment", "add_isolation_arguments",
+           "isolation_options"]
 
 PROG = "python -m orchestration.master"
 #: The default of --max-steps: more communication steps than this are refused.
@@ -89,11 +96,23 @@ def check_run(stop: float, step: float, max_steps: int, start: float = 0.0) -> N
 
 
 def stopped_early(name: str, exc: BaseException, result, stop: float, written: Path | None) -> str:
-    """The message for a run that did not reach its stop: why, up to which time, where its rows are."""
-    reached = f"at t = {result['time'][-1]:g} s of {stop:g} s" if result.size else f"before t = 0 (of {stop:g} s)"
-    kept = f"the {result.size} rows computed are in {written}" if written else "no row was computed"
+    """The message for a run that did not reach its stop: why, up to which time, where its rows
+    are (``result``: its rows, a structured array, or the recorder that wrote them)."""
+    rows = len(result)
+    last = result.last_time if isinstance(result, TimeSeriesRecorder) else result["time"][-1] if rows else None
+    reached = f"at t = {last:g} s of {stop:g} s" if rows else f"before t = 0 (of {stop:g} s)"
+    kept = f"the {rows} rows computed are in {written}" if written else "no row was computed"
     what = str(exc) if isinstance(exc, Interrupted) else f"the run failed: {exc}"
+    log = logging.getLogger(__name__)
+    if log.isEnabledFor(logging.DEBUG):   # -v: the failure's traceback, once
+        log.debug("%s: the run stopped:\n%s", name, one_traceback(exc))
     return f"{name}: {what} {reached}; {kept}"
+
+
+def one_traceback(exc: BaseException) -> str:
+    """The traceback of ``exc`` alone (not those of the exceptions it was raised from, whose
+    messages it carries): one traceback for one failure."""
+    return "".join(traceback.format_exception(exc, chain=False)).rstrip()
 
 
 def exit_status(exc: BaseException) -> int:
@@ -109,8 +128,24 @@ def progress_observers() -> list[Observer]:
 
 
 def configure_logging(verbose: bool) -> None:
+    """Log to stderr: INFO and up, or everything with ``verbose`` (``-v``). Without it, an FMU
+    instance's messages of status discard, error and fatal are not logged as they come: the
+    failed call's error carries them (its "FMU log messages"), and the command prints that once."""
     logging.basicConfig(level=logging.DEBUG if verbose else logging.INFO,
                         format="%(levelname)s %(name)s: %(message)s")
+    for handler in logging.getLogger().handlers:
+        if type(handler) is logging.StreamHandler:   # basicConfig's, on stderr
+            for held in [f for f in handler.filters if isinstance(f, _HeldBack)]:
+                handler.removeFilter(held)
+            if not verbose:
+                handler.addFilter(_HeldBack())
+
+
+class _HeldBack(logging.Filter):
+    """Drops an FMU instance's discard, error and fatal messages (the failed call's error reports them)."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return getattr(record, "fmi_status", None) not in (fmi2Discard, fmi2Error, fmi2Fatal)
 
 
 def run_command(prog: str, command: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
@@ -133,6 +168,12 @@ def run_command(prog: str, command: Callable[[argparse.Namespace], int], args: a
     except KeyboardInterrupt as exc:
         print(f"{prog}: {exc or 'interrupted'}", file=sys.stderr)
         return exit_status(exc)
+    except Exception as exc:   # a fault of the program, not of the input: its traceback once, with -v
+        if getattr(args, "verbose", False):
+            print(one_traceback(exc), file=sys.stderr)
+        hint = "" if getattr(args, "verbose", False) else " (-v shows the traceback)"
+        print(f"{prog}: internal error: {type(exc).__name__}: {exc}{hint}", file=sys.stderr)
+        return 1
     finally:
         if handle_term:
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
@@ -143,17 +184,13 @@ def default_experiment(path: str | Path) -> tuple[float, float | None]:
     """``(startTime, stopTime)`` of the ``ssd:DefaultExperiment`` of an .ssd, or of the .ssd in
     an .ssp: 0 and None where not given (SSPError if unreadable or not a finite number)."""
     path = Path(path)
-    try:
-        if path.suffix.lower() == ".ssp":
-            with zipfile.ZipFile(path) as archive:
-                if SSD_NAME not in archive.namelist():
-                    raise SSPError(f"{path} has no {SSD_NAME}")
-                text = archive.read(SSD_NAME)
-        else:
-            text = path.read_bytes()
-        root = ET.fromstring(text)
-    except (OSError, zipfile.BadZipFile, ET.ParseError) as exc:
-        raise SSPError(f"cannot read {path}: {exc}") from exc
+    if path.suffix.lower() == ".ssp":
+        text = read_member(path, SSD_NAME)
+        if text is None:
+            raise SSPError(f"{path} has no {SSD_NAME}")
+        root = parse_xml(text, f"{path}: {SSD_NAME}")
+    else:
+        root = read_xml_file(path)
     element = root.find("ssd:DefaultExperiment", NS)
     times = []
     for name in ("startTime", "stopTime"):
@@ -270,6 +307,16 @@ def isolation_options(args: argparse.Namespace) -> dict:
     return {"isolate": True, "step_timeout": args.step_timeout} if args.isolate else {}
 
 
+def add_algorithm_argument(parser: argparse.ArgumentParser) -> None:
+    """``--algorithm ordered|jacobi`` (``gauss-seidel``: the old name of ``ordered``)."""
+    parser.add_argument("--algorithm", choices=(*ALGORITHMS, *ALIASES), default="ordered",
+                        help="the order of the exchange at each communication point t_k, every FMU then stepping "
+                             "from values of t_k: ordered, along the direct-feedthrough graph (no delay through "
+                             "feedthrough FMUs); jacobi, every output read before any input is set (one step of "
+                             "delay a connection); gauss-seidel, the old name of ordered (not the sequential "
+                             "scheme other masters call so: docs/master.md) (default ordered)")
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add SYSTEM and the options of a run to ``parser``; :func:`run` runs what it parses."""
     parser.add_argument("system", type=Path, metavar="SYSTEM",
@@ -278,14 +325,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"stop time [s] (default: the SSD's DefaultExperiment stopTime, else {DEFAULT_STOP:g})")
     parser.add_argument("--step", type=positive, default=1e-3, metavar="H",
                         help="communication step h [s] (default 0.001)")
-    parser.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
-                        help="master algorithm (default gauss-seidel)")
+    add_algorithm_argument(parser)
     parser.add_argument("--set", dest="settings", action="append", default=[], metavar="INSTANCE.VARIABLE=VALUE",
                         help="a start value, converted to the variable's type (repeatable)")
     parser.add_argument("--record", dest="records", action="append", default=[], metavar="INSTANCE.VARIABLE",
                         help="a variable to record, in column order (repeatable; default: every output)")
     parser.add_argument("--out", type=Path, default=None, metavar="FILE.csv",
-                        help="the result file (default: SYSTEM's stem + .csv, in the current folder)")
+                        help="the result file, streamed to FILE.partial.csv during the run (default: SYSTEM's "
+                             "stem + .csv or .parquet, in the current folder)")
+    parser.add_argument("--format", choices=tuple(FORMATS), default=None,
+                        help="the result file's format (default: from --out's suffix, else csv)")
     parser.add_argument("--no-feedthrough", dest="no_feedthrough", action="append", default=[],
                         metavar="INSTANCE", help="treat INSTANCE's outputs as not depending directly on its "
                                                  "inputs, whatever its modelDescription says (repeatable)")
@@ -338,6 +387,8 @@ def run(args: argparse.Namespace) -> int:
     check_run(stop, args.step, args.max_steps, start)
     assignments = _assignments(args.settings)
     options = {**_execution_options(args), **isolation_options(args)}
+    result_format = format_of(args.out, args.format) if args.out is not None else args.format or "csv"
+    out = check_output(args.out if args.out is not None else Path(result_name(path.stem, result_format)), "--out")
 
     system = read_ssp(path) if path.suffix.lower() == ".ssp" else read_ssd(path)
     _apply_settings(system, assignments)
@@ -347,8 +398,7 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as exc:
             raise ValueError(f"--no-feedthrough {instance}: {exc}") from None
         system.set_feedthrough(instance, False)
-    recorder = TimeSeriesRecorder(_records(system, args.records))
-    out = args.out if args.out is not None else Path(f"{path.stem}.csv")
+    recorder = TimeSeriesRecorder(_records(system, args.records), path=out, format=result_format, keep=False)
 
     started = time.perf_counter()
     stopped = None
@@ -359,10 +409,9 @@ def run(args: argparse.Namespace) -> int:
     except (Exception, KeyboardInterrupt) as exc:
         stopped = exc
     wall = time.perf_counter() - started
-    result = recorder.result()   # written also after a failure: the rows before it are kept
-    written = write_result(out, result, stopped is None)
+    written = recorder.written   # streamed during the run: also after a failure, the rows before it are kept
     if stopped is not None:
-        print(f"{args.prog}: {stopped_early(path.name, stopped, result, stop, written)}", file=sys.stderr)
+        print(f"{args.prog}: {stopped_early(path.name, stopped, recorder, stop, written)}", file=sys.stderr)
         return exit_status(stopped)
     print(_summary(path.name, execution, start, wall, written))
     return 0

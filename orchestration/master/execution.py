@@ -5,8 +5,10 @@ An :class:`Execution` loads every FMU of a :class:`~orchestration.master.system.
 initialization mode with the initial outputs propagated in dependency order), and at every
 communication point t_k = t0 + k*h (computed, never accumulated) runs the algorithm's data
 exchange (compiled once, :mod:`.exchange`; algebraic loops solved, :mod:`.loops`), tells the
-observers and steps every FMU. With a ``tolerance``, the communication step is error-controlled
-instead (:mod:`.stepping`).
+observers and steps every FMU. Fixed steps run in C (:mod:`.compiled`) where that loop does all
+the Python loop (:meth:`Execution._advance_python`, its readable twin) would, the same numbers
+bit for bit. With a ``tolerance``, the communication step is error-controlled instead
+(:mod:`.stepping`).
 
 An FMU may end the simulation itself: a ``fmi2DoStep`` that returns fmi2Discard while
 ``fmi2GetBooleanStatus(fmi2Terminated)`` is true, or a discarded ``fmi3DoStep`` with
@@ -17,8 +19,8 @@ An FMU may end the simulation itself: a ``fmi2DoStep`` that returns fmi2Discard 
 Faults: an FMU call returning discard, error or fatal raises
 :class:`~orchestration.master.errors.CosimulationError` (instance, FMI function, time, log
 messages), and so does an ``fmi3DoStep`` asking for event mode or returning early, which the
-master does not use. Whatever ends a run, the observers are told (a recorder with a path writes
-its rows), then every instance is terminated (where FMI allows it) and freed, except after a
+master does not use. Whatever ends a run, the observers are told (a recorder with a path finishes
+its file; a signal meanwhile waits until they all are), then every instance is terminated (where FMI allows it) and freed, except after a
 fatal status, when FMI allows no further call at all (see :meth:`.instance.FmuInstance.close`).
 """
 
@@ -33,11 +35,13 @@ from typing import Any, Callable, Collection, Sequence
 from fmpy.fmi1 import FMICallException
 
 from .algorithms import Algorithm, make_algorithm
+from .compiled import CompiledLoop, Unsupported, compile_loop
 from .errors import AlgebraicLoopError, CosimulationError, OrchestrationError, SystemDescriptionError
 from .exchange import Signals, compile_do_steps, compile_transfers
 from .instance import FmuInstance, Instances, close_all, isolated_instances
 from .interrupt import Interrupted, deferred_interrupt
 from .loops import LoopSettings, log_loop_statistics, loop_statistics, refuse_uniterable
+from .native import NativeUnavailable
 from .network import Network, warn_unconnected
 from .observers import Observer, RunInfo
 from .posted import Settle, prefetch
@@ -63,7 +67,7 @@ class Execution:
     step : float, optional
         Fixed communication step h > 0 (default 1e-3); t_k = t0 + k*h. With a ``tolerance``,
         the first step.
-    algorithm : {"gauss-seidel", "jacobi"} or Algorithm, optional
+    algorithm : {"ordered", "jacobi"} or Algorithm, optional
         How values are exchanged at each communication point (default Gauss-Seidel).
     observers : sequence of Observer, optional
         Who watches the run (a :class:`~orchestration.master.recorders.TimeSeriesRecorder` to
@@ -90,6 +94,17 @@ class Execution:
         them, forward no message at all, errors included, when it is off).
     message_limit : int, optional
         How many recent log messages are kept per instance for error reports.
+    loop : {"auto", "compiled", "python"}, optional
+        Which loop runs fixed steps: ``"auto"`` (default) the compiled loop
+        (:mod:`~orchestration.master.compiled`) where it does all the Python loop would (else the
+        Python loop, the reason logged at DEBUG), ``"compiled"`` the compiled loop or an
+        OrchestrationError saying why not (at initialization), ``"python"`` the Python loop. They
+        give the same numbers bit for bit. Error-controlled steps always run in Python.
+    threads : {1, 2}, optional
+        2: the compiled loop makes the FMUs' doSteps on two threads, and a Jacobi exchange's
+        gets and sets too (each FMU always on the same thread, balanced by the time its calls
+        took over the first steps), the same numbers bit for bit; the Python loop uses one
+        (default 1).
     isolate : bool, str or collection of str, optional
         Run every FMU (True) or the FMUs of these instances each in a process of its own
         (:mod:`.proxy`): a crash, an abort or an exit of the FMU is then a CosimulationError
@@ -126,7 +141,7 @@ class Execution:
         system: System,
         start: float = 0.0,
         step: float = 1e-3,
-        algorithm: str | Algorithm = "gauss-seidel",
+        algorithm: str | Algorithm = "ordered",
         observers: Sequence[Observer] = (),
         *,
         stop: float | None = None,
@@ -137,6 +152,8 @@ class Execution:
         timing: bool = False,
         logging_on: bool = True,
         message_limit: int = 50,
+        loop: str = "auto",
+        threads: int = 1,
         isolate: bool | Collection[str] = False,
         step_timeout: float | None = None,
     ):
@@ -149,6 +166,14 @@ class Execution:
             stop = float(stop)
             if not (math.isfinite(stop) and stop >= start):
                 raise ValueError(f"stop time must be finite and >= the start {start!r}, got {stop!r}")
+        if loop not in ("auto", "compiled", "python"):
+            raise ValueError(f"loop must be 'auto', 'compiled' or 'python', got {loop!r}")
+        if loop == "compiled" and tolerance is not None:
+            raise ValueError("loop='compiled' runs fixed steps only; error-controlled steps run in Python")
+        if threads not in (1, 2):
+            raise ValueError(f"threads must be 1 or 2, got {threads!r}")
+        self.loop = loop
+        self.threads = threads
         self.system = system
         self.start = start
         self.step_size = step
@@ -197,6 +222,8 @@ class Execution:
         self._do_steps: list[Callable] = []
         self._settle = Settle((), False)
         self._exchange: list[Callable] = []
+        #: The compiled loop, if it runs the steps (after initialization).
+        self.compiled: CompiledLoop | None = None
 
     # ------------------------------------------------------------------ properties
     @property
@@ -287,6 +314,7 @@ class Execution:
             self._state = "initialized"
             for observer in self.observers:
                 observer.simulation_initialized(self.signals)
+            self.compiled = self._compile_loop(instances)
             for observer in self.observers:
                 observer.communication_point(0, t0)
             for instance in instances:
@@ -312,8 +340,8 @@ class Execution:
         OrchestrationError
             ``stop`` beyond the Execution's stop, or the simulation was ended by an FMU.
         CosimulationError
-            An FMU call failed. The observers are told (a recorder with a path writes the
-            rows recorded so far) and every instance is freed; likewise for any other
+            An FMU call failed. The observers are told (a recorder with a path finishes its
+            partial file with the rows recorded so far) and every instance is freed; likewise for any other
             exception, ``KeyboardInterrupt`` included, which is re-raised.
         """
         if self._state == "closed":
@@ -361,20 +389,27 @@ class Execution:
         log_loop_statistics(self._exchange)
 
     def _finish(self, error: BaseException | None) -> None:
-        failure = None
+        failures: list[Exception] = []
         try:
-            for observer in self.observers:
-                try:
-                    observer.run_finished(self._k, self.time, error)
-                except Exception as exc:
-                    if error is None and failure is None:
-                        failure = exc
-                    logger.exception("observer %r failed at the end of the run", observer)
-        finally:
-            if error is not None or failure is not None:
-                self.close()
-        if failure is not None:
-            raise failure
+            # a signal waits until every observer is told (a recorder finishes its file); a second stops at once
+            with deferred_interrupt():
+                self._tell_finished(error, failures)
+        except BaseException:
+            self.close()
+            raise
+        if error is not None or failures:
+            self.close()
+        if failures:
+            raise failures[0]
+
+    def _tell_finished(self, error: BaseException | None, failures: list) -> None:
+        for observer in self.observers:
+            try:
+                observer.run_finished(self._k, self.time, error)
+            except Exception as exc:
+                if error is None and not failures:
+                    failures.append(exc)
+                logger.exception("observer %r failed at the end of the run", observer)
 
     def _step_index(self, stop: float) -> int:
         ratio = (stop - self.start) / self.step_size
@@ -386,7 +421,63 @@ class Execution:
                        stop, self.start + n * self.step_size)
         return int(n)
 
+    def _compile_loop(self, instances: list[FmuInstance]) -> CompiledLoop | None:
+        """The compiled loop, if ``loop`` allows it and it does all the Python loop would."""
+        if self.loop == "python" or self.stepper is not None:
+            return None
+        try:
+            isolated = [i.name for i in instances if i.isolated]
+            if isolated:
+                raise Unsupported(f"instance '{isolated[0]}' runs in a process of its own (isolate): its calls are "
+                                  "messages to that process, not calls of the FMU's functions")
+            return compile_loop(self._do_steps, self._exchange, self.observers, instances, self.timing_enabled,
+                                self.threads)
+        except (Unsupported, NativeUnavailable) as exc:
+            if self.loop == "compiled":
+                raise OrchestrationError(f"the compiled loop cannot run this execution: {exc}") from None
+            logger.debug("the Python loop steps this execution: %s", exc)
+            return None
+
     def _advance(self, stop_step: int, interrupted: list) -> None:
+        if self.compiled is None:
+            self._advance_python(stop_step, interrupted)
+        else:
+            self._advance_compiled(stop_step, interrupted)
+
+    def _advance_compiled(self, stop_step: int, interrupted: list) -> None:
+        """The Python loop's twin (:meth:`_advance_python`): stretches of steps in C
+        (:class:`~.compiled.CompiledLoop`), the signal check, the checkpoint observers and the
+        decisions on failures and ends here, as there. A recorder without room is given a Python
+        step (which makes room as the recorder does)."""
+        t0, h = self.start, self.step_size
+        compiled, ending = self.compiled, self._ending
+        notify = [o.communication_point for o in compiled.checkpoints]
+        k = self._k
+        t = t0 + k * h
+        try:
+            while k < stop_step and not ending:
+                if interrupted:
+                    raise Interrupted(interrupted[0])
+                if compiled.room() == 0:
+                    self._advance_python(k + 1, interrupted)
+                    k = self._k
+                    t = t0 + k * h
+                    continue
+                try:
+                    compiled.run(k, stop_step, t0, h, ending)
+                finally:
+                    k = self._k = compiled.k
+                t = t0 + k * h
+                for callback in notify:
+                    callback(k, t)
+        except FMICallException as exc:
+            t = t0 + k * h
+            if not self._ended_by_fmu(compiled.failed, exc, t):
+                raise self._fault(compiled.failed, exc, t) from exc
+        if ending and self.ended_by is None:
+            self._ended(ending[0], t, completed=True)
+
+    def _advance_python(self, stop_step: int, interrupted: list) -> None:
         """The hot loop: step every FMU, exchange, notify; FMI failures become CosimulationError.
 
         ``interrupted`` becomes non-empty on Ctrl-C or SIGTERM (see :func:`~.interrupt.deferred_interrupt`):
@@ -502,13 +593,17 @@ class Execution:
         if not self.timing_enabled:
             raise OrchestrationError("timing is off: create the Execution with timing=True")
         calls = {name: i.timer.calls for name, i in self._instances.items()}
+        compiled = self.compiled.calls if self.compiled is not None else 0
+        instrumentation = (sum(calls.values()) - compiled) * cost_per_call()
+        if compiled:
+            instrumentation += compiled * self.compiled.timing_cost()
         return TimingReport(
             steps=self._steps_run,
             wall=self._wall,
             fmu={name: i.timer.seconds for name, i in self._instances.items()},
             calls=calls,
             loops=self.loop_statistics(),
-            instrumentation=sum(calls.values()) * cost_per_call(),
+            instrumentation=instrumentation,
         )
 
     def __repr__(self) -> str:

@@ -11,7 +11,7 @@ once. A library that cannot be unloaded (pythonfmu's, and so the project's FMUs,
 the process exits) is then mapped once per FMU file, not once per Execution, and a study that runs
 thousands of Executions in one worker does not run out of memory. The folders are removed when the
 process exits; each names its owner's pid, so that the next process removes those of a process that
-died (:func:`owned_folder`).
+died (:func:`~.archives.owned_folder`).
 
 An :attr:`~FmuInstance.isolated` instance's fmpy object is in a process of its own
 (:class:`~.proxy.FmuProxy`, which has the same interface); :func:`isolated_instances` says which.
@@ -25,14 +25,13 @@ import logging
 import math
 import os
 import shutil
-import tempfile
 import threading
 from pathlib import Path
 from typing import Any, Callable, Collection, Sequence
 
-import fmpy
 from fmpy.fmi1 import FMICallException
 
+from .archives import extract
 from .errors import CosimulationError, OrchestrationError
 from .fmi import DISCARD, FATAL, FmiVersion, StepResults
 from .fmu_log import FmuLog
@@ -40,8 +39,7 @@ from .proxy import FmuProxy, ProcessFault
 from .system import Component, System
 from .timing import Timer
 
-__all__ = ["FmuInstance", "Instances", "close_all", "extracted", "owned_folder", "remove_orphaned_folders",
-           "OWNER_FILE", "isolated_instances"]
+__all__ = ["FmuInstance", "Instances", "close_all", "extracted", "isolated_instances"]
 
 logger = logging.getLogger(__name__)
 
@@ -52,65 +50,14 @@ _extractions_lock = threading.Lock()
 def extracted(fmu: str | Path) -> str:
     """The folder where the FMU file ``fmu`` is extracted: once per process and content (the same
     bytes read from another path, as from every reading of an SSP archive, share it), removed
-    when the process exits (or, if it dies, by the next one: :func:`owned_folder`)."""
+    when the process exits (or, if it dies, by the next one: :func:`~.archives.owned_folder`)."""
     with open(fmu, "rb") as file:
         digest = hashlib.file_digest(file, "sha256").hexdigest()
     with _extractions_lock:
         folder = _extractions.get(digest)
         if folder is None or not os.path.isdir(folder):
-            folder = _extractions[digest] = owned_folder("fmu_")
-            fmpy.extract(str(fmu), folder)
+            folder = _extractions[digest] = extract(fmu)
         return folder
-
-
-#: The file in an extraction folder that names the process that owns it (its pid).
-OWNER_FILE = ".owner-pid"
-#: The prefixes of the extraction folders' names: an FMU's, an SSP archive's.
-_PREFIXES = ("fmu_", "ssp_")
-_orphans_removed = False
-
-
-def owned_folder(prefix: str) -> str:
-    """A new temporary folder for an extraction (``prefix``: one of ``fmu_``, ``ssp_``), marked with this process's pid (:data:`OWNER_FILE`),
-    so that once this process is gone, whatever killed it, the next process that extracts
-    removes it; the first call in a process removes those of dead processes."""
-    global _orphans_removed
-    if not _orphans_removed:
-        _orphans_removed = True
-        remove_orphaned_folders()
-    folder = tempfile.mkdtemp(prefix=prefix)
-    Path(folder, OWNER_FILE).write_text(str(os.getpid()))
-    return folder
-
-
-def remove_orphaned_folders(directory: str | None = None) -> list[str]:
-    """Remove the extraction folders in ``directory`` (default: the temporary directory) whose
-    owner process is gone; returns them."""
-    removed = []
-    with os.scandir(directory or tempfile.gettempdir()) as entries:
-        for entry in entries:
-            if not entry.name.startswith(_PREFIXES):
-                continue
-            try:
-                pid = int(Path(entry.path, OWNER_FILE).read_text())
-            except (OSError, ValueError):
-                continue   # not an extraction (or not readable, or being made)
-            if pid != os.getpid() and not _alive(pid):
-                shutil.rmtree(entry.path, ignore_errors=True)
-                removed.append(entry.path)
-    if removed:
-        logger.info("removed %d extraction folder(s) of processes that are gone", len(removed))
-    return removed
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:   # another user's
-        return True
-    return True
 
 
 @atexit.register

@@ -23,7 +23,7 @@ def simulate(
     *,
     start: float = 0.0,
     step: float = 1e-3,
-    algorithm: str | Algorithm = "gauss-seidel",
+    algorithm: str | Algorithm = "ordered",
     variables: Sequence[RefLike] | None = None,
     result_path: str | os.PathLike | None = None,
     progress: bool | None = None,
@@ -37,11 +37,12 @@ def simulate(
     stop : float
     start, step : float, optional
         t0 and the communication step h.
-    algorithm : {"gauss-seidel", "jacobi"} or Algorithm, optional
+    algorithm : {"ordered", "jacobi"} or Algorithm, optional
     variables : sequence of str, optional
         Columns to record (default: all outputs).
     result_path : path-like, optional
-        CSV result file, written even if the run fails.
+        Result file (CSV, or Parquet for a ``.parquet`` path), streamed during the run; a run
+        that fails leaves its rows in ``NAME.partial.csv``.
     progress : bool, optional
         Progress bar (default: when stdout is a terminal).
     observers : sequence of Observer, optional

@@ -19,7 +19,7 @@ from tiny_fmus.faulty_fmu import FAULTS, build_faulty_fmu
 
 from orchestration.dualarm.closed_loop import closed_loop
 from orchestration.master import CosimulationError, Execution, System, TimeSeriesRecorder, read_csv, write_ssp
-from orchestration.master.instance import OWNER_FILE
+from orchestration.master.archives import OWNER_FILE
 
 ROOT = Path(__file__).resolve().parents[2]
 STEP, FAULT_TIME = 0.01, 0.5
@@ -105,8 +105,6 @@ def test_the_next_run_removes_what_a_crashed_run_left_extracted(faulty_ssp, tmp_
     assert _extractions(tmp_path) == []
 
 
-@pytest.mark.xfail(strict=True, reason="rows reach the disk only at the end of a run until results are streamed "
-                                       "(issue 20, item 1: helper 'stream')")
 @pytest.mark.parametrize("fault", ["segfault", "abort", "exit", "stack overflow"])
 def test_an_fmu_that_takes_the_master_down_leaves_its_rows(faulty_ssp, tmp_path, fault):
     """Streamed rows reach the disk at least every 10,000 rows: of the 50,000 before the fault,
@@ -251,3 +249,11 @@ def _children() -> list[int]:
             continue
     return found
 
+
+
+def test_the_compiled_loop_says_it_does_not_step_isolated_fmus(faulty_ssp):
+    from orchestration.master import OrchestrationError, read_ssp
+
+    with pytest.raises(OrchestrationError, match="instance 'faulty' runs in a process of its own"):
+        with Execution(read_ssp(faulty_ssp), isolate=True, loop="compiled") as execution:
+            execution.initialize()

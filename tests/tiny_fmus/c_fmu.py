@@ -60,12 +60,10 @@ def c_compiler() -> str | None:
 
 def require_c_compiler(what: str) -> None:
     """Skip the test that builds ``what`` when there is no C compiler, or fail it when ``CI`` is set."""
-    import pytest
+    from external import require_or_skip
 
     if c_compiler() is None:
-        if os.environ.get("CI"):
-            pytest.fail(f"no C compiler found, and CI is set: install gcc (or set CC) to test {what}")
-        pytest.skip(f"no C compiler found (install gcc or set CC) to build {what}")
+        require_or_skip(f"no C compiler found (install gcc or set CC) to build {what}")
 
 
 def compile_command(compiler: str, library: Path, guid: str) -> list[str]:

@@ -3,28 +3,36 @@
 The study comes from a study file (:mod:`.studyfile`), the command line (``--grid``), or both
 (the command line adds factors and settings and replaces the controller, stop and step). The
 FMUs are built once into ``DIR/fmus`` (or taken from ``--fmus``) and checked against the
-factors before anything is submitted; the rows are written every few seconds while the study
-runs and at its end, also after Ctrl-C or SIGTERM (exit 130 or 143, ``--resume`` continues).
+factors before anything is submitted. Before they are built, the study's size is checked
+against ``--max-runs``, the table in DIR (``--resume``) and the scheduler (``--scheduler``, with
+its TLS) are checked, and factors that cannot act before the stop are warned of. The rows are
+written every few seconds while the study runs and at its end, also after Ctrl-C or SIGTERM
+(exit 130 or 143, ``--resume`` continues).
 """
 from __future__ import annotations
 
 import argparse
 import functools
+import logging
 import math
 import sys
 from pathlib import Path
 
 from fmus.packaging import build_all
 from orchestration.master.cli import MAX_STEPS, check_run, exit_status, positive, positive_int
+from orchestration.master.values import coerce_value
 
 from ..closed_loop import closed_loop, fmu_paths
 from ..options import add_fmu_kind_arguments
-from ..settings import parse_settings
-from .design import Study, controllers_of, parse_grid
+from ..settings import DEFAULT_CONTROLLER, parse_settings
+from .design import MAX_RUNS, Study, controllers_of, parse_grid
+from .onsets import idle_warning
 from .progress import StudyProgress
 from .studyfile import read_study
 
 __all__ = ["add_arguments", "run", "study_of", "factor_types"]
+
+logger = logging.getLogger("dualarm.study")
 
 
 def _not_negative(text: str) -> float:
@@ -43,7 +51,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...|KEY=START:STOP:COUNT",
                    help="a grid factor, e.g. plant.load_mass_final=0.5,1,2 or plant.mu=0.2:0.6:5 (repeatable)")
     p.add_argument("--controller", choices=("fsmc", "smc", "both"), default=None,
-                   help="MIMO-FSMC, classical SMC or both (default: the file's, else both)")
+                   help=f"MIMO-FSMC, classical SMC or both (default: the file's, else {DEFAULT_CONTROLLER})")
     p.add_argument("--stop", type=positive, default=None, metavar="T",
                    help="stop time [s] (default: the file's, else 6)")
     p.add_argument("--step", type=positive, default=None, metavar="H",
@@ -65,17 +73,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="run on the existing Dask cluster of this scheduler, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--max-steps", type=int, default=MAX_STEPS, metavar="N",
                    help=f"refuse runs of more than N communication steps (default {MAX_STEPS:.0e})")
+    p.add_argument("--max-runs", type=positive_int, default=MAX_RUNS, metavar="N",
+                   help=f"refuse a study of more than N runs, before any is made (default {MAX_RUNS:.0e})")
+    tls = p.add_argument_group("TLS, for --scheduler tls://... (default: Dask's distributed.comm.tls configuration; "
+                               "docs/studies.md)")
+    tls.add_argument("--tls-ca-file", default=None, metavar="FILE", help="the cluster's CA certificate (PEM)")
+    tls.add_argument("--tls-cert", default=None, metavar="FILE", help="this client's certificate (PEM)")
+    tls.add_argument("--tls-key", default=None, metavar="FILE",
+                     help="this client's private key (PEM; default: in the --tls-cert file)")
 
 
 def study_of(args: argparse.Namespace) -> Study:
     """The study the options describe (ValueError naming what is wrong)."""
-    grid = tuple(parse_grid(option) for option in args.grid)
+    grid = tuple(parse_grid(option, args.max_runs) for option in args.grid)
     settings = tuple(parse_settings(args.settings))
     controllers = controllers_of(args.controller) if args.controller else None
     if args.study is not None:
-        return read_study(args.study, grid=grid, settings=settings, controllers=controllers, stop=args.stop,
-                          step=args.step, errors_from=args.errors_from)
-    return Study(grid=grid, controllers=controllers or controllers_of("both"), stop=args.stop or 6.0,
+        return read_study(args.study, args.max_runs, grid=grid, settings=settings, controllers=controllers,
+                          stop=args.stop, step=args.step, errors_from=args.errors_from)
+    return Study(grid=grid, controllers=controllers or controllers_of(DEFAULT_CONTROLLER), stop=args.stop or 6.0,
                  step=args.step or 1e-3, settings=settings, errors_from=args.errors_from or 0.0)
 
 
@@ -102,28 +118,60 @@ def factor_types(study: Study, fmu_dir: Path, fmi: int = 2, runtime: str = "pyth
     return types
 
 
+def check_grid_values(study: Study, fmu_dir: Path, fmi: int = 2, runtime: str = "python") -> None:
+    """Every grid value within what its FMU variable holds (an Integer's range, its min and max),
+    before any run: ValueError naming the factor and the value."""
+    system = closed_loop(fmu_dir, study.controllers[0], study.settings, fmi=fmi, runtime=runtime)
+    for grid in study.grid:
+        variable = system.find_variable(grid.key)
+        for value in grid.values:
+            try:
+                coerce_value(variable, value)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"grid factor {grid.key} = {value!r}: {exc}") from None
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the study of ``args``; the exit status."""
-    # Dask and pyarrow are imported here, not by `dualarm simulate` and the other commands
+    # Dask and pyarrow are imported here (and in _run), not by `dualarm simulate` and the other commands
+    import dask
+
+    from .scheduler import tls_settings
+
+    if args.scheduler is not None and args.workers is not None:
+        raise ValueError("--workers sizes the local cluster: with --scheduler, the cluster's workers run the study")
+    tls = tls_settings(args.scheduler, {"--tls-ca-file": args.tls_ca_file, "--tls-cert": args.tls_cert,
+                                        "--tls-key": args.tls_key})
+    with dask.config.set(tls):   # what the study's client (and the check of its scheduler) connects with
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     from .figures import write_study_figures
     from .report import format_report
     from .execute import execute
     from .runner import connect, run_all
+    from .scheduler import check_scheduler
     from .shipping import FmuShipment, digest, read_fmus
     from .table import StudyTable
 
-    if args.scheduler is not None and args.workers is not None:
-        raise ValueError("--workers sizes the local cluster: with --scheduler, the cluster's workers run the study")
     study = study_of(args)
+    study.check_size(args.max_runs)
     check_run(study.stop, study.step, args.max_steps)
+    idle = idle_warning(study)
+    if idle:
+        logger.warning(idle)
     out = args.out if args.out is not None else Path("results") / (args.study.stem if args.study else "study")
     rows = StudyTable(out, args.resume)
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)
     if args.fmus is None:
         build_all(out / "fmus", fmi=args.fmi, runtime=args.runtime)
     fmu_dir = args.fmus if args.fmus is not None else out / "fmus"
     files = read_fmus(fmu_paths(fmu_dir, args.fmi, args.runtime))
     types = factor_types(study, fmu_dir, args.fmi, args.runtime)
     study = study.with_types(types)
+    check_grid_values(study, fmu_dir, args.fmi, args.runtime)
     runs = study.runs()
     order = [r.run_id for r in runs]
     rows.expect({k: types[k] for k in study.factors}, {"study": study.as_dict(), "fmus_sha256": digest(files)})
