@@ -8,6 +8,7 @@ import zipfile
 import numpy as np
 import pytest
 
+from external import skip_without_compiler
 from fmus.packaging.archive import write_zip
 from orchestration.dualarm import cli as dualarm
 from orchestration.master import Execution, System, TimeSeriesRecorder, read_csv, write_csv, write_ssp
@@ -149,9 +150,7 @@ def test_plain_names_are_not_quoted():
 
 def test_a_recorded_variable_whose_name_has_a_comma_reads_back(tmp_path):
     if c_compiler() is None:
-        if os.environ.get("CI"):
-            pytest.fail("no C compiler found, and CI is set: install gcc (or set CC) to test the C FMU")
-        pytest.skip("no C compiler found (install gcc or set CC) to build the C FMU")
+        skip_without_compiler("no C compiler found (install gcc or set CC) to build the C FMU")
     system = System("odd")
     system.add_instance("a,b", build_c_fmu(tmp_path))
     out = tmp_path / "run.csv"

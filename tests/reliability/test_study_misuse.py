@@ -77,13 +77,13 @@ def test_the_size_of_a_design_is_its_factors_counts_times_samples_times_controll
 
 @pytest.mark.parametrize("options, message", [
     # 2 controllers x 10^6 values: ran for minutes before anything happened
-    (["--grid", "plant.mu=0.1:0.5:1000000"],
+    (["--grid", "plant.mu=0.1:0.5:1000000", "--controller", "both"],
      "the study has 2000000 runs (1000000 values of plant.mu x 2 controllers), more than --max-runs 1000000"),
     # 10^10 values: one linspace of 80 GB (a MemoryError traceback)
     (["--grid", "plant.mu=0.1:0.5:10000000000"],
      "--grid plant.mu=0.1:0.5:10000000000: 10000000000 values give more runs than --max-runs 1000000 allows"),
     (["--grid", "plant.mu=0.1,0.2,0.3", "--grid", "plant.g=9,10", "--controller", "smc", "--max-runs", "5"],
-     "the study has 6 runs (3 values of plant.mu x 2 values of plant.g x 1 controllers), more than --max-runs 5"),
+     "the study has 6 runs (3 values of plant.mu x 2 values of plant.g x 1 controller), more than --max-runs 5"),
 ])
 def test_a_design_larger_than_max_runs_is_refused_at_once(tmp_path, options, message):
     started = time.monotonic()
@@ -101,7 +101,7 @@ def test_a_study_file_of_a_billion_samples_is_refused_at_once(tmp_path):
     refused(done, tmp_path / "out", f"study file {study}: [grid] plant.load_mass_final: 1000001 values give more runs")
     study.write_text('samples = 1000000000\n[draw]\n"plant.mu" = {distribution = "normal", mean = 0.35, std = 0.05}\n')
     done = dualarm("study", str(study), "--out", str(tmp_path / "out"))
-    refused(done, tmp_path / "out", "the study has 2000000000 runs (1000000000 samples x 2 controllers), more than "
+    refused(done, tmp_path / "out", "the study has 1000000000 runs (1000000000 samples x 1 controller), more than "
                                     "--max-runs 1000000: give fewer values or samples, or a larger --max-runs")
 
 

@@ -202,7 +202,7 @@ class Study:
         if self.size <= max_runs:
             return
         counts = ([f"{len(g.values)} values of {g.key}" for g in self.grid]
-                  + [f"{self.samples} samples"] * bool(self.samples) + [f"{len(self.controllers)} controllers"])
+                  + [f"{self.samples} samples"] * bool(self.samples) + [f"{len(self.controllers)} controller{'s' * (len(self.controllers) != 1)}"])
         raise ValueError(f"the study has {self.size} runs ({' x '.join(counts)}), more than --max-runs {max_runs}: "
                          f"give fewer values or samples, or a larger --max-runs")
 
