@@ -28,7 +28,7 @@ import logging
 import math
 import time as _time
 import weakref
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 from fmpy.fmi1 import FMICallException
 
@@ -143,7 +143,8 @@ class Execution:
         self.step_size = step
         self.stop = stop
         self.loops = loops if loops is not None else LoopSettings()
-        self.stepper = None if tolerance is None else StepController(tolerance, step, min_step, max_step)
+        self._step_control = None if tolerance is None else (tolerance, step, min_step, max_step)
+        self.stepper = None if tolerance is None else StepController(*self._step_control)
         #: The instance that ended the simulation (fmi2Terminated after a discarded step, FMI 3.0's
         #: terminateSimulation), if one did.
         self.ended_by: str | None = None
@@ -163,7 +164,7 @@ class Execution:
                     raise SystemDescriptionError(f"{observer!r} cannot read {ref}: it is {why}")
                 observed.append(ref)
         self.network = Network.from_system(system, observed)
-        self._start_values = system.start_values  # a snapshot, like the network
+        self._start_values = self._created_start_values = system.start_values  # a snapshot, like the network
         self.algorithm.setup(self.network)
         self._init_transfers = list(self.algorithm.initialization_transfers())
         self._step_transfers = list(self.algorithm.communication_transfers())
@@ -240,9 +241,11 @@ class Execution:
         instances = list(self._instances.values())
         try:
             for instance in instances:
-                self._guard(instance, "loading the FMU", instance.load)
+                if instance.fmu is None:
+                    self._guard(instance, "loading the FMU", instance.load)
             for instance in instances:
-                self._guard(instance, instance.fmi.instantiate_function, instance.instantiate, self.logging_on)
+                if not instance.instantiated:
+                    self._guard(instance, instance.fmi.instantiate_function, instance.instantiate, self.logging_on)
             for instance in instances:
                 self._guard(instance, "fmi2SetupExperiment", instance.setup_experiment, t0, self.stop)
             self._instances.set_start_values(self.system, self._start_values, t0)
@@ -276,6 +279,53 @@ class Execution:
             raise
         logger.info("initialized %d instance(s) at t0=%g with %s, h=%g",
                     len(instances), t0, self.algorithm.name, self.step_size)
+
+    def reset(self, start_values: Mapping[RefLike, Any] | None = None) -> None:
+        """Make the execution new again for another run from t0, its FMUs kept: each instance is
+        reset (fmi2Reset, fmi3Reset: its library stays loaded, its instance instantiated), and the
+        next :meth:`initialize` (or :meth:`run`) sets it up as the first did (fmi2SetupExperiment,
+        the start values, initialization mode, the values at t0 to the observers), so that the run
+        gives the numbers of a fresh Execution bit for bit.
+
+        Parameters
+        ----------
+        start_values : mapping, optional
+            The start values of the new run, ``"instance.variable"`` -> value, each checked as
+            :meth:`System.set_start` checks it; they replace the previous run's (a variable not
+            named starts from its FMU's default). Default: the start values the Execution was
+            created with.
+
+        Raises
+        ------
+        StartValueError
+            A start value :meth:`System.set_start` would refuse (the execution is left as it was).
+        OrchestrationError
+            The execution is closed: a run failed (its FMUs were freed), or :meth:`close` was called.
+        CosimulationError
+            A reset failed; every instance is then freed.
+        """
+        if self._state == "closed":
+            raise OrchestrationError("cannot reset a closed execution (a failed run closes it): create a new one")
+        if start_values is None:
+            start_values = self._created_start_values
+        else:
+            start_values = dict(self.system.coerce_start(ref, value) for ref, value in start_values.items())
+        try:
+            for instance in self._instances.values():
+                if instance.instantiated:
+                    self._guard(instance, instance.fmi.function("Reset"), instance.reset)
+        except BaseException:
+            self.close()
+            raise
+        self._start_values = start_values
+        self._state = "created"
+        if self._step_control is not None:  # its step adapted to the last run: the first step again
+            self.stepper = StepController(*self._step_control)
+        self.ended_by = None
+        self._ending.clear()
+        self._k = 0
+        self._wall = 0.0
+        self._steps_run = 0
 
     def run(self, stop: float) -> None:
         """Advance to the last communication point t0 + k*h <= stop (within 1e-9 h).

@@ -123,6 +123,18 @@ class FmuInstance:
         self._callbacks = self.fmi.instantiate(self.fmu, self.log, logging_on)
         self._instantiated = True
 
+    @property
+    def instantiated(self) -> bool:
+        """Its instance exists (instantiated and not freed)."""
+        return self._instantiated and self.fmu is not None
+
+    def reset(self) -> None:
+        """fmi2Reset or fmi3Reset: the instance as just instantiated (its library, its instance and
+        its log callbacks kept), its messages forgotten."""
+        self.fmu.reset()
+        self.initialized = False
+        self.log.messages.clear()
+
     def setup_experiment(self, start: float, stop: float | None) -> None:
         """fmi2SetupExperiment(start, stop) (FMI 2.0; nothing in FMI 3.0, which takes them in
         :meth:`enter_initialization_mode`); ``stop`` None: not defined."""

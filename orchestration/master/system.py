@@ -231,6 +231,12 @@ class System:
             (on the variable or its declaredType) or its C type's range (the FMI 3.0 integer
             types, Float32), or no item of its enumeration (by value or by name).
         """
+        ref, value = self.coerce_start(ref, value)
+        self._starts[ref] = value
+
+    def coerce_start(self, ref: RefLike, value: Any) -> tuple[VariableRef, Any]:
+        """The reference and the value :meth:`set_start` would store, checked as it checks them
+        (raises its :class:`StartValueError`), the system left as it is."""
         ref = _parse(ref, StartValueError)
         variable = self.find_variable(ref)
         if variable is None:
@@ -246,7 +252,7 @@ class System:
         if why is not None:
             raise StartValueError(f"cannot set the start value of {ref}: it is {why}")
         try:
-            self._starts[ref] = coerce_value(variable, value)
+            return ref, coerce_value(variable, value)
         except (TypeError, ValueError) as exc:
             raise StartValueError(f"cannot set {ref} ({variable.type}) to {value!r}: {exc}") from None
 
