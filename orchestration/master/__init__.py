@@ -9,8 +9,8 @@ connected (checked when the connection is made), an :class:`Execution` runs it, 
 exchanged, and observers watch.
 
 Modules, leaves first: ``errors``, ``refs``, ``values`` (import nothing of the project); ``fmi``
-(the FMI 2.0 and 3.0 tables); ``system``, ``ssp``, ``ssp_writer``, ``network``, ``algorithms``;
-``instance``, ``fmu_log``, ``exchange``, ``interrupt``, ``timing``, ``loops``, ``stepping``;
+(the FMI 2.0 and 3.0 tables); ``fmu_files`` (an FMU file's digest and modelDescription, once a
+process); ``system``, ``ssp``, ``ssp_writer``, ``network``, ``algorithms``; ``instance``, ``fmu_log``, ``exchange``, ``interrupt``, ``timing``, ``loops``, ``stepping``;
 ``execution``; ``observers``, ``recorders``, ``results`` (the CSV format); ``run``
 (:func:`simulate`); ``cli`` (``python -m orchestration.master SYSTEM``, not imported here).
 """

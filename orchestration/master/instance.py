@@ -16,7 +16,6 @@ process exits.
 from __future__ import annotations
 
 import atexit
-import hashlib
 import logging
 import os
 import shutil
@@ -29,6 +28,7 @@ from fmpy.fmi1 import FMICallException
 
 from .errors import CosimulationError, OrchestrationError
 from .fmi import DISCARD, FATAL, FmiVersion, StepResults
+from .fmu_files import file_digest
 from .fmu_log import FmuLog
 from .system import Component, System
 from .timing import Timer
@@ -45,8 +45,7 @@ def extracted(fmu: str | Path) -> str:
     """The folder where the FMU file ``fmu`` is extracted: once per process and content (the same
     bytes read from another path, as from every reading of an SSP archive, share it), removed
     when the process exits."""
-    with open(fmu, "rb") as file:
-        digest = hashlib.file_digest(file, "sha256").hexdigest()
+    digest = file_digest(fmu)
     with _extractions_lock:
         folder = _extractions.get(digest)
         if folder is None or not os.path.isdir(folder):

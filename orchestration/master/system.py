@@ -20,7 +20,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Iterator
 
-from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ModelVariable
 
 from .errors import (
@@ -32,7 +31,8 @@ from .errors import (
     TypeMismatchError,
     UnknownVariableError,
 )
-from .fmi import FMI3, FmiVersion, connection_problem, read_unsigned_bounds, unsupported, version_of
+from .fmi import FmiVersion, connection_problem, unsupported, version_of
+from .fmu_files import model_description
 from .refs import Connection, RefLike, VariableRef
 from .values import coerce_value
 
@@ -145,7 +145,7 @@ class System:
             raise SystemDescriptionError(f"an instance named '{name}' already exists")
         path = Path(fmu_path)
         try:
-            md = read_model_description(str(path), validate=validate)
+            md = model_description(path, validate=validate)
         except Exception as exc:  # fmpy raises bare Exceptions and ValidationError
             raise SystemDescriptionError(f"instance '{name}': cannot read the FMU {path}: {exc}") from exc
         if version_of(md) is None or md.coSimulation is None:
@@ -153,8 +153,6 @@ class System:
                 f"instance '{name}': {path} is not an FMI 2.0 or 3.0 co-simulation FMU "
                 f"(fmiVersion={md.fmiVersion!r}, co-simulation={md.coSimulation is not None})"
             )
-        if version_of(md) is FMI3:
-            read_unsigned_bounds(md, path)
         component = Component(name, path, md)
         self._components[name] = component
         if not feedthrough:
