@@ -39,9 +39,9 @@ def raise_interrupted(signum, frame):
 
 
 @contextlib.contextmanager
-def deferred_interrupt():
+def deferred_interrupt(until: str = "the next communication point"):
     """Turn the first SIGINT or SIGTERM into a flag that the run loop checks at each
-    communication point.
+    communication point (or, for another loop, where ``until`` says, as its warning tells).
 
     An exception raised while an FMU runs Python code (pythonfmu) would surface inside the FMU,
     which then returns fmi2Fatal and may not even be freed. So, in the main thread, for each of
@@ -61,8 +61,8 @@ def deferred_interrupt():
         if interrupted:
             raise Interrupted(signum)
         interrupted.append(signum)
-        logger.warning("%s: stopping at the next communication point (%s again to stop now)",
-                       signal.Signals(signum).name, "Ctrl-C" if signum == signal.SIGINT else "the signal")
+        logger.warning("%s: stopping at %s (%s again to stop now)", signal.Signals(signum).name, until,
+                       "Ctrl-C" if signum == signal.SIGINT else "the signal")
 
     for signum in replaced:
         signal.signal(signum, handler)

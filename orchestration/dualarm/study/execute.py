@@ -6,6 +6,12 @@ Gauss-Seidel Execution, the same :func:`~orchestration.dualarm.summary.summarize
 the columns the metrics need. A failure of the run (an FMU's error or discard, a start value the
 FMU refuses, a variable the closed loop does not have) is the row's status and message, never an
 exception.
+
+A worker keeps its loaded closed loop between runs (:class:`KeptLoop`): the next run of the same
+FMUs, step and stop resets it (:meth:`~orchestration.master.Execution.reset`: fmi2Reset/fmi3Reset,
+the run's start values) rather than loading, instantiating and freeing the FMUs again, and gives
+the numbers of a fresh loop bit for bit. A loop whose run did not end ok is closed and thrown
+away: the next run builds one anew.
 """
 from __future__ import annotations
 
@@ -22,7 +28,7 @@ from ..summary import summarize
 from .design import Run
 from .rows import JOINTS, row
 
-__all__ = ["RECORDED", "execute", "metrics"]
+__all__ = ["RECORDED", "KeptLoop", "execute", "metrics"]
 
 #: The variables a study records: what :func:`metrics` reads.
 RECORDED = ([f"controller.e[{i}]" for i in JOINTS] + [f"controller.u[{i}]" for i in JOINTS]
@@ -48,21 +54,61 @@ def metrics(result: np.ndarray, plant: PlantParameters | None, errors_from: floa
     return out
 
 
+class KeptLoop:
+    """The closed loop a process keeps between runs: one Execution (and its recorder) of one set
+    of FMUs, step and stop; :meth:`take` gives it for a run, reset, or a new one."""
+
+    def __init__(self):
+        self.key: tuple | None = None
+        self.execution: Execution | None = None
+        self.recorder: TimeSeriesRecorder | None = None
+
+    def take(self, key: tuple, system, run: Run) -> tuple[Execution, TimeSeriesRecorder]:
+        """The loop of ``key`` reset to ``system``'s start values, else a new one of ``system``."""
+        if self.key == key and self.execution is not None and not self.execution.closed:
+            try:
+                self.execution.reset(system.start_values)
+                return self.execution, self.recorder
+            except BaseException:
+                self.discard()
+                raise
+        self.discard()
+        recorder = TimeSeriesRecorder(RECORDED)
+        execution = Execution(system, 0.0, run.step, "gauss-seidel", [recorder], stop=run.stop)
+        self.key, self.execution, self.recorder = key, execution, recorder
+        return execution, recorder
+
+    def discard(self) -> None:
+        """Close the loop kept, if any: the next run builds one anew."""
+        execution, self.key, self.execution, self.recorder = self.execution, None, None, None
+        if execution is not None:
+            execution.close()
+
+
+#: This process's loop (a worker runs one run at a time).
+_KEPT = KeptLoop()
+
+
 def execute(run: Run, fmu_dir: str | Path, worker: str = "", fmi: int = 2, runtime: str = "python") -> dict:
     """Co-simulate ``run`` with the FMUs in ``fmu_dir`` (of FMI ``fmi`` and ``runtime``, see
     :func:`~orchestration.dualarm.closed_loop.fmu_paths`); its row (:func:`.row`).
 
-    The wall time covers describing the system, loading, initializing and stepping the FMUs.
+    The wall time covers describing the system, setting the FMUs up (loading them, or resetting
+    the kept loop: :class:`KeptLoop`), initializing and stepping them.
     """
     started = time.perf_counter()
-    recorder = TimeSeriesRecorder(RECORDED)
-    plant = None
+    plant = recorder = None
     status, message = "ok", ""
     try:
         system = closed_loop(fmu_dir, run.controller, run.all_settings(), fmi=fmi, runtime=runtime)
         plant = plant_parameters(system)
-        with Execution(system, 0.0, run.step, "gauss-seidel", [recorder], stop=run.stop) as execution:
+        key = (str(fmu_dir), repr(fmi), repr(runtime), run.step, run.stop)
+        execution, recorder = _KEPT.take(key, system, run)
+        try:
             execution.run(run.stop)
+        finally:
+            if execution.closed or execution.ended_by is not None:  # it failed (a failed run closes it) or ended
+                _KEPT.discard()
         if execution.ended_by is not None:
             status = "ended-early"
             message = (f"the simulation was ended by instance {execution.ended_by!r} at t = {execution.time:g} s "
@@ -70,5 +116,5 @@ def execute(run: Run, fmu_dir: str | Path, worker: str = "", fmi: int = 2, runti
     except Exception as exc:  # the run's failure is its row
         status, message = "failed", f"{type(exc).__name__}: {exc}"
     wall = time.perf_counter() - started
-    result = recorder.result() if len(recorder) else np.empty(0)
+    result = recorder.result() if recorder is not None and len(recorder) else np.empty(0)
     return row(run, status, message, metrics(result, plant, run.errors_from), wall, worker)

@@ -1,23 +1,31 @@
 """The study's runs on Dask distributed: a local cluster of worker processes, or an existing one.
 
-Each run is one task, :func:`.shipping.run_in_worker`: one Execution in a worker process (one thread per
-worker: the FMUs are Python, so more threads would only share one interpreter). The FMUs reach
-the workers with a worker plugin (:mod:`.shipping`).
+Runs go to the workers in batches (:func:`runs_per_task`), one task each,
+:func:`.shipping.run_in_worker`: the runs one after the other in a worker process (one thread per
+worker: the FMUs are Python, so more threads would only share one interpreter), which keeps its
+loaded closed loop between them (:class:`.execute.KeptLoop`). The FMUs reach the workers with a
+worker plugin (:mod:`.shipping`). The client submits the batches as the workers take them, a few
+per worker thread ahead (:data:`TASKS_AHEAD`), and the scheduler hands each worker thread the one
+it runs and the next (:data:`WORKER_SATURATION`): a worker never waits for its next task.
 
 Failures, by Dask's own machinery:
 
 - a run that fails (an FMU error, a refused start value) returns its failed row: the task
   succeeds, and nothing is retried (the run would fail the same way again);
 - a worker process that dies (a crash in native code, the memory limit) is restarted by its
-  nanny, and the scheduler gives the run it was running to a worker again; if that worker dies
-  too, the scheduler gives up (``distributed.scheduler.allowed-failures`` = 1:
-  :data:`ALLOWED_FAILURES`) and the run is a failed row with the reason (``KilledWorker``).
+  nanny, and the scheduler gives its tasks to a worker again (the one it ran and the one it held
+  next: the scheduler counts the death against both). A task whose worker died twice
+  (``distributed.scheduler.allowed-failures`` = 1: :data:`ALLOWED_FAILURES`) is rerun one run at a
+  time, each run alone in the cluster (no other rerun beside it, ahead of the batches); a run
+  whose worker died twice so is a failed row with the reason (``KilledWorker``).
 
-Ctrl-C or SIGTERM (a ``KeyboardInterrupt`` in the main thread) cancels the runs not finished
-and returns what finished; the caller writes it.
+Ctrl-C or SIGTERM sets a flag that the loop collecting the rows checks (a signal handler that
+raised could be swallowed: by a garbage collector's callback of Dask's, for one); it cancels the
+runs not finished and returns what finished; the caller writes it. A second signal raises at once.
 """
 from __future__ import annotations
 
+import collections
 import dataclasses
 import logging
 import math
@@ -30,25 +38,35 @@ from typing import Callable, Iterator, Sequence
 import dask
 from distributed import Client, KilledWorker, LocalCluster, as_completed
 
+from orchestration.master.interrupt import Interrupted, deferred_interrupt
+
 from .design import Run
 from .execute import execute
 from .progress import StudyProgress
 from .rows import row
 from .shipping import FmuShipment, run_in_worker
 
-__all__ = ["ALLOWED_FAILURES", "WORKER_SATURATION", "SCHEDULER_SETTINGS", "default_workers", "local_cluster",
-           "connect", "run_all", "Outcome"]
+__all__ = ["ALLOWED_FAILURES", "WORKER_SATURATION", "TASKS_AHEAD", "TASK_STEPS", "TASKS_PER_THREAD",
+           "SCHEDULER_SETTINGS", "default_workers", "local_cluster", "connect", "runs_per_task", "run_all", "Outcome"]
 
 logger = logging.getLogger("dualarm.study")
 
-#: How many times a run may be on a worker that dies before it is a failed row: once retried.
+#: How many times a task may be on a worker that dies before the scheduler gives up on it: once
+#: retried. A batch given up is rerun one run at a time, each run as many times.
 ALLOWED_FAILURES = 1
-#: Tasks a worker thread is given at a time: one, the run it runs. With more (Dask's default is
-#: 1.1, i.e. two for a thread), a run waiting on a worker that dies would count that death
-#: against itself, and could be recorded as failed for another run's crash. (Dask queues tasks
-#: so only when they are more than twice the cluster's threads; a smaller study's runs are
-#: handed out at once.)
-WORKER_SATURATION = 1.0
+#: Tasks a worker thread is given at a time: the one it runs and the next, so that no worker waits
+#: for a task's round trip between two (Dask queues tasks so only when they are more than twice the
+#: cluster's threads; a smaller study's tasks are handed out at once).
+WORKER_SATURATION = 2.0
+#: Tasks the client keeps submitted per worker thread: the two a worker holds and one the
+#: scheduler has ready for it.
+TASKS_AHEAD = 3
+#: A batch's steps, about: a quarter of a second of a worker's time at ~12 us a step, so that what a
+#: task costs Dask (a few ms) is small beside it, and the study's last tasks still spread over
+#: every worker.
+TASK_STEPS = 20_000
+#: Tasks per worker thread at least, so that the workers finish together.
+TASKS_PER_THREAD = 8
 #: The scheduler settings the study relies on (``distributed.scheduler.*``), as the Scheduler
 #: object has them.
 SCHEDULER_SETTINGS = {"allowed-failures": ("allowed_failures", ALLOWED_FAILURES),
@@ -123,8 +141,17 @@ def _check_scheduler(client: Client, address: str) -> None:
                            address, name, found.get(name), wanted, variable, wanted)
 
 
+def runs_per_task(runs: Sequence[Run], threads: int) -> int:
+    """How many runs a task takes: about :data:`TASK_STEPS` steps, and at least
+    :data:`TASKS_PER_THREAD` tasks a worker thread."""
+    if not runs:
+        return 1
+    steps = max(max(run.stop / run.step for run in runs), 1.0)
+    return max(1, min(math.ceil(TASK_STEPS / steps), len(runs) // (max(threads, 1) * TASKS_PER_THREAD)))
+
+
 def _failed_row(run: Run, future) -> dict:
-    """The row of a task that raised: its worker died too often, or the task itself failed."""
+    """The row of a run rerun alone whose task raised: its worker died too often, or the task failed."""
     exc = future.exception()
     if isinstance(exc, KilledWorker):
         last = exc.last_worker.address
@@ -136,7 +163,8 @@ def _failed_row(run: Run, future) -> dict:
 @dataclasses.dataclass
 class Outcome:
     """What :func:`run_all` did: ``ran`` rows finished, in ``elapsed`` seconds from the first
-    submission; ``interrupted`` the KeyboardInterrupt that stopped it, if one did."""
+    submission, on ``workers`` worker processes (those whose rows came back, a replacement of one
+    that died counted too); ``interrupted`` the KeyboardInterrupt that stopped it, if one did."""
 
     ran: int
     elapsed: float
@@ -144,44 +172,102 @@ class Outcome:
     interrupted: KeyboardInterrupt | None = None
 
 
+class _Submitter:
+    """The tasks of a study: batches of runs, then the runs of a batch given up, one at a time."""
+
+    def __init__(self, client: Client, runs: Sequence[Run], shipment: FmuShipment, task: Callable, size: int):
+        self.client, self.shipment, self.task = client, shipment, task
+        self.batches = collections.deque(runs[i:i + size] for i in range(0, len(runs), size))
+        self.alone: collections.deque[Run] = collections.deque()
+        self.running: dict = {}   # future -> (its runs, rerun alone?)
+        self.pending = as_completed()
+        self._threads, self._asked = 1, -math.inf
+
+    def threads(self) -> int:
+        """The cluster's worker threads (asked at most once a second: a cluster may grow)."""
+        if time.perf_counter() - self._asked >= 1.0:
+            self._threads, self._asked = max(sum(self.client.nthreads().values()), 1), time.perf_counter()
+        return self._threads
+
+    def _submit(self, runs: Sequence[Run], alone: bool) -> None:
+        prefix = f"dualarm-{self.shipment.digest[:8]}-{runs[0].run_id}"
+        key = f"{prefix}-alone" if alone else f"{prefix}-{len(runs)}"
+        future = self.client.submit(run_in_worker, self.task, list(runs), self.shipment.name, key=key,
+                                    priority=1 if alone else 0, pure=False)
+        self.running[future] = (runs, alone)
+        self.pending.add(future)
+
+    def top_up(self) -> None:
+        """Submit batches up to :data:`TASKS_AHEAD` a worker thread, and the next run to rerun alone
+        if none is running."""
+        if self.alone and not any(alone for _, alone in self.running.values()):
+            self._submit([self.alone.popleft()], alone=True)
+        while self.batches and len(self.running) < TASKS_AHEAD * self.threads():
+            self._submit(self.batches.popleft(), alone=False)
+
+    def finished(self) -> list[dict]:
+        """The rows of the tasks finished since the last call; a batch given up goes to be rerun."""
+        rows = []
+        for future in self.pending.next_batch(block=False):
+            runs, alone = self.running.pop(future)
+            if future.status == "finished":
+                rows += future.result()
+            elif alone:
+                rows.append(_failed_row(runs[0], future))
+            else:
+                logger.warning("a task of %d run(s) from %s was on %d workers that died: its runs are rerun one "
+                               "at a time", len(runs), runs[0].run_id, ALLOWED_FAILURES + 1)
+                self.alone.extend(runs)
+            future.release()
+        return rows
+
+    @property
+    def done(self) -> bool:
+        return not (self.batches or self.alone or self.running)
+
+    def cancel(self) -> None:
+        self.client.cancel(list(self.running))
+
+
 def run_all(client: Client, runs: Sequence[Run], shipment: FmuShipment, on_row: Callable[[dict], None], *,
             task: Callable = execute, progress: StudyProgress | None = None,
-            checkpoint: Callable[[], None] = lambda: None, checkpoint_every: float = 10.0) -> Outcome:
-    """Run ``runs`` on the client's cluster; ``on_row(row)`` for each as it finishes, ``checkpoint()``
-    after the first row and then every ``checkpoint_every`` seconds while new rows came."""
+            checkpoint: Callable[[], None] = lambda: None, checkpoint_every: float = 10.0,
+            batch: int | None = None) -> Outcome:
+    """Run ``runs`` on the client's cluster, ``batch`` runs a task (default :func:`runs_per_task`);
+    ``on_row(row)`` for each as it finishes, ``checkpoint()`` after the first row and then every
+    ``checkpoint_every`` seconds while new rows came."""
     client.register_plugin(shipment)
-    workers = len(client.nthreads())
-    logger.info("%d runs on %d workers (scheduler %s)", len(runs), workers, client.scheduler.address)
+    threads = max(sum(client.nthreads().values()), 1)
+    size = batch or runs_per_task(runs, threads)
+    logger.info("%d runs on %d workers (scheduler %s), %d a task", len(runs), threads, client.scheduler.address,
+                size)
     started = time.perf_counter()
-    # one graph: the scheduler sees every run at once (more than twice the threads: it queues them
-    # and hands a worker one at a time). The key: the run's id and the FMUs' (the same run of other
-    # FMUs is another task)
-    keys = [f"dualarm-{shipment.digest[:8]}-{run.run_id}" for run in runs]
-    submitted = client.map(run_in_worker, [task] * len(runs), runs, [shipment.name] * len(runs), key=keys)
-    futures = dict(zip(submitted, runs))
-    pending = as_completed(futures)
+    tasks = _Submitter(client, runs, shipment, task, size)
     progress = progress or StudyProgress(len(runs), bar=False, interval=float("inf"))
-    ran, unsaved, saved = 0, False, -math.inf
-    try:
-        while not pending.is_empty():
-            batch = pending.next_batch(block=False)
-            for future in batch:
-                run = futures.pop(future)
-                done = future.result() if future.status == "finished" else _failed_row(run, future)
-                future.release()
-                on_row(done)
-                ran += 1
-                unsaved = True
-                progress.finished(done["status"] == "ok")
-            progress.tick()
-            if unsaved and time.perf_counter() - saved >= checkpoint_every:
-                checkpoint()
-                unsaved, saved = False, time.perf_counter()
-            if not batch:
-                time.sleep(0.05)
-    except KeyboardInterrupt as exc:
-        client.cancel(list(futures))
-        return Outcome(ran, time.perf_counter() - started, workers, exc)
-    finally:
-        progress.close()
-    return Outcome(ran, time.perf_counter() - started, workers)
+    ran, unsaved, saved, workers = 0, False, -math.inf, set()
+    with deferred_interrupt("once the rows that came back are taken") as interrupted:
+        try:
+            while not tasks.done:
+                if interrupted:
+                    raise Interrupted(interrupted[0])
+                tasks.top_up()
+                done = tasks.finished()
+                for finished in done:
+                    on_row(finished)
+                    ran += 1
+                    unsaved = True
+                    workers.add(finished["worker"])
+                    progress.finished(finished["status"] == "ok")
+                progress.tick()
+                if unsaved and time.perf_counter() - saved >= checkpoint_every:
+                    checkpoint()
+                    unsaved, saved = False, time.perf_counter()
+                if not done:
+                    time.sleep(0.02)
+        except KeyboardInterrupt as exc:
+            interrupted.clear()   # handled here: the caller writes what finished
+            tasks.cancel()
+            return Outcome(ran, time.perf_counter() - started, len(workers - {""}), exc)
+        finally:
+            progress.close()
+    return Outcome(ran, time.perf_counter() - started, len(workers - {""}))

@@ -22,9 +22,11 @@ import os
 import signal
 import threading
 from pathlib import Path
-from typing import Callable, Mapping
+from typing import Callable, Mapping, Sequence
 
 from distributed import WorkerPlugin, get_worker
+
+from .rows import row
 
 __all__ = ["FmuShipment", "digest", "read_fmus", "run_in_worker"]
 
@@ -88,8 +90,11 @@ class FmuShipment(WorkerPlugin):
         self.folder = folder
 
 
-def run_in_worker(task: Callable, run, plugin_name: str) -> dict:
-    """The task of a run: ``task(run, fmu_dir, worker=address)`` with this worker's shipped FMUs.
+def run_in_worker(task: Callable, runs: Sequence, plugin_name: str) -> list[dict]:
+    """The task of a batch of runs: ``task(run, fmu_dir, worker=address)`` for each, with this
+    worker's shipped FMUs, one after the other (the worker keeps its loaded loop between them:
+    :class:`~.execute.KeptLoop`); their rows. A run whose ``task`` raises is a failed row, the
+    others of the batch still run.
 
     Here, not with the client's side (:mod:`.runner`), so that a worker imports neither the
     table's file formats nor the progress display.
@@ -98,4 +103,10 @@ def run_in_worker(task: Callable, run, plugin_name: str) -> dict:
     plugin = worker.plugins.get(plugin_name)
     if plugin is None or plugin.folder is None:
         raise RuntimeError(f"worker {worker.address} has no FMUs (plugin {plugin_name!r} not set up)")
-    return task(run, plugin.folder, worker=worker.address)
+    rows = []
+    for run in runs:
+        try:
+            rows.append(task(run, plugin.folder, worker=worker.address))
+        except Exception as exc:
+            rows.append(row(run, "failed", f"{type(exc).__name__}: {exc}", worker=worker.address))
+    return rows
