@@ -1,130 +1,166 @@
-"""Benchmark of ``dualarm study`` on Dask: throughput with 1 and 2 workers, scheduler overhead.
+"""Benchmark of ``dualarm study`` on Dask: runs/min against the stepping-only bound, set-up per run,
+worker RSS over a long study.
 
-    python benchmarks/bench_study.py [--runs 16] [--stop 3] [--noop 200]
+    python benchmarks/bench_study.py [--runs 400] [--stop 3] [--workers 2] [--long 3000] [--long-stop 0.05]
 
-Builds the FMUs, then for 1 and for 2 workers starts the study's LocalCluster
-(:func:`orchestration.dualarm.study.runner.local_cluster`), warms every worker up with one
-short run (the first Execution of a process loads the FMUs' Python), and runs a study of
-``--runs`` SMC runs of ``--stop`` simulated seconds (a grid of plant.mu) through the same code
-as ``dualarm study`` (:func:`~orchestration.dualarm.study.runner.run_all`). It prints
+Builds the FMUs (pythonfmu's, FMI 2.0), starts the study's LocalCluster of ``--workers`` workers
+(:func:`orchestration.dualarm.study.runner.local_cluster`) and warms every worker up with a short
+run (its first run loads the FMUs' Python). Then, in this one sitting:
 
-- the throughput in runs per minute with 1 and with 2 workers and their ratio (target >= 1.7
-  on a 2-core machine: the client, the scheduler and the nannies share the cores with the
+- **the stepping-only bound**: on every worker at once (both cores busy, as in the study), the
+  Execution of a run initialized beforehand and timed only while it steps, the median of a few
+  runs; the bound is what the workers would do if a run were its steps alone,
+  ``sum(60 / t_step)`` runs/min;
+- **the runs**: a study of ``--runs`` SMC runs of ``--stop`` simulated seconds (a grid of plant.mu)
+  through :func:`~orchestration.dualarm.study.runner.run_all`, as ``dualarm study`` runs it:
+  runs/min and its ratio to the bound, and the set-up per run (a run's wall time in its worker,
+  which covers describing the loop, resetting and initializing it, stepping, and the metrics,
+  minus its stepping);
+- **the whole command**: ``dualarm study --workers N --fmus DIR`` with the same runs, end to end
+  in this process (its own cluster started and closed, the table and the figure written):
+  runs/min and its ratio to the bound (issue 21's target: at least 0.7 for 400 runs of 3 s on 2
   workers);
-- the same ratio for two plain processes running the same runs side by side, without Dask
-  (``concurrent.futures`` with spawned processes): what the machine itself allows. A machine
-  whose two CPUs are busy elsewhere, or share one core, cannot give Dask more; the ratio of the
-  two ratios is Dask's parallel efficiency;
-- the scheduler overhead per run: (a) ``--noop`` tasks that return a row at once, on 1 worker,
-  i.e. submission, scheduling, the result's way back and the client's bookkeeping; (b) with
-  1 worker, the study's wall time per run minus the mean wall time the runs measured themselves.
-  Both against a run of 1 s (target under 5 %, 50 ms).
+- **worker RSS over a long study**: ``--long`` runs of ``--long-stop`` simulated seconds on the
+  first cluster, every worker's resident set sampled as the rows come back: the growth per
+  1,000 runs after the first tenth (the workers' loaded loops kept, nothing should grow).
+
+Figures depend on the machine's load: measure on a quiet one.
 """
 from __future__ import annotations
 
 import argparse
-import multiprocessing
+import contextlib
+import io
+import os
 import platform
 import statistics
 import sys
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from fmus.packaging import build_all  # noqa: E402
-from orchestration.dualarm.closed_loop import fmu_paths  # noqa: E402
-from orchestration.dualarm.study import rows  # noqa: E402
-from orchestration.dualarm.study.design import Run, Study, parse_grid  # noqa: E402
-from orchestration.dualarm.study.execute import execute  # noqa: E402
+from orchestration.dualarm import cli  # noqa: E402
+from orchestration.dualarm.closed_loop import closed_loop, fmu_paths  # noqa: E402
+from orchestration.dualarm.study.design import Study, parse_grid  # noqa: E402
+from orchestration.dualarm.study.execute import RECORDED  # noqa: E402
 from orchestration.dualarm.study.runner import local_cluster, run_all  # noqa: E402
 from orchestration.dualarm.study.shipping import FmuShipment, read_fmus  # noqa: E402
+from orchestration.master import Execution, TimeSeriesRecorder  # noqa: E402
 
 
-def noop(run, fmu_dir, worker=""):
-    """A task that runs nothing: its row at once."""
-    return rows.row(run, "ok", worker=worker)
+def stepping_only(fmu_dir: str, stop: float, repeat: int = 5) -> float:
+    """Seconds one run of ``stop`` s spends stepping, the median of ``repeat``: the loop set up
+    beforehand (as a study's worker keeps it), timed from its first step to its last."""
+    system = closed_loop(fmu_dir, "smc")
+    times = []
+    with Execution(system, 0.0, 1e-3, "gauss-seidel", [TimeSeriesRecorder(RECORDED)], stop=stop) as execution:
+        for _ in range(repeat):
+            execution.reset()
+            execution.initialize()
+            started = time.perf_counter()
+            execution.run(stop)
+            times.append(time.perf_counter() - started)
+    return statistics.median(times)
 
 
-def sequential(fmu_dir: str, runs: int, stop: float) -> float:
-    """Seconds for ``runs`` runs one after the other in this process, after a warm-up run."""
-    study = Study(grid=(parse_grid(f"plant.mu=0.2:0.6:{runs}"),), controllers=("smc",), stop=stop)
-    execute(Run("smc", (), 0, 0.01, 1e-3), fmu_dir)
-    started = time.perf_counter()
-    for run in study.runs():
-        execute(run, fmu_dir)
-    return time.perf_counter() - started
+def resident_set() -> int:
+    """This process's resident set [bytes]."""
+    import psutil
+
+    return psutil.Process().memory_info().rss
 
 
-def machine_ratio(fmu_dir: str, runs: int, stop: float) -> float:
-    """Throughput of two processes side by side over one alone, without Dask."""
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=2, mp_context=context) as pool:
-        alone = pool.submit(sequential, fmu_dir, runs, stop).result()
-        both = [f.result() for f in [pool.submit(sequential, fmu_dir, runs, stop) for _ in range(2)]]
-    return (2 * runs / max(both)) / (runs / alone)
+def study_of(runs: int, stop: float) -> Study:
+    return Study(grid=(parse_grid(f"plant.mu=0.2:0.6:{runs}"),), controllers=("smc",), stop=stop)
 
 
-def measure(workers: int, shipment: FmuShipment, runs: int, stop: float, noops: int) -> dict:
-    from distributed import Client
+def check(rows: list[dict]) -> None:
+    bad = [r for r in rows if r["status"] != "ok"]
+    if bad:
+        raise RuntimeError(f"{len(bad)} runs failed: {bad[0]['message']}")
 
-    started = time.perf_counter()
-    cluster = local_cluster(workers)
-    client = Client(cluster)
-    up = time.perf_counter() - started
-    try:
-        warm = Study(grid=(parse_grid(f"plant.mu=0.3:0.4:{workers}"),) if workers > 1 else (), controllers=("smc",),
-                     stop=0.01)
-        run_all(client, warm.runs(), shipment, lambda row: None)
-        study = Study(grid=(parse_grid(f"plant.mu=0.2:0.6:{runs}"),), controllers=("smc",), stop=stop)
-        done: list[dict] = []
-        outcome = run_all(client, study.runs(), shipment, done.append)
-        result = {"up": up, "elapsed": outcome.elapsed, "runs": len(done),
-                  "run_wall": statistics.mean(r["wall_time_s"] for r in done)}
-        if noops:
-            empty = Study(grid=(parse_grid(f"plant.mu=0.1:0.9:{noops}"),), controllers=("smc",), stop=stop)
-            nothing: list[dict] = []
-            result["noop"] = run_all(client, empty.runs(), shipment, nothing.append, task=noop).elapsed / noops
-            done += nothing
-        bad = [r for r in done if r["status"] != "ok"]
-        if bad:
-            raise RuntimeError(f"{len(bad)} runs failed: {bad[0]['message']}")
-        return result
-    finally:
-        client.close()
-        cluster.close()
+
+def runs_and_bound(client, shipment: FmuShipment, fmu_dir: str, runs: int, stop: float) -> dict:
+    """The study's runs/min through run_all, the bound, the set-up per run."""
+    steps = client.run(stepping_only, fmu_dir, stop)   # every worker at once
+    bound = sum(60.0 / t for t in steps.values())
+    rows: list[dict] = []
+    outcome = run_all(client, study_of(runs, stop).runs(), shipment, rows.append)
+    check(rows)
+    step = statistics.mean(steps.values())
+    return {"bound": bound, "step": step, "rate": 60.0 * len(rows) / outcome.elapsed,
+            "set_up": statistics.median(r["wall_time_s"] for r in rows) - step, "workers": outcome.workers}
+
+
+def whole_command(fmu_dir: str, workers: int, runs: int, stop: float) -> float:
+    """runs/min of ``dualarm study`` end to end (its cluster, its table and figure included)."""
+    with tempfile.TemporaryDirectory() as out:
+        started = time.perf_counter()
+        with contextlib.redirect_stdout(io.StringIO()):
+            code = cli.main(["study", "--workers", str(workers), "--fmus", fmu_dir, "--controller", "smc",
+                             "--grid", f"plant.mu=0.2:0.6:{runs}", "--stop", repr(stop), "--out", out])
+        elapsed = time.perf_counter() - started
+    if code != 0:
+        raise RuntimeError(f"dualarm study exited {code}")
+    return 60.0 * runs / elapsed
+
+
+def long_study(client, shipment: FmuShipment, runs: int, stop: float) -> dict:
+    """Every worker's RSS as the rows of ``runs`` short runs come back: (rows done, MiB) samples."""
+    samples: list[tuple[int, float]] = []
+    rows: list[dict] = []
+    every = max(runs // 20, 1)
+
+    def on_row(row):
+        rows.append(row)
+        if len(rows) % every == 0:
+            samples.append((len(rows), max(client.run(resident_set).values()) / 2**20))
+
+    outcome = run_all(client, study_of(runs, stop).runs(), shipment, on_row)
+    check(rows)
+    start = next((s for s in samples if s[0] >= runs // 10), samples[0])
+    end = samples[-1]
+    slope = (end[1] - start[1]) * 2**10 / max(end[0] - start[0], 1) * 1000   # kB a 1,000 runs
+    return {"samples": samples, "slope_kb": slope, "first": samples[0][1], "last": end[1],
+            "rate": 60.0 * runs / outcome.elapsed}
 
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=16, help="runs of the timed study (default 16)")
-    parser.add_argument("--stop", type=float, default=3.0,
-                        help="simulated seconds per run (default 3: about 1 s of wall time a run)")
-    parser.add_argument("--noop", type=int, default=200, help="no-op tasks for the overhead (default 200)")
+    parser.add_argument("--runs", type=int, default=400, help="runs of the timed study (default 400)")
+    parser.add_argument("--stop", type=float, default=3.0, help="simulated seconds a run (default 3)")
+    parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    parser.add_argument("--long", type=int, default=3000, help="runs of the long study (default 3000; 0: none)")
+    parser.add_argument("--long-stop", type=float, default=0.05, help="simulated seconds a long-study run")
     args = parser.parse_args(argv)
-    print(f"study benchmark: {args.runs} SMC runs of {args.stop:g} s at h = 1 ms; Python "
-          f"{platform.python_version()}, {len(__import__('os').sched_getaffinity(0))} CPU(s)")
+    from distributed import Client
+
+    print(f"study benchmark: {args.runs} SMC runs of {args.stop:g} s at h = 1 ms on {args.workers} workers; "
+          f"Python {platform.python_version()}, {len(os.sched_getaffinity(0))} CPU(s)")
     with tempfile.TemporaryDirectory() as tmp:
         build_all(Path(tmp))
         shipment = FmuShipment(read_fmus(fmu_paths(tmp)))
-        one = measure(1, shipment, args.runs, args.stop, args.noop)
-        two = measure(2, shipment, args.runs, args.stop, 0)
-        machine = machine_ratio(tmp, max(args.runs // 4, 2), args.stop)
-    for n, m in ((1, one), (2, two)):
-        print(f"  {n} worker{'s' * (n > 1)}: {60 * m['runs'] / m['elapsed']:6.1f} runs/min ({m['runs']} runs in "
-              f"{m['elapsed']:.2f} s; a run {m['run_wall']:.3f} s in its worker; cluster up in {m['up']:.2f} s)")
-    ratio = (one["elapsed"] / one["runs"]) / (two["elapsed"] / two["runs"])
-    print(f"  ratio 2 workers / 1 worker: {ratio:.2f} (target >= 1.7)")
-    print(f"  the machine: 2 plain processes side by side / 1 alone, no Dask: {machine:.2f}; "
-          f"Dask's parallel efficiency {ratio / machine:.0%}")
-    per_run = one["elapsed"] / one["runs"] - one["run_wall"]
-    if "noop" in one:
-        print(f"  scheduler overhead per run, no-op tasks: {1e3 * one['noop']:.1f} ms "
-              f"({100 * one['noop'] / 1.0:.2f} % of a 1 s run; target < 5 %)")
-    print(f"  study wall time per run beyond the run's own (1 worker): {1e3 * per_run:.1f} ms "
-          f"({100 * per_run / 1.0:.2f} % of a 1 s run)")
+        with local_cluster(args.workers) as cluster, Client(cluster) as client:
+            run_all(client, study_of(2 * args.workers, 0.01).runs(), shipment, lambda row: None, batch=1)  # warm
+            measured = runs_and_bound(client, shipment, tmp, args.runs, args.stop)
+            long = long_study(client, shipment, args.long, args.long_stop) if args.long else None
+        command = whole_command(tmp, args.workers, args.runs, args.stop)
+    bound = measured["bound"]
+    print(f"  stepping-only bound: {bound:7.1f} runs/min ({1e3 * measured['step']:.1f} ms of steps a run, "
+          f"{1e6 * measured['step'] / (args.stop / 1e-3):.1f} us a step, every worker at once)")
+    print(f"  the runs (run_all): {measured['rate']:7.1f} runs/min = {measured['rate'] / bound:.2f} of the bound, "
+          f"on {measured['workers']} workers")
+    print(f"  the whole command:  {command:7.1f} runs/min = {command / bound:.2f} of the bound "
+          f"(its cluster, table and figure included; target >= 0.7)")
+    print(f"  set-up per run: {1e3 * measured['set_up']:.2f} ms (a run's wall time in its worker minus its "
+          f"steps, median; target <= 3 ms)")
+    if long is not None:
+        print(f"  worker RSS over {args.long} runs of {args.long_stop:g} s ({long['rate']:.0f} runs/min): "
+              f"{long['first']:.1f} MiB -> {long['last']:.1f} MiB, {long['slope_kb']:+.1f} kB a 1,000 runs "
+              f"after the first tenth")
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ Only FMU files and variable names are used here: any FMUs with these interfaces 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -92,6 +93,11 @@ def closed_loop(fmu_dir: str | Path, controller: str = "fsmc", settings: Sequenc
     return system
 
 
+@functools.cache
+def _default_plant() -> PlantParameters:
+    return PlantParameters()
+
+
 def plant_parameters(system: System, instance: str = "plant") -> PlantParameters:
     """The parameters the plant instance of ``system`` runs with, as the library's object.
 
@@ -100,7 +106,7 @@ def plant_parameters(system: System, instance: str = "plant") -> PlantParameters
     figures take mu, g and d2 from here.
     """
     starts = system.start_values
-    defaults = PlantParameters()
+    defaults = _default_plant()
     values = {}
     for f in dataclasses.fields(PlantParameters):
         default = getattr(defaults, f.name)

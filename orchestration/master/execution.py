@@ -37,7 +37,7 @@ from .errors import AlgebraicLoopError, CosimulationError, OrchestrationError, S
 from .exchange import Signals, compile_do_steps, compile_transfers
 from .instance import FmuInstance, Instances, close_all
 from .interrupt import Interrupted, deferred_interrupt
-from .loops import LoopSettings, log_loop_statistics, loop_statistics, refuse_uniterable
+from .loops import LoopSettings, LoopSolver, log_loop_statistics, loop_statistics, refuse_uniterable
 from .network import Network, warn_unconnected
 from .observers import Observer, RunInfo
 from .refs import RefLike, VariableRef
@@ -182,6 +182,7 @@ class Execution:
         self._steps_run = 0
         self._do_steps: list[Callable] = []
         self._exchange: list[Callable] = []
+        self._compiled: tuple[list, list, list] | None = None
 
     # ------------------------------------------------------------------ properties
     @property
@@ -252,16 +253,13 @@ class Execution:
             for instance in instances:
                 self._guard(instance, instance.fmi.initialize_function, instance.enter_initialization_mode,
                             t0, self.stop)
-            for action in compile_transfers(self._init_transfers, self._instances, self.signals,
-                                            self.network.sources, timed=False, loops=self.loops):
+            initial, self._exchange, self._do_steps = self._compiled_calls(instances)
+            for action in initial:
                 self._guard_action(action, "initialization")
             for instance in instances:
                 self._guard(instance, instance.fmi.function("ExitInitializationMode"),
                             instance.fmu.exitInitializationMode)
                 instance.initialized = True
-            self._exchange = compile_transfers(self._step_transfers, self._instances, self.signals,
-                                               self.network.sources, timed=self.timing_enabled, loops=self.loops)
-            self._do_steps = compile_do_steps(instances, timed=self.timing_enabled, ended=self._ending)
             for action in self._exchange:
                 self._guard_action(action)
             if self.stepper is not None:
@@ -318,6 +316,8 @@ class Execution:
             self.close()
             raise
         self._start_values = start_values
+        if any(isinstance(action, LoopSolver) for calls in self._compiled or () for action in calls):
+            self._compiled = None   # a loop's solver keeps what it learnt (its statistics): compiled anew
         self._state = "created"
         if self._step_control is not None:  # its step adapted to the last run: the first step again
             self.stepper = StepController(*self._step_control)
@@ -326,6 +326,18 @@ class Execution:
         self._k = 0
         self._wall = 0.0
         self._steps_run = 0
+
+    def _compiled_calls(self, instances: Sequence[FmuInstance]) -> tuple[list, list, list]:
+        """The initialization's transfers, the steps' exchange and doSteps, compiled (once: a
+        reset keeps the FMUs' instances and the signals' arrays they are bound to)."""
+        if self._compiled is None:
+            self._compiled = (
+                compile_transfers(self._init_transfers, self._instances, self.signals, self.network.sources,
+                                  timed=False, loops=self.loops),
+                compile_transfers(self._step_transfers, self._instances, self.signals, self.network.sources,
+                                  timed=self.timing_enabled, loops=self.loops),
+                compile_do_steps(instances, timed=self.timing_enabled, ended=self._ending))
+        return self._compiled
 
     def run(self, stop: float) -> None:
         """Advance to the last communication point t0 + k*h <= stop (within 1e-9 h).
