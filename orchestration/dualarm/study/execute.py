@@ -15,6 +15,7 @@ away: the next run builds one anew.
 """
 from __future__ import annotations
 
+import threading
 import time
 from pathlib import Path
 
@@ -28,7 +29,7 @@ from ..summary import summarize
 from .design import Run
 from .rows import JOINTS, row
 
-__all__ = ["RECORDED", "KeptLoop", "execute", "metrics"]
+__all__ = ["RECORDED", "KeptLoop", "kept_loop", "execute", "metrics"]
 
 #: The variables a study records: what :func:`metrics` reads.
 RECORDED = ([f"controller.e[{i}]" for i in JOINTS] + [f"controller.u[{i}]" for i in JOINTS]
@@ -85,8 +86,15 @@ class KeptLoop:
             execution.close()
 
 
-#: This process's loop (a worker runs one run at a time).
-_KEPT = KeptLoop()
+_threads = threading.local()
+
+
+def kept_loop() -> KeptLoop:
+    """This thread's kept loop (a worker of several threads runs a run on each)."""
+    kept = getattr(_threads, "loop", None)
+    if kept is None:
+        kept = _threads.loop = KeptLoop()
+    return kept
 
 
 def execute(run: Run, fmu_dir: str | Path, worker: str = "", fmi: int = 2, runtime: str = "python") -> dict:
@@ -103,12 +111,12 @@ def execute(run: Run, fmu_dir: str | Path, worker: str = "", fmi: int = 2, runti
         system = closed_loop(fmu_dir, run.controller, run.all_settings(), fmi=fmi, runtime=runtime)
         plant = plant_parameters(system)
         key = (str(fmu_dir), repr(fmi), repr(runtime), run.step, run.stop)
-        execution, recorder = _KEPT.take(key, system, run)
+        execution, recorder = kept_loop().take(key, system, run)
         try:
             execution.run(run.stop)
         finally:
             if execution.closed or execution.ended_by is not None:  # it failed (a failed run closes it) or ended
-                _KEPT.discard()
+                kept_loop().discard()
         if execution.ended_by is not None:
             status = "ended-early"
             message = (f"the simulation was ended by instance {execution.ended_by!r} at t = {execution.time:g} s "
