@@ -73,7 +73,8 @@ def test_runs_leave_no_objects_behind(fmu_dir, instantiations):
     class (findClass, with the repr of each class in it): a worker that instantiated its FMUs for
     every run grew by three lists a run, and 4 kB."""
     def run(i):
-        assert study_execute.execute(Run("smc", (("plant.mu", 0.3 + 1e-3 * i),), 0, 0.01, 1e-3), fmu_dir)["status"] == "ok"
+        row = study_execute.execute(Run("smc", (("plant.mu", 0.3 + 1e-3 * i),), 0, 0.01, 1e-3), fmu_dir)
+        assert row["status"] == "ok"
 
     def lists():
         gc.collect()
