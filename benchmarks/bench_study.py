@@ -11,11 +11,12 @@ run (its first run loads the FMUs' Python). Then, in this one sitting:
   Execution of a run initialized beforehand and timed only while it steps, the median of a few
   runs; the bound is what the workers would do if a run were its steps alone,
   ``sum(60 / t_step)`` runs/min;
+- **the set-up per run**: on every worker, in turns with those runs, a study's run of the same
+  (:func:`~orchestration.dualarm.study.execute.execute`: describing the loop, resetting and
+  initializing it, the steps, the metrics) minus the steps, medians (target: at most 3 ms);
 - **the runs**: a study of ``--runs`` SMC runs of ``--stop`` simulated seconds (a grid of plant.mu)
   through :func:`~orchestration.dualarm.study.runner.run_all`, as ``dualarm study`` runs it:
-  runs/min and its ratio to the bound, and the set-up per run (a run's wall time in its worker,
-  which covers describing the loop, resetting and initializing it, stepping, and the metrics,
-  minus its stepping);
+  runs/min and its ratio to the bound;
 - **the whole command**: ``dualarm study --workers N --fmus DIR`` with the same runs, end to end
   in this process (its own cluster started and closed, the table and the figure written):
   runs/min and its ratio to the bound (issue 21's target: at least 0.7 for 400 runs of 3 s on 2
@@ -44,26 +45,29 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from fmus.packaging import build_all  # noqa: E402
 from orchestration.dualarm import cli  # noqa: E402
 from orchestration.dualarm.closed_loop import closed_loop, fmu_paths  # noqa: E402
-from orchestration.dualarm.study.design import Study, parse_grid  # noqa: E402
-from orchestration.dualarm.study.execute import RECORDED  # noqa: E402
+from orchestration.dualarm.study.design import Run, Study, parse_grid  # noqa: E402
+from orchestration.dualarm.study.execute import RECORDED, execute  # noqa: E402
 from orchestration.dualarm.study.runner import local_cluster, run_all  # noqa: E402
 from orchestration.dualarm.study.shipping import FmuShipment, read_fmus  # noqa: E402
 from orchestration.master import Execution, TimeSeriesRecorder  # noqa: E402
 
 
-def stepping_only(fmu_dir: str, stop: float, repeat: int = 5) -> float:
-    """Seconds one run of ``stop`` s spends stepping, the median of ``repeat``: the loop set up
-    beforehand (as a study's worker keeps it), timed from its first step to its last."""
+def worker_times(fmu_dir: str, stop: float, repeat: int = 5) -> tuple[float, float]:
+    """(steps, run): the seconds a run of ``stop`` s spends stepping (its loop set up beforehand,
+    as a study's worker keeps it, timed from its first step to its last) and the wall time of a
+    study's run of it (:func:`~orchestration.dualarm.study.execute.execute`, which a worker runs),
+    each the median of ``repeat``, taken in turns."""
     system = closed_loop(fmu_dir, "smc")
-    times = []
+    steps, runs = [], []
     with Execution(system, 0.0, 1e-3, "gauss-seidel", [TimeSeriesRecorder(RECORDED)], stop=stop) as execution:
-        for _ in range(repeat):
+        for i in range(repeat):
             execution.reset()
             execution.initialize()
             started = time.perf_counter()
             execution.run(stop)
-            times.append(time.perf_counter() - started)
-    return statistics.median(times)
+            steps.append(time.perf_counter() - started)
+            runs.append(execute(Run("smc", (("plant.mu", 0.3 + 1e-3 * i),), i, stop, 1e-3), fmu_dir)["wall_time_s"])
+    return statistics.median(steps), statistics.median(runs)
 
 
 def resident_set() -> int:
@@ -85,14 +89,14 @@ def check(rows: list[dict]) -> None:
 
 def runs_and_bound(client, shipment: FmuShipment, fmu_dir: str, runs: int, stop: float) -> dict:
     """The study's runs/min through run_all, the bound, the set-up per run."""
-    steps = client.run(stepping_only, fmu_dir, stop)   # every worker at once
-    bound = sum(60.0 / t for t in steps.values())
+    times = client.run(worker_times, fmu_dir, stop)   # every worker at once
+    bound = sum(60.0 / step for step, _ in times.values())
     rows: list[dict] = []
     outcome = run_all(client, study_of(runs, stop).runs(), shipment, rows.append)
     check(rows)
-    step = statistics.mean(steps.values())
-    return {"bound": bound, "step": step, "rate": 60.0 * len(rows) / outcome.elapsed,
-            "set_up": statistics.median(r["wall_time_s"] for r in rows) - step, "workers": outcome.workers}
+    return {"bound": bound, "step": statistics.mean(step for step, _ in times.values()),
+            "set_up": statistics.mean(run - step for step, run in times.values()),
+            "rate": 60.0 * len(rows) / outcome.elapsed, "workers": outcome.workers}
 
 
 def whole_command(fmu_dir: str, workers: int, runs: int, stop: float) -> float:
@@ -155,8 +159,8 @@ def main(argv=None) -> None:
           f"on {measured['workers']} workers")
     print(f"  the whole command:  {command:7.1f} runs/min = {command / bound:.2f} of the bound "
           f"(its cluster, table and figure included; target >= 0.7)")
-    print(f"  set-up per run: {1e3 * measured['set_up']:.2f} ms (a run's wall time in its worker minus its "
-          f"steps, median; target <= 3 ms)")
+    print(f"  set-up per run: {1e3 * measured['set_up']:.2f} ms (a study's run in a worker minus its steps, "
+          f"medians taken in turns; target <= 3 ms)")
     if long is not None:
         print(f"  worker RSS over {args.long} runs of {args.long_stop:g} s ({long['rate']:.0f} runs/min): "
               f"{long['first']:.1f} MiB -> {long['last']:.1f} MiB, {long['slope_kb']:+.1f} kB a 1,000 runs "

@@ -83,16 +83,22 @@ def default_workers() -> int:
 
 def local_cluster(workers: int | None = None, **options) -> LocalCluster:
     """A LocalCluster of ``workers`` processes (default :func:`default_workers`), one thread each,
-    whose scheduler retries a run once after its worker died (:data:`ALLOWED_FAILURES`).
+    whose scheduler retries a run once after its worker died (:data:`ALLOWED_FAILURES`), and whose
+    workers run no statistical profiler (Dask's dashboard shows no profile of them).
 
     The worker processes are forked from a fork server (where the platform has one) that imported
     Dask and numpy once: a worker, and the replacement of one that died, starts without importing
     them, nor the command line's modules, again as a spawned process does. The nannies read that
-    setting (``distributed.worker.multiprocessing-method``) at every (re)start, so it is set for
-    the process, not only while the cluster is made.
+    setting (``distributed.worker.multiprocessing-method``) at every (re)start, and pass the
+    configuration on as it is then, so it and the profiler's are set for the process, not only
+    while the cluster is made.
     """
     if "forkserver" in multiprocessing.get_all_start_methods():
         dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"})
+    # no statistical profiler in the workers: it samples the running run's stack every 10 ms and keeps a
+    # profile a second for 1,000 s, which a worker's RSS showed as growth; for the process, as the fork server:
+    # a nanny restarting its worker passes on the configuration as it is then
+    dask.config.set({"distributed.worker.profile.enabled": False})
     settings = {f"distributed.scheduler.{name}": value for name, (_, value) in SCHEDULER_SETTINGS.items()}
     with dask.config.set(settings):
         # the scheduler's HTTP server (the dashboard, if bokeh is installed) on a free port of this machine's

@@ -70,6 +70,7 @@ def test_runs_go_in_batches_and_a_batch_whose_workers_died_is_rerun_one_run_at_a
 def test_the_summary_counts_the_workers_that_took_part(client, shipment):
     from orchestration.dualarm.study.runner import run_all
 
+    client.wait_for_workers(2, timeout=60)   # the dead ones of the test before replaced
     rows = []
     outcome = run_all(client, _runs("plant.mu=0.3"), shipment, rows.append)
     assert len(client.nthreads()) == 2 and outcome.workers == 1
@@ -102,3 +103,11 @@ def test_a_sigterm_during_a_garbage_collector_callback_is_not_swallowed(client, 
         signal.signal(signal.SIGTERM, before)
     assert isinstance(outcome.interrupted, Interrupted) and outcome.interrupted.signal == signal.SIGTERM
     assert 0 < outcome.ran == len(rows) < 30
+
+
+def test_the_local_clusters_workers_run_no_profiler(client):
+    """Dask's statistical profiler samples a running run every 10 ms and keeps a profile a second
+    for 1,000 s: a worker's RSS grew with it during a long study."""
+    import dask
+
+    assert set(client.run(lambda: dask.config.get("distributed.worker.profile.enabled")).values()) == {False}
