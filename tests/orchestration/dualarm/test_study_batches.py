@@ -111,3 +111,14 @@ def test_the_local_clusters_workers_run_no_profiler(client):
     import dask
 
     assert set(client.run(lambda: dask.config.get("distributed.worker.profile.enabled")).values()) == {False}
+
+
+def test_a_worker_freezes_what_it_holds_after_its_first_run(client, shipment):
+    """A full collection walked the whole heap (the FMUs' Python, Dask's state) every ~15 runs,
+    55 ms each: after its first run a worker moves it all to the permanent generation."""
+    from orchestration.dualarm.study.runner import run_all
+
+    rows = []
+    run_all(client, _runs("plant.mu=0.2:0.6:4"), shipment, rows.append, batch=1)
+    ran = sorted({r["worker"] for r in rows})
+    assert min(client.run(gc.get_freeze_count, workers=ran).values()) > 1000
