@@ -243,9 +243,9 @@ def run_all(client: Client, runs: Sequence[Run], shipment: FmuShipment, on_row: 
     ``on_row(row)`` for each as it finishes, ``checkpoint()`` after the first row and then every
     ``checkpoint_every`` seconds while new rows came."""
     client.register_plugin(shipment)
-    threads = max(sum(client.nthreads().values()), 1)
-    size = batch or runs_per_task(runs, threads)
-    logger.info("%d runs on %d workers (scheduler %s), %d a task", len(runs), threads, client.scheduler.address,
+    nthreads = client.nthreads()
+    size = batch or runs_per_task(runs, sum(nthreads.values()))
+    logger.info("%d runs on %d workers (scheduler %s), %d a task", len(runs), len(nthreads), client.scheduler.address,
                 size)
     started = time.perf_counter()
     tasks = _Submitter(client, runs, shipment, task, size)
