@@ -9,8 +9,8 @@ run (its first run loads the FMUs' Python). Then, in this one sitting:
 
 - **the stepping-only bound**: on every worker at once (both cores busy, as in the study), the
   Execution of a run initialized beforehand and timed only while it steps, the median of a few
-  runs; the bound is what the workers would do if a run were its steps alone,
-  ``sum(60 / t_step)`` runs/min;
+  runs, before and after the study (the faster of the two sittings); the bound is what the
+  workers would do if a run were its steps alone, ``sum(60 / t_step)`` runs/min;
 - **the set-up per run**: on every worker, in turns with those runs, a study's run of the same
   (:func:`~orchestration.dualarm.study.execute.execute`: describing the loop, resetting and
   initializing it, the steps, the metrics) minus the steps, medians (target: at most 3 ms);
@@ -89,11 +89,14 @@ def check(rows: list[dict]) -> None:
 
 def runs_and_bound(client, shipment: FmuShipment, fmu_dir: str, runs: int, stop: float) -> dict:
     """The study's runs/min through run_all, the bound, the set-up per run."""
-    times = client.run(worker_times, fmu_dir, stop)   # every worker at once
-    bound = sum(60.0 / step for step, _ in times.values())
+    before = client.run(worker_times, fmu_dir, stop)   # every worker at once
     rows: list[dict] = []
     outcome = run_all(client, study_of(runs, stop).runs(), shipment, rows.append)
     check(rows)
+    after = client.run(worker_times, fmu_dir, stop)
+    # the faster sitting of each worker's, before or after the study: the machine's load may change meanwhile
+    times = {worker: min(before[worker], after.get(worker, before[worker])) for worker in before}
+    bound = sum(60.0 / step for step, _ in times.values())
     return {"bound": bound, "step": statistics.mean(step for step, _ in times.values()),
             "set_up": statistics.mean(run - step for step, run in times.values()),
             "rate": 60.0 * len(rows) / outcome.elapsed, "workers": outcome.workers}
