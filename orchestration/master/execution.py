@@ -30,7 +30,7 @@ import logging
 import math
 import time as _time
 import weakref
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 from fmpy.fmi1 import FMICallException
 
@@ -40,7 +40,7 @@ from .errors import AlgebraicLoopError, CosimulationError, OrchestrationError, S
 from .exchange import Signals, compile_do_steps, compile_transfers
 from .instance import FmuInstance, Instances, close_all
 from .interrupt import Interrupted, deferred_interrupt
-from .loops import LoopSettings, log_loop_statistics, loop_statistics, refuse_uniterable
+from .loops import LoopSettings, LoopSolver, log_loop_statistics, loop_statistics, refuse_uniterable
 from .native import NativeUnavailable
 from .network import Network, warn_unconnected
 from .observers import Observer, RunInfo
@@ -168,7 +168,8 @@ class Execution:
         self.step_size = step
         self.stop = stop
         self.loops = loops if loops is not None else LoopSettings()
-        self.stepper = None if tolerance is None else StepController(tolerance, step, min_step, max_step)
+        self._step_control = None if tolerance is None else (tolerance, step, min_step, max_step)
+        self.stepper = None if tolerance is None else StepController(*self._step_control)
         #: The instance that ended the simulation (fmi2Terminated after a discarded step, FMI 3.0's
         #: terminateSimulation), if one did.
         self.ended_by: str | None = None
@@ -188,7 +189,7 @@ class Execution:
                     raise SystemDescriptionError(f"{observer!r} cannot read {ref}: it is {why}")
                 observed.append(ref)
         self.network = Network.from_system(system, observed)
-        self._start_values = system.start_values  # a snapshot, like the network
+        self._start_values = self._created_start_values = system.start_values  # a snapshot, like the network
         self.algorithm.setup(self.network)
         self._init_transfers = list(self.algorithm.initialization_transfers())
         self._step_transfers = list(self.algorithm.communication_transfers())
@@ -208,6 +209,7 @@ class Execution:
         self._exchange: list[Callable] = []
         #: The compiled loop, if it runs the steps (after initialization).
         self.compiled: CompiledLoop | None = None
+        self._calls: tuple[list, list, list] | None = None
 
     # ------------------------------------------------------------------ properties
     @property
@@ -267,25 +269,24 @@ class Execution:
         instances = list(self._instances.values())
         try:
             for instance in instances:
-                self._guard(instance, "loading the FMU", instance.load)
+                if instance.fmu is None:
+                    self._guard(instance, "loading the FMU", instance.load)
             for instance in instances:
-                self._guard(instance, instance.fmi.instantiate_function, instance.instantiate, self.logging_on)
+                if not instance.instantiated:
+                    self._guard(instance, instance.fmi.instantiate_function, instance.instantiate, self.logging_on)
             for instance in instances:
                 self._guard(instance, "fmi2SetupExperiment", instance.setup_experiment, t0, self.stop)
             self._instances.set_start_values(self.system, self._start_values, t0)
             for instance in instances:
                 self._guard(instance, instance.fmi.initialize_function, instance.enter_initialization_mode,
                             t0, self.stop)
-            for action in compile_transfers(self._init_transfers, self._instances, self.signals,
-                                            self.network.sources, timed=False, loops=self.loops):
+            initial, self._exchange, self._do_steps = self._exchange_calls(instances)
+            for action in initial:
                 self._guard_action(action, "initialization")
             for instance in instances:
                 self._guard(instance, instance.fmi.function("ExitInitializationMode"),
                             instance.fmu.exitInitializationMode)
                 instance.initialized = True
-            self._exchange = compile_transfers(self._step_transfers, self._instances, self.signals,
-                                               self.network.sources, timed=self.timing_enabled, loops=self.loops)
-            self._do_steps = compile_do_steps(instances, timed=self.timing_enabled, ended=self._ending)
             for action in self._exchange:
                 self._guard_action(action)
             if self.stepper is not None:
@@ -304,6 +305,67 @@ class Execution:
             raise
         logger.info("initialized %d instance(s) at t0=%g with %s, h=%g",
                     len(instances), t0, self.algorithm.name, self.step_size)
+
+    def reset(self, start_values: Mapping[RefLike, Any] | None = None) -> None:
+        """Make the execution new again for another run from t0, its FMUs kept: each instance is
+        reset (fmi2Reset, fmi3Reset: its library stays loaded, its instance instantiated), and the
+        next :meth:`initialize` (or :meth:`run`) sets it up as the first did (fmi2SetupExperiment,
+        the start values, initialization mode, the values at t0 to the observers), so that the run
+        gives the numbers of a fresh Execution bit for bit.
+
+        Parameters
+        ----------
+        start_values : mapping, optional
+            The start values of the new run, ``"instance.variable"`` -> value, each checked as
+            :meth:`System.set_start` checks it; they replace the previous run's (a variable not
+            named starts from its FMU's default). Default: the start values the Execution was
+            created with.
+
+        Raises
+        ------
+        StartValueError
+            A start value :meth:`System.set_start` would refuse (the execution is left as it was).
+        OrchestrationError
+            The execution is closed: a run failed (its FMUs were freed), or :meth:`close` was called.
+        CosimulationError
+            A reset failed; every instance is then freed.
+        """
+        if self._state == "closed":
+            raise OrchestrationError("cannot reset a closed execution (a failed run closes it): create a new one")
+        if start_values is None:
+            start_values = self._created_start_values
+        else:
+            start_values = dict(self.system.coerce_start(ref, value) for ref, value in start_values.items())
+        try:
+            for instance in self._instances.values():
+                if instance.instantiated:
+                    self._guard(instance, instance.fmi.function("Reset"), instance.reset)
+        except BaseException:
+            self.close()
+            raise
+        self._start_values = start_values
+        if any(isinstance(action, LoopSolver) for calls in self._calls or () for action in calls):
+            self._calls = None   # a loop's solver keeps what it learnt (its statistics): compiled anew
+        self._state = "created"
+        if self._step_control is not None:  # its step adapted to the last run: the first step again
+            self.stepper = StepController(*self._step_control)
+        self.ended_by = None
+        self._ending.clear()
+        self._k = 0
+        self._wall = 0.0
+        self._steps_run = 0
+
+    def _exchange_calls(self, instances: Sequence[FmuInstance]) -> tuple[list, list, list]:
+        """The initialization's transfers, the steps' exchange and doSteps, compiled (once: a
+        reset keeps the FMUs' instances and the signals' arrays they are bound to)."""
+        if self._calls is None:
+            self._calls = (
+                compile_transfers(self._init_transfers, self._instances, self.signals, self.network.sources,
+                                  timed=False, loops=self.loops),
+                compile_transfers(self._step_transfers, self._instances, self.signals, self.network.sources,
+                                  timed=self.timing_enabled, loops=self.loops),
+                compile_do_steps(instances, timed=self.timing_enabled, ended=self._ending))
+        return self._calls
 
     def run(self, stop: float) -> None:
         """Advance to the last communication point t0 + k*h <= stop (within 1e-9 h).

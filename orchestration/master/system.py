@@ -20,10 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Iterator
 
-from fmpy import read_model_description
 from fmpy.model_description import ModelDescription, ModelVariable
 
-from .archives import check_model_identifier, model_description_xml
+from .archives import check_model_identifier
 from .errors import (
     ArchiveError,
     CausalityError,
@@ -34,7 +33,8 @@ from .errors import (
     TypeMismatchError,
     UnknownVariableError,
 )
-from .fmi import FMI3, FmiVersion, connection_problem, read_unsigned_bounds, unsupported, version_of
+from .fmi import FmiVersion, connection_problem, unsupported, version_of
+from .fmu_files import model_description
 from .refs import Connection, RefLike, VariableRef
 from .values import coerce_value
 
@@ -147,11 +147,9 @@ class System:
             raise SystemDescriptionError(f"an instance named '{name}' already exists")
         path = Path(fmu_path)
         try:
-            model_description_xml(path)   # read within the limits, entities refused
+            md = model_description(path, validate=validate)   # read within the limits, entities refused
         except ArchiveError as exc:
             raise ArchiveError(f"instance '{name}': {exc}") from None
-        try:
-            md = read_model_description(str(path), validate=validate)
         except Exception as exc:  # fmpy raises bare Exceptions and ValidationError
             raise SystemDescriptionError(f"instance '{name}': cannot read the FMU {path}: {exc}") from exc
         if version_of(md) is None or md.coSimulation is None:
@@ -160,8 +158,6 @@ class System:
                 f"(fmiVersion={md.fmiVersion!r}, co-simulation={md.coSimulation is not None})"
             )
         check_model_identifier(md.coSimulation.modelIdentifier, f"instance '{name}': {path}")
-        if version_of(md) is FMI3:
-            read_unsigned_bounds(md, path)
         component = Component(name, path, md)
         self._components[name] = component
         if not feedthrough:
@@ -238,6 +234,12 @@ class System:
             (on the variable or its declaredType) or its C type's range (the FMI 3.0 integer
             types, Float32), or no item of its enumeration (by value or by name).
         """
+        ref, value = self.coerce_start(ref, value)
+        self._starts[ref] = value
+
+    def coerce_start(self, ref: RefLike, value: Any) -> tuple[VariableRef, Any]:
+        """The reference and the value :meth:`set_start` would store, checked as it checks them
+        (raises its :class:`StartValueError`), the system left as it is."""
         ref = _parse(ref, StartValueError)
         variable = self.find_variable(ref)
         if variable is None:
@@ -253,7 +255,7 @@ class System:
         if why is not None:
             raise StartValueError(f"cannot set the start value of {ref}: it is {why}")
         try:
-            self._starts[ref] = coerce_value(variable, value)
+            return ref, coerce_value(variable, value)
         except (TypeError, ValueError) as exc:
             raise StartValueError(f"cannot set {ref} ({variable.type}) to {value!r}: {exc}") from None
 
