@@ -6,7 +6,7 @@ Builds the three FMUs into a temporary folder in both runtimes, pythonfmu's (``N
 ``NAME-fmi3.fmu``) and the standalone C (``NAME-c.fmu``, ``NAME-c-fmi3.fmu``), and prints the
 figures of the two side by side (the runs of the two interleaved, the best of ``--repeat`` kept):
 
-- the closed loop (the paper's default scenario, noise on) with Gauss-Seidel and the default
+- the closed loop (the paper's default scenario, noise on) with the ordered exchange (formerly gauss-seidel) and the default
   recorder (every output of every FMU, as ``dualarm simulate`` records them), for MIMO-FSMC and
   SMC, FMI 2.0. For each controller and runtime:
 
@@ -52,7 +52,7 @@ figures of the two side by side (the runs of the two interleaved, the best of ``
   built like the project's pythonfmu FMUs, its doStep taken by its entry point; and once built
   without its C twin, its doStep entering Python), called as the master calls, so the report
   shows how close to the limit the FMUs are;
-- ours (Gauss-Seidel and Jacobi, the compiled loop and the Python loop), ecos and libcosim on the
+- ours (ordered and Jacobi, the compiled loop and the Python loop), ecos and libcosim on the
   same FMUs side by side, both runtimes, the best of ``--repeat`` fresh processes each: wall and
   CPU time per step, the FMUs' share, the master's own time, the FMI call floor, and the ratios
   ecos/ours and libcosim/ours (``race.py``, which also runs alone).
@@ -105,7 +105,7 @@ def run_once(fmu_dir: Path, controller: str, stop: float, step: float, timing: b
     started = clock()
     system = closed_loop(fmu_dir, controller, fmi=fmi, runtime=runtime)
     recorder = TimeSeriesRecorder()  # all outputs, like `dualarm simulate`
-    execution = Execution(system, 0.0, step, "gauss-seidel", [recorder], stop=stop, timing=timing)
+    execution = Execution(system, 0.0, step, "ordered", [recorder], stop=stop, timing=timing)
     described = clock()
     try:
         execution.initialize()
@@ -505,7 +505,7 @@ def main(argv=None) -> None:
         fresh_end_to_end(args.stop, args.step, args.fmus, args.runtime)
         return
 
-    print(f"co-simulation benchmark: {args.stop:g} s at h = {args.step * 1e3:g} ms, gauss-seidel, "
+    print(f"co-simulation benchmark: {args.stop:g} s at h = {args.step * 1e3:g} ms, ordered, "
           f"noise on, all outputs recorded; the pythonfmu FMUs and the standalone (C) FMUs side by side")
     print(f"  Python {platform.python_version()} on {platform.machine()}, "
           f"{len(os.sched_getaffinity(0))} CPU(s), load average {os.getloadavg()[0]:.2f} at the start")

@@ -59,7 +59,7 @@ def worker_times(fmu_dir: str, stop: float, repeat: int = 5) -> tuple[float, flo
     each the median of ``repeat``, taken in turns."""
     system = closed_loop(fmu_dir, "smc")
     steps, runs = [], []
-    with Execution(system, 0.0, 1e-3, "gauss-seidel", [TimeSeriesRecorder(RECORDED)], stop=stop) as execution:
+    with Execution(system, 0.0, 1e-3, "ordered", [TimeSeriesRecorder(RECORDED)], stop=stop) as execution:
         for i in range(repeat):
             execution.reset()
             execution.initialize()

@@ -8,7 +8,7 @@ contenders taking turns: the MIMO-FSMC closed loop, noise on, ``--stop`` s at ``
 pythonfmu FMUs (FMI 2.0, ``NAME.fmu``) and of the standalone ones (``NAME-c.fmu``). The
 contenders:
 
-- ours, Gauss-Seidel and Jacobi, the compiled loop (``Execution(loop="compiled")``) on one
+- ours, ordered (formerly gauss-seidel) and Jacobi, the compiled loop (``Execution(loop="compiled")``) on one
   thread and on two (``threads=2``) and, for the before/after, the Python loop; every output
   recorded (``TimeSeriesRecorder()``);
 - ecos (ecospy, in its process; its fixed-step algorithm is our Jacobi, its FMUs stepped on two
@@ -19,7 +19,7 @@ Per step it prints the wall time and the CPU time of the stepping (after initial
 time of the whole process, every thread of it), and for ours, from a second run with
 ``timing=True`` in the same process, the FMUs' share (time inside their FMI calls) and the
 master's own time. Then the ratios of wall time per step ecos/ours and libcosim/ours (the issue
-asks ecos/ours >= 1.3 and libcosim/ours >= 2 for our Jacobi, ecos/ours >= 1 for Gauss-Seidel).
+asks ecos/ours >= 1.3 and libcosim/ours >= 2 for our Jacobi, ecos/ours >= 1 for ordered).
 ``bench_cosim.py`` adds the FMI call floor beside it (the 10 calls of a step into an FMU that
 computes nothing).
 """
@@ -39,11 +39,11 @@ RUNTIMES = ("python", "c")
 LABELS = {"python": "pythonfmu", "c": "standalone"}
 #: contender -> (tool, algorithm, loop, threads): what ``--one`` runs.
 CONTENDERS = {
-    "ours gauss-seidel": ("ours", "gauss-seidel", "compiled", 1),
+    "ours ordered": ("ours", "ordered", "compiled", 1),
     "ours jacobi": ("ours", "jacobi", "compiled", 1),
-    "ours gauss-seidel, 2 threads": ("ours", "gauss-seidel", "compiled", 2),
+    "ours ordered, 2 threads": ("ours", "ordered", "compiled", 2),
     "ours jacobi, 2 threads": ("ours", "jacobi", "compiled", 2),
-    "ours gauss-seidel, Python loop": ("ours", "gauss-seidel", "python", 1),
+    "ours ordered, Python loop": ("ours", "ordered", "python", 1),
     "ours jacobi, Python loop": ("ours", "jacobi", "python", 1),
     "ecos (jacobi)": ("ecos", "jacobi", None, 2),
     "libcosim (jacobi)": ("libcosim", "jacobi", None, None),
@@ -132,7 +132,7 @@ def _fresh(fmu_dir: Path, contender: str, runtime: str, stop: float, step: float
 def compiled_floor(trivial: Path, repeat: int, steps: int = 20000) -> dict[str, float]:
     """The compiled loop on three FMUs that compute nothing (``trivial``, ``trivial_slave.py``'s
     FMU), wired as the closed loop is (t -> c, p -> c, c -> p: 3 doSteps, 3 gets, 2 sets a step,
-    their 24 outputs recorded), Gauss-Seidel, in this process: seconds per step, best of
+    their 24 outputs recorded), ordered, in this process: seconds per step, best of
     ``repeat``: ``wall`` and ``cpu``, and ``fmus`` and ``master`` from a run with ``timing=True``."""
     from orchestration.master import Execution, System, TimeSeriesRecorder
 
@@ -206,7 +206,7 @@ def report(fmu_dir: Path, repeat: int, stop: float, step: float, floor_us: float
               f"(CPU {1e6 * floor['cpu']:.2f} us), of which the FMI calls {1e6 * floor['fmus']:.2f} us and the "
               f"master {1e6 * floor['master']:.2f} us (timing=True)")
     for peer in ("ecos (jacobi)", "libcosim (jacobi)"):
-        for ours in ("ours jacobi", "ours jacobi, 2 threads", "ours gauss-seidel", "ours gauss-seidel, 2 threads"):
+        for ours in ("ours jacobi", "ours jacobi, 2 threads", "ours ordered", "ours ordered, 2 threads"):
             ratios = [f"{LABELS[r]} {best[peer, r]['wall'] / best[ours, r]['wall']:.2f}" for r in RUNTIMES
                       if (peer, r) in best and (ours, r) in best]
             if ratios:

@@ -75,7 +75,7 @@ class KeptLoop:
                 raise
         self.discard()
         recorder = TimeSeriesRecorder(RECORDED)
-        execution = Execution(system, 0.0, run.step, "gauss-seidel", [recorder], stop=run.stop)
+        execution = Execution(system, 0.0, run.step, "ordered", [recorder], stop=run.stop)
         self.key, self.execution, self.recorder = key, execution, recorder
         return execution, recorder
 
