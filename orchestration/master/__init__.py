@@ -10,7 +10,8 @@ exchanged, and observers watch.
 
 Modules, leaves first: ``errors``, ``refs``, ``values`` (import nothing of the project); ``archives``
 (FMUs and .ssp files from elsewhere: extracted within limits, their XML without entities); ``fmi``
-(the FMI 2.0 and 3.0 tables); ``system``, ``ssp``, ``ssp_writer``, ``network``, ``algorithms``;
+(the FMI 2.0 and 3.0 tables); ``fmu_files`` (an FMU file's digest and modelDescription, once a
+process); ``system``, ``ssp``, ``ssp_writer``, ``network``, ``algorithms``;
 ``instance``, ``fmu_log``, ``proxy`` and ``proxy_child`` (an FMU in a process of its own),
 ``posted``, ``exchange``, ``interrupt``, ``timing``, ``loops``, ``stepping``;
 ``execution``; ``observers``, ``results`` (the CSV format), ``streams`` (result files written while

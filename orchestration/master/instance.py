@@ -20,7 +20,6 @@ An :attr:`~FmuInstance.isolated` instance's fmpy object is in a process of its o
 from __future__ import annotations
 
 import atexit
-import hashlib
 import logging
 import math
 import os
@@ -34,6 +33,7 @@ from fmpy.fmi1 import FMICallException
 from .archives import extract
 from .errors import CosimulationError, OrchestrationError
 from .fmi import DISCARD, FATAL, FmiVersion, StepResults
+from .fmu_files import file_digest
 from .fmu_log import FmuLog
 from .proxy import FmuProxy, ProcessFault
 from .system import Component, System
@@ -51,8 +51,7 @@ def extracted(fmu: str | Path) -> str:
     """The folder where the FMU file ``fmu`` is extracted: once per process and content (the same
     bytes read from another path, as from every reading of an SSP archive, share it), removed
     when the process exits (or, if it dies, by the next one: :func:`~.archives.owned_folder`)."""
-    with open(fmu, "rb") as file:
-        digest = hashlib.file_digest(file, "sha256").hexdigest()
+    digest = file_digest(fmu)
     with _extractions_lock:
         folder = _extractions.get(digest)
         if folder is None or not os.path.isdir(folder):
@@ -147,6 +146,18 @@ class FmuInstance:
         else:  # the FMU keeps a pointer to the callbacks: keep them alive
             self._callbacks = self.fmi.instantiate(self.fmu, self.log, logging_on)
         self._instantiated = True
+
+    @property
+    def instantiated(self) -> bool:
+        """Its instance exists (instantiated and not freed)."""
+        return self._instantiated and self.fmu is not None
+
+    def reset(self) -> None:
+        """fmi2Reset or fmi3Reset: the instance as just instantiated (its library, its instance and
+        its log callbacks kept), its messages forgotten."""
+        self.fmu.reset()
+        self.initialized = False
+        self.log.messages.clear()
 
     def setup_experiment(self, start: float, stop: float | None) -> None:
         """fmi2SetupExperiment(start, stop) (FMI 2.0; nothing in FMI 3.0, which takes them in

@@ -39,10 +39,11 @@ def raise_interrupted(signum, frame):
 
 
 @contextlib.contextmanager
-def deferred_interrupt(immediate: bool = False):
+def deferred_interrupt(until: str = "the next communication point", immediate: bool = False):
     """Turn the first SIGINT or SIGTERM into a flag that the run loop checks at each
-    communication point (or, ``immediate``, into :class:`Interrupted` at once: when every FMU
-    runs in a process of its own, where no exception can surface).
+    communication point (or, for another loop, where ``until`` says, as its warning tells; or,
+    ``immediate``, into :class:`Interrupted` at once: when every FMU runs in a process of its
+    own, where no exception can surface).
 
     An exception raised while an FMU runs Python code (pythonfmu) would surface inside the FMU,
     which then returns fmi2Fatal and may not even be freed. So, in the main thread, for each of
@@ -62,8 +63,8 @@ def deferred_interrupt(immediate: bool = False):
         if interrupted or immediate:
             raise Interrupted(signum)
         interrupted.append(signum)
-        logger.warning("%s: stopping at the next communication point (%s again to stop now)",
-                       signal.Signals(signum).name, "Ctrl-C" if signum == signal.SIGINT else "the signal")
+        logger.warning("%s: stopping at %s (%s again to stop now)", signal.Signals(signum).name, until,
+                       "Ctrl-C" if signum == signal.SIGINT else "the signal")
 
     for signum in replaced:
         signal.signal(signum, handler)
