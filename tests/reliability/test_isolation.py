@@ -257,3 +257,25 @@ def test_the_compiled_loop_says_it_does_not_step_isolated_fmus(faulty_ssp):
     with pytest.raises(OrchestrationError, match="instance 'faulty' runs in a process of its own"):
         with Execution(read_ssp(faulty_ssp), isolate=True, loop="compiled") as execution:
             execution.initialize()
+
+
+def test_an_isolated_execution_is_reset_and_run_again_as_in_process(tmp_path):
+    """fmi2Reset through the proxy, the calls compiled once kept (a study's worker resets its Executions)."""
+    require_c_compiler("the C FMU")
+    system, _, _ = coupled_pair(build_c_fmu(tmp_path))
+
+    def runs(**options):
+        recorder = TimeSeriesRecorder()
+        results = []
+        with Execution(system, 0.0, 0.01, observers=[recorder], **options) as execution:
+            for start_values in (None, {"p.x0": 0.5}):
+                if start_values is not None:
+                    execution.reset(start_values)
+                execution.run(0.3)
+                results.append(recorder.result())
+        return results
+
+    isolated_runs, in_process_runs = runs(isolate=True), runs()
+    assert in_process_runs[0]["p.x"][0] == 1.0 and in_process_runs[1]["p.x"][0] == 0.5   # reset, from x0 anew
+    for isolated, in_process in zip(isolated_runs, in_process_runs):
+        assert isolated.size == 31 and isolated.tobytes() == in_process.tobytes()
