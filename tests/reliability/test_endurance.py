@@ -25,8 +25,13 @@ BENCH = ROOT / "benchmarks" / "bench_reliability.py"
 pytestmark = pytest.mark.slow
 
 
-def _bench(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(BENCH), *args], capture_output=True, text=True, timeout=1800)
+#: Every part of bench_reliability.py off: a test turns on the one it runs (argparse: the last value wins).
+NO_PARTS = ("--cli-runs", "0", "--executions", "0", "--long-steps", "0", "--write-rows", "0", "--isolate-steps", "0")
+
+
+def _bench(*parts: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(BENCH), *NO_PARTS, *parts], capture_output=True, text=True,
+                          timeout=1800)
 
 
 #: The benchmark's Executions in a process of their own, on the FMUs of a version in a folder.
@@ -57,7 +62,7 @@ def _check_executions(process: subprocess.CompletedProcess, checkpoints: list[in
 
 
 def test_many_executions_in_one_process_neither_leak_mappings_nor_memory():
-    _check_executions(_bench("--cli-runs", "0", "--executions", "150", "--max-rss-growth", "15"), [1, 10, 100, 150])
+    _check_executions(_bench("--executions", "150", "--max-rss-growth", "15"), [1, 10, 100, 150])
 
 
 def test_many_fmi3_executions_in_one_process_neither_leak_mappings_nor_memory(fmi3_fmus):
@@ -66,7 +71,7 @@ def test_many_fmi3_executions_in_one_process_neither_leak_mappings_nor_memory(fm
 
 
 def test_repeated_command_line_runs_all_exit_cleanly():
-    process = _bench("--cli-runs", "4", "--executions", "0")
+    process = _bench("--cli-runs", "4")
     assert process.returncode == 0, process.stdout + process.stderr
     assert "aborts at exit: 0" in process.stdout
 
