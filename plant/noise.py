@@ -58,7 +58,7 @@ _M64 = (1 << 64) - 1
 LARGEST_NORMAL = math.sqrt(-2.0 * math.log(2.0 ** -53))
 _U32 = np.uint64(0xFFFFFFFF)
 _S32 = np.uint64(32)
-_CHUNK = 4096          # rows a chunk (a power of two: a chunk never straddles a counter carry)
+_CHUNK = 256           # rows a chunk (a power of two: a chunk never straddles a counter carry)
 _KEPT = 8              # chunks kept
 
 
