@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import io
 import os
 import platform
@@ -50,14 +51,15 @@ from orchestration.dualarm.study.execute import RECORDED, execute  # noqa: E402
 from orchestration.dualarm.study.runner import local_cluster, run_all  # noqa: E402
 from orchestration.dualarm.study.shipping import FmuShipment, read_fmus  # noqa: E402
 from orchestration.master import Execution, TimeSeriesRecorder  # noqa: E402
+from distributed import Client  # noqa: E402
 
 
-def worker_times(fmu_dir: str, stop: float, repeat: int = 5) -> tuple[float, float]:
+def worker_times(fmu_dir: str, stop: float, runtime: str = "python", repeat: int = 5) -> tuple[float, float]:
     """(steps, run): the seconds a run of ``stop`` s spends stepping (its loop set up beforehand,
     as a study's worker keeps it, timed from its first step to its last) and the wall time of a
     study's run of it (:func:`~orchestration.dualarm.study.execute.execute`, which a worker runs),
     each the median of ``repeat``, taken in turns."""
-    system = closed_loop(fmu_dir, "smc")
+    system = closed_loop(fmu_dir, "smc", runtime=runtime)
     steps, runs = [], []
     with Execution(system, 0.0, 1e-3, "ordered", [TimeSeriesRecorder(RECORDED)], stop=stop) as execution:
         for i in range(repeat):
@@ -66,7 +68,8 @@ def worker_times(fmu_dir: str, stop: float, repeat: int = 5) -> tuple[float, flo
             started = time.perf_counter()
             execution.run(stop)
             steps.append(time.perf_counter() - started)
-            runs.append(execute(Run("smc", (("plant.mu", 0.3 + 1e-3 * i),), i, stop, 1e-3), fmu_dir)["wall_time_s"])
+            runs.append(execute(Run("smc", (("plant.mu", 0.3 + 1e-3 * i),), i, stop, 1e-3), fmu_dir,
+                                runtime=runtime)["wall_time_s"])
     return statistics.median(steps), statistics.median(runs)
 
 
@@ -87,13 +90,14 @@ def check(rows: list[dict]) -> None:
         raise RuntimeError(f"{len(bad)} runs failed: {bad[0]['message']}")
 
 
-def runs_and_bound(client, shipment: FmuShipment, fmu_dir: str, runs: int, stop: float) -> dict:
+def runs_and_bound(client, shipment: FmuShipment, fmu_dir: str, runs: int, stop: float, runtime: str) -> dict:
     """The study's runs/min through run_all, the bound, the set-up per run."""
-    before = client.run(worker_times, fmu_dir, stop)   # every worker at once
+    before = client.run(worker_times, fmu_dir, stop, runtime)   # every worker at once
     rows: list[dict] = []
-    outcome = run_all(client, study_of(runs, stop).runs(), shipment, rows.append)
+    outcome = run_all(client, study_of(runs, stop).runs(), shipment, rows.append,
+                      task=functools.partial(execute, runtime=runtime))
     check(rows)
-    after = client.run(worker_times, fmu_dir, stop)
+    after = client.run(worker_times, fmu_dir, stop, runtime)
     # the faster sitting of each worker's, before or after the study: the machine's load may change meanwhile
     times = {worker: min(before[worker], after.get(worker, before[worker])) for worker in before}
     bound = sum(60.0 / step for step, _ in times.values())
@@ -102,12 +106,13 @@ def runs_and_bound(client, shipment: FmuShipment, fmu_dir: str, runs: int, stop:
             "rate": 60.0 * len(rows) / outcome.elapsed, "workers": outcome.workers}
 
 
-def whole_command(fmu_dir: str, workers: int, runs: int, stop: float) -> float:
+def whole_command(fmu_dir: str, workers: int, runs: int, stop: float, runtime: str) -> float:
     """runs/min of ``dualarm study`` end to end (its cluster, its table and figure included)."""
     with tempfile.TemporaryDirectory() as out:
         started = time.perf_counter()
         with contextlib.redirect_stdout(io.StringIO()):
-            code = cli.main(["study", "--workers", str(workers), "--fmus", fmu_dir, "--controller", "smc",
+            code = cli.main(["study", "--workers", str(workers), "--fmus", fmu_dir, "--runtime", runtime,
+                             "--controller", "smc",
                              "--grid", f"plant.mu=0.2:0.6:{runs}", "--stop", repr(stop), "--out", out])
         elapsed = time.perf_counter() - started
     if code != 0:
@@ -115,7 +120,7 @@ def whole_command(fmu_dir: str, workers: int, runs: int, stop: float) -> float:
     return 60.0 * runs / elapsed
 
 
-def long_study(client, shipment: FmuShipment, runs: int, stop: float) -> dict:
+def long_study(client, shipment: FmuShipment, runs: int, stop: float, runtime: str) -> dict:
     """Every worker's RSS as the rows of ``runs`` short runs come back: (rows done, MiB) samples."""
     samples: list[tuple[int, float]] = []
     rows: list[dict] = []
@@ -126,7 +131,7 @@ def long_study(client, shipment: FmuShipment, runs: int, stop: float) -> dict:
         if len(rows) % every == 0:
             samples.append((len(rows), max(client.run(resident_set).values()) / 2**20))
 
-    outcome = run_all(client, study_of(runs, stop).runs(), shipment, on_row)
+    outcome = run_all(client, study_of(runs, stop).runs(), shipment, on_row, task=functools.partial(execute, runtime=runtime))
     check(rows)
     start = next((s for s in samples if s[0] >= runs // 10), samples[0])
     end = samples[-1]
@@ -142,20 +147,29 @@ def main(argv=None) -> None:
     parser.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     parser.add_argument("--long", type=int, default=3000, help="runs of the long study (default 3000; 0: none)")
     parser.add_argument("--long-stop", type=float, default=0.05, help="simulated seconds a long-study run")
+    parser.add_argument("--runtime", choices=("python", "c", "both"), default="both",
+                        help="the FMUs' runtime: pythonfmu's, the standalone ones, or both in turn (default both)")
     args = parser.parse_args(argv)
-    from distributed import Client
-
     print(f"study benchmark: {args.runs} SMC runs of {args.stop:g} s at h = 1 ms on {args.workers} workers; "
           f"Python {platform.python_version()}, {len(os.sched_getaffinity(0))} CPU(s)")
+    runtimes = ("python", "c") if args.runtime == "both" else (args.runtime,)
     with tempfile.TemporaryDirectory() as tmp:
-        build_all(Path(tmp))
-        shipment = FmuShipment(read_fmus(fmu_paths(tmp)))
-        with local_cluster(args.workers) as cluster, Client(cluster) as client:
-            run_all(client, study_of(2 * args.workers, 0.01).runs(), shipment, lambda row: None, batch=1)  # warm
-            measured = runs_and_bound(client, shipment, tmp, args.runs, args.stop)
-            long = long_study(client, shipment, args.long, args.long_stop) if args.long else None
-        command = whole_command(tmp, args.workers, args.runs, args.stop)
+        build_all(Path(tmp), runtime="both" if len(runtimes) == 2 else runtimes[0])
+        for runtime in runtimes:
+            measure(tmp, runtime, args)
+
+
+def measure(tmp: str, runtime: str, args) -> None:
+    """One runtime's figures: the study through run_all and the bound, the long study, the whole command."""
+    shipment = FmuShipment(read_fmus(fmu_paths(tmp, runtime=runtime)))
+    with local_cluster(args.workers) as cluster, Client(cluster) as client:
+        run_all(client, study_of(2 * args.workers, 0.01).runs(), shipment, lambda row: None, batch=1,
+                task=functools.partial(execute, runtime=runtime))  # warm
+        measured = runs_and_bound(client, shipment, tmp, args.runs, args.stop, runtime)
+        long = long_study(client, shipment, args.long, args.long_stop, runtime) if args.long else None
+    command = whole_command(tmp, args.workers, args.runs, args.stop, runtime)
     bound = measured["bound"]
+    print(f"{runtime} runtime ({'pythonfmu' if runtime == 'python' else 'standalone'} FMUs):")
     print(f"  stepping-only bound: {bound:7.1f} runs/min ({1e3 * measured['step']:.1f} ms of steps a run, "
           f"{1e6 * measured['step'] / (args.stop / 1e-3):.1f} us a step, every worker at once)")
     print(f"  the runs (run_all): {measured['rate']:7.1f} runs/min = {measured['rate'] / bound:.2f} of the bound, "
@@ -168,7 +182,6 @@ def main(argv=None) -> None:
         print(f"  worker RSS over {args.long} runs of {args.long_stop:g} s ({long['rate']:.0f} runs/min): "
               f"{long['first']:.1f} MiB -> {long['last']:.1f} MiB, {long['slope_kb']:+.1f} kB a 1,000 runs "
               f"after the first tenth")
-
 
 if __name__ == "__main__":
     main()

@@ -28,6 +28,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
 
+from .compile_cache import cached
+
 __all__ = ["Target", "TARGETS", "LINUX", "WINDOWS", "TWIN_DEFINES", "compiler", "native_supported", "fmi_headers",
            "compile_library", "compile_twin", "companion_units", "library_name", "native_libraries"]
 
@@ -117,7 +119,8 @@ def compile_library(files: Mapping[str, bytes | os.PathLike] | str | os.PathLike
         More compiler arguments (``-D...``, ``-I...``) and the libraries to link (``-lm``).
 
     The compiler runs in that folder on relative file names, without debug information, so the
-    bytes depend only on the sources, the flags and the compiler (reproducible builds).
+    bytes depend only on the sources, the flags and the compiler (reproducible builds), and a
+    library compiled before is taken from :mod:`.compile_cache`.
 
     Raises
     ------
@@ -133,22 +136,27 @@ def compile_library(files: Mapping[str, bytes | os.PathLike] | str | os.PathLike
     if cc is None:
         return None
     units = [name for name in files if name.endswith(".c")] if units is None else list(units)
-    with tempfile.TemporaryDirectory(prefix="fmus_native_") as folder:
-        for name, data in files.items():
-            path = Path(folder, name)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_bytes(data if isinstance(data, bytes) else Path(data).read_bytes())
-        out = f"library{target.suffix}"
-        command = [*cc.split(), *_FLAGS, *target.flags, *(f"-I{d}" for d in include), *defines,
-                   "-o", out, *units, *libraries]
-        try:
-            subprocess.run(command, cwd=folder, check=True, capture_output=True, text=True, timeout=300)
-        except FileNotFoundError:
-            return None  # the compiler's name names no program
-        except subprocess.CalledProcessError as e:
-            raise RuntimeError(f"compiling {what or ', '.join(units)} for {target.name} failed "
-                               f"({' '.join(command)}):\n{e.stderr}") from None
-        return Path(folder, out).read_bytes()
+    sources = {name: data if isinstance(data, bytes) else Path(data).read_bytes() for name, data in files.items()}
+    out = f"library{target.suffix}"
+    command = [*cc.split(), *_FLAGS, *target.flags, *(f"-I{d}" for d in include), *defines,
+               "-o", out, *units, *libraries]
+
+    def compile_now() -> bytes | None:
+        with tempfile.TemporaryDirectory(prefix="fmus_native_") as folder:
+            for name, data in sources.items():
+                path = Path(folder, name)
+                path.parent.mkdir(parents=True, exist_ok=True)
+                path.write_bytes(data)
+            try:
+                subprocess.run(command, cwd=folder, check=True, capture_output=True, text=True, timeout=300)
+            except FileNotFoundError:
+                return None  # the compiler's name names no program
+            except subprocess.CalledProcessError as e:
+                raise RuntimeError(f"compiling {what or ', '.join(units)} for {target.name} failed "
+                                   f"({' '.join(command)}):\n{e.stderr}") from None
+            return Path(folder, out).read_bytes()
+
+    return cached(command, sources, cc.split(), compile_now)
 
 
 _LOCAL_INCLUDE = re.compile(rb'^\s*#\s*include\s+"([^"]+)\.h"', re.MULTILINE)

@@ -68,7 +68,8 @@ class Execution:
         Fixed communication step h > 0 (default 1e-3); t_k = t0 + k*h. With a ``tolerance``,
         the first step.
     algorithm : {"ordered", "jacobi"} or Algorithm, optional
-        How values are exchanged at each communication point (default Gauss-Seidel).
+        How values are exchanged at each communication point (default "ordered"; "gauss-seidel" is
+        its old name).
     observers : sequence of Observer, optional
         Who watches the run (a :class:`~orchestration.master.recorders.TimeSeriesRecorder` to
         keep the results); none by default.

@@ -150,8 +150,9 @@ def test_extra_requirements_follow_the_ones_found(tmp_path):
         assert archive.read("resources/requirements.txt").decode() == f"numpy=={np.__version__}\nscipy>=1.11\n"
 
 
-def test_two_builds_are_byte_identical(tmp_path):
+def test_two_builds_are_byte_identical(tmp_path, monkeypatch):
     """In this process (shim compiled anew) and in another one with another hash seed."""
+    monkeypatch.setenv("FMUS_BUILD_CACHE", "off")   # compiled both times, not taken from the kept libraries
     module, package = DEMOS["lag"]
     compile_shim.cache_clear()
     first = build_fmu(module, tmp_path / "a", packages=[package])

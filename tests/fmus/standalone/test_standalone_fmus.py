@@ -143,7 +143,8 @@ def test_an_fmi3_fmu_compiled_from_its_build_description_by_gcc_gives_the_same_n
     assert _simulate(folder, 3) == _simulate(unzipped[3], 3)
 
 
-def test_the_build_is_reproducible(lag_fmus, tmp_path):
+def test_the_build_is_reproducible(lag_fmus, tmp_path, monkeypatch):
+    monkeypatch.setenv("FMUS_BUILD_CACHE", "off")   # compiled again, not the kept libraries
     again = build_standalone_fmu(lag_fmu.TinyLag, tmp_path, fmi=3)
     assert again.read_bytes() == lag_fmus["TinyLag", "c", 3].read_bytes()
 
