@@ -154,7 +154,8 @@ def main(argv=None) -> None:
           f"Python {platform.python_version()}, {len(os.sched_getaffinity(0))} CPU(s)")
     runtimes = ("python", "c") if args.runtime == "both" else (args.runtime,)
     with tempfile.TemporaryDirectory() as tmp:
-        build_all(Path(tmp), runtime="both" if len(runtimes) == 2 else runtimes[0])
+        for runtime in runtimes:
+            build_all(Path(tmp), runtime=runtime)
         for runtime in runtimes:
             measure(tmp, runtime, args)
 
