@@ -34,7 +34,7 @@ from orchestration.master.interrupt import deferred_interrupt
 from orchestration.master.recorders import CHUNK_ROWS, FLUSH_SECONDS
 from orchestration.master.results import partial_path
 from orchestration.master.streams import CsvStream
-from plant.model import DualArmModel, PlantState
+from plant.model import DualArmModel, NonFiniteStateError, PlantState
 from plant.parameters import PlantParameters
 
 __all__ = ["MODES", "RTOL", "ATOL", "RowRecorder", "simulate", "simulate_sampled", "simulate_continuous"]
@@ -122,13 +122,26 @@ def _grid(start: float, stop: float, step: float) -> list[float]:
     return [start + k * step for k in range(n + 1)]
 
 
+def _finite(rhs):
+    """``rhs`` that raises NonFiniteStateError where the state or its derivative is not finite: a
+    diverging loop fails, as the plant FMU fails, rather than DOP853 shrinking its step for ever."""
+    def checked(t, y):
+        with np.errstate(invalid="ignore", over="ignore"):   # said below, once
+            dy = rhs(t, y)
+        if not (np.all(np.isfinite(y)) and np.all(np.isfinite(dy))):
+            raise NonFiniteStateError(f"the plant's state or its derivative is not finite at t = {float(t)!r} "
+                                      "(the closed loop diverged)")
+        return dy
+    return checked
+
+
 def _tight(model: DualArmModel):
     """A piece integrator for :meth:`DualArmModel.step`: DOP853 at tight tolerances, with a
     right-hand side that has no side effect (each force solve starts afresh)."""
     from scipy.integrate import solve_ivp  # here: `dualarm simulate` imports this module, never runs it
 
     def integrate(x, tau, mass, a, b, guess=None):
-        sol = solve_ivp(lambda t, y: model.derivative(y, tau, mass)[0], (a, b), np.asarray(x, float),
+        sol = solve_ivp(_finite(lambda t, y: model.derivative(y, tau, mass)[0]), (a, b), np.asarray(x, float),
                         method="DOP853", rtol=RTOL, atol=ATOL)
         if not sol.success:
             raise RuntimeError(f"reference integration failed on [{a!r}, {b!r}]: {sol.message}")
@@ -211,7 +224,7 @@ def simulate_continuous(plant: PlantParameters, controller: ControllerParameters
         mass = model.held_mass(0.5 * (a + b), grip)
         sol = None
         if b > a:
-            sol = solve_ivp(rhs_factory(tau_noise, mass), (a, b), y, method="DOP853",
+            sol = solve_ivp(_finite(rhs_factory(tau_noise, mass)), (a, b), y, method="DOP853",
                             rtol=RTOL, atol=ATOL, dense_output=True)
             if not sol.success:
                 raise RuntimeError(f"continuous reference failed on [{a!r}, {b!r}]: {sol.message}")

@@ -107,3 +107,18 @@ def test_failed_run_still_writes_what_it_computed(tmp_path, capsys):
     assert table["time"][-1] == pytest.approx(1.999) and len(table["time"]) == 2000
     assert not (tmp_path / "reference-sampled-smc.csv").exists()
     assert "the 2000 rows computed are in" in capsys.readouterr().err
+
+
+def test_a_diverging_reference_fails_rather_than_shrinking_its_step_for_ever():
+    """`dualarm reference --stop 1 --step 0.05` (the plant diverging under a 20 Hz controller)
+    hung in DOP853, whose error of a NaN state rejects every step: the right-hand side now
+    refuses a state or derivative that is not finite, as the plant FMU does."""
+    from scipy.integrate import solve_ivp
+
+    from plant.model import NonFiniteStateError
+
+    growing = monolithic._finite(lambda t, y: y if t < 0.5 else y * np.nan)   # NaN from t = 0.5 on
+    with pytest.raises(NonFiniteStateError, match=r"not finite at t = [0-9.]+ \(the closed loop diverged\)"):
+        solve_ivp(growing, (0.0, 2.0), [1.0], method="DOP853", rtol=1e-12, atol=1e-12)
+    finite = solve_ivp(monolithic._finite(lambda t, y: -y), (0.0, 1.0), [1.0], method="DOP853")
+    assert finite.success
