@@ -14,7 +14,7 @@ Modules, leaves first: ``errors``, ``refs``, ``values`` (import nothing of the p
 process); ``system``, ``ssp``, ``ssp_writer``, ``network``, ``algorithms``;
 ``instance``, ``fmu_log``, ``proxy`` and ``proxy_child`` (an FMU in a process of its own),
 ``posted``, ``exchange``, ``interrupt``, ``timing``, ``loops``, ``stepping``;
-``execution``; ``observers``, ``results`` (the CSV format), ``streams`` (result files written while
+``advancing`` (the stepping loops), ``execution``; ``observers``, ``results`` (the CSV format), ``streams`` (result files written while
 the run goes), ``parquet`` (the Parquet format, pyarrow), ``formats`` (either), ``recorders``; ``run``
 (:func:`simulate`); ``cli`` (``python -m orchestration.master SYSTEM``, not imported here).
 """
