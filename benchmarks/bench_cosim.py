@@ -147,16 +147,7 @@ def ecos_stepping(fmu_dir: Path, stop: float, step: float, runtime: str = "pytho
         import ecospy
     except (ImportError, OSError):
         return None
-    ecospy.EcosLib.set_log_level("warn")
-    system = closed_loop(fmu_dir, "fsmc", runtime=runtime)
-    structure = ecospy.EcosSimulationStructure()
-    for component in system.components():
-        structure.add_model(component.name, str(component.fmu_path))
-    connect = {"Real": structure.make_real_connection, "Boolean": structure.make_bool_connection}
-    for c in system.connections:
-        connect[system.variable(c.source).type](f"{c.source.instance}::{c.source.name}",
-                                                f"{c.target.instance}::{c.target.name}")
-    with ecospy.EcosSimulation(step_size=step, structure=structure) as simulation:
+    with ecospy.EcosSimulation(step_size=step, structure=race.ecos_structure(fmu_dir, runtime)) as simulation:
         if simulation.init() is False:
             raise RuntimeError(f"ecos init failed: {ecospy.EcosLib.get_last_error()}")
         started = time.perf_counter()

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import subprocess
 import sys
 import tempfile
@@ -76,7 +77,9 @@ def run_ours(fmu_dir: Path, runtime: str, algorithm: str, loop: str, threads: in
     return figures
 
 
-def run_ecos(fmu_dir: Path, runtime: str, stop: float, step: float) -> dict:
+def ecos_structure(fmu_dir: Path, runtime: str):
+    """The MIMO-FSMC closed loop of ``runtime``'s FMUs as an ecos simulation structure (ecos'
+    log at warnings)."""
     import ecospy
     from orchestration.dualarm.closed_loop import closed_loop
 
@@ -89,8 +92,14 @@ def run_ecos(fmu_dir: Path, runtime: str, stop: float, step: float) -> dict:
     for c in system.connections:
         connect[system.variable(c.source).type](f"{c.source.instance}::{c.source.name}",
                                                 f"{c.target.instance}::{c.target.name}")
+    return structure
+
+
+def run_ecos(fmu_dir: Path, runtime: str, stop: float, step: float) -> dict:
+    import ecospy
+
     steps = round(stop / step)
-    with ecospy.EcosSimulation(step_size=step, structure=structure) as simulation:
+    with ecospy.EcosSimulation(step_size=step, structure=ecos_structure(fmu_dir, runtime)) as simulation:
         if simulation.init() is False:
             raise RuntimeError(f"ecos init failed: {ecospy.EcosLib.get_last_error()}")
         wall, cpu = _timed(lambda: simulation.step(steps))
@@ -136,6 +145,7 @@ def compiled_floor(trivial: Path, repeat: int, steps: int = 20000) -> dict[str, 
     ``repeat``: ``wall`` and ``cpu``, and ``fmus`` and ``master`` from a run with ``timing=True``."""
     from orchestration.master import Execution, System, TimeSeriesRecorder
 
+    logging.getLogger("orchestration.master.network").setLevel(logging.ERROR)   # t's inputs unconnected, as the trajectory's
     system = System("floor")
     for name in ("t", "c", "p"):
         system.add_instance(name, trivial)
