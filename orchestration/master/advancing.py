@@ -16,6 +16,7 @@ reached, between FMU calls.
 from __future__ import annotations
 
 import logging
+import math
 
 from fmpy.fmi1 import FMICallException
 
@@ -32,6 +33,18 @@ logger = logging.getLogger("orchestration.master.execution")
 
 class Stepping:
     """The steps of an Execution (its base class; see the module)."""
+
+    def _step_index(self, stop: float) -> int:
+        """k of the last communication point t0 + k*h <= ``stop`` (within 1e-9 h; a stop off the grid
+        is warned of)."""
+        ratio = (stop - self.start) / self.step_size
+        n = round(ratio)
+        if abs(ratio - n) <= 1e-9 * max(1.0, abs(ratio)):
+            return int(n)
+        n = math.floor(ratio)
+        logger.warning("stop=%r is not t0 + k*h; the run ends at the last communication point %r",
+                       stop, self.start + n * self.step_size)
+        return int(n)
 
     def _compile_loop(self, instances: list[FmuInstance]) -> CompiledLoop | None:
         """The compiled loop, if ``loop`` allows it and it does all the Python loop would."""
@@ -85,7 +98,7 @@ class Stepping:
         except FMICallException as exc:
             t = t0 + k * h
             if not self._ended_by_fmu(compiled.failed, exc, t):
-                raise self._fault(compiled.failed, exc, t) from exc
+                raise self._instances.fault(compiled.failed, exc, t) from exc
         if ending and self.ended_by is None:
             self._ended(ending[0], t, completed=True)
 
@@ -119,7 +132,7 @@ class Stepping:
         except FMICallException as exc:
             self._k = k
             if not self._ended_by_fmu(action, exc, t):
-                raise self._fault(action, exc, t) from exc
+                raise self._instances.fault(action, exc, t) from exc
         except AlgebraicLoopError as exc:
             raise exc.at(t) from None
         finally:
@@ -141,7 +154,7 @@ class Stepping:
                 action = stepper.failed_action
                 if self._ended_by_fmu(action, exc, t):
                     return
-                raise self._fault(action, exc, t) from exc
+                raise self._instances.fault(action, exc, t) from exc
             except AlgebraicLoopError as exc:
                 raise exc.at(t) from None
             self._k += 1
@@ -153,7 +166,7 @@ class Stepping:
         try:
             self._settle()   # the sets of the last exchange, posted to isolated FMUs
         except FMICallException as exc:
-            raise self._fault(self._settle, exc, stepper.time) from exc
+            raise self._instances.fault(self._settle, exc, stepper.time) from exc
 
     def _ended_by_fmu(self, action, exc: FMICallException, t: float) -> bool:
         """True if ``exc`` is a discarded step of an FMU that asks to end the simulation (FMI 2.0,

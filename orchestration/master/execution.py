@@ -37,15 +37,15 @@ from fmpy.fmi1 import FMICallException
 from .advancing import Stepping
 from .algorithms import Algorithm, make_algorithm
 from .compiled import CompiledLoop
-from .errors import AlgebraicLoopError, CosimulationError, OrchestrationError, SystemDescriptionError
+from .errors import AlgebraicLoopError, OrchestrationError
 from .exchange import Signals, compile_do_steps, compile_transfers
 from .instance import FmuInstance, Instances, close_all, isolated_instances
 from .interrupt import deferred_interrupt
 from .loops import LoopSettings, LoopSolver, log_loop_statistics, loop_statistics, refuse_uniterable
 from .network import Network, warn_unconnected
-from .observers import Observer, RunInfo
+from .observers import Observer, RunInfo, observed_variables, tell_finished
 from .posted import Settle, prefetch
-from .refs import RefLike, VariableRef
+from .refs import RefLike
 from .stepping import StepController
 from .system import System
 from .timing import TimingReport, cost_per_call
@@ -181,26 +181,14 @@ class Execution(Stepping):
         self.stop = stop
         self.loops = loops if loops is not None else LoopSettings()
         self._step_control = None if tolerance is None else (tolerance, step, min_step, max_step)
-        self.stepper = None if tolerance is None else StepController(*self._step_control)
-        #: The instance that ended the simulation (fmi2Terminated after a discarded step, FMI 3.0's
-        #: terminateSimulation), if one did.
-        self.ended_by: str | None = None
         self._ending: list[str] = []  # the FMI 3.0 instances asking to end after a completed step
+        self._new_run()
         self.algorithm = make_algorithm(algorithm)
         self.observers: list[Observer] = list(observers or ())
         self.timing_enabled = timing
         self.logging_on = logging_on
 
-        observed: list[VariableRef] = []
-        for observer in self.observers:
-            for ref in observer.variables(system):
-                ref = VariableRef.parse(ref)
-                system.variable(ref)  # SystemDescriptionError if unknown
-                why = system.component(ref.instance).unsupported(ref.name)
-                if why is not None:
-                    raise SystemDescriptionError(f"{observer!r} cannot read {ref}: it is {why}")
-                observed.append(ref)
-        self.network = Network.from_system(system, observed)
+        self.network = Network.from_system(system, observed_variables(self.observers, system))
         self._start_values = self._created_start_values = system.start_values  # a snapshot, like the network
         self.algorithm.setup(self.network)
         self._init_transfers = list(self.algorithm.initialization_transfers())
@@ -218,9 +206,6 @@ class Execution(Stepping):
             self.stepper.check(self._instances.values())
         self._finalizer = weakref.finalize(self, close_all, list(self._instances.values()))
         self._state = "created"
-        self._k = 0
-        self._wall = 0.0
-        self._steps_run = 0
         self._do_steps: list[Callable] = []
         self._settle = Settle((), False)
         self._exchange: list[Callable] = []
@@ -368,9 +353,15 @@ class Execution(Stepping):
         if any(isinstance(action, LoopSolver) for calls in self._calls or () for action in calls):
             self._calls = None   # a loop's solver keeps what it learnt (its statistics): compiled anew
         self._state = "created"
-        if self._step_control is not None:  # its step adapted to the last run: the first step again
-            self.stepper = StepController(*self._step_control)
-        self.ended_by = None
+        self._new_run()
+
+    def _new_run(self) -> None:
+        """The run's own state, as before its first step (a new step controller: the last run's
+        step adapted to it)."""
+        self.stepper = None if self._step_control is None else StepController(*self._step_control)
+        #: The instance that ended the simulation (fmi2Terminated after a discarded step, FMI 3.0's
+        #: terminateSimulation), if one did.
+        self.ended_by: str | None = None
         self._ending.clear()
         self._k = 0
         self._wall = 0.0
@@ -452,42 +443,19 @@ class Execution(Stepping):
         log_loop_statistics(self._exchange)
 
     def _finish(self, error: BaseException | None) -> None:
-        failures: list[Exception] = []
         try:
             # a signal waits until every observer is told (a recorder finishes its file); a second stops at once
             with deferred_interrupt():
-                self._tell_finished(error, failures)
+                failure = tell_finished(self.observers, self._k, self.time, error)
         except BaseException:
             self.close()
             raise
-        if error is not None or failures:
+        if error is not None or failure is not None:
             self.close()
-        if failures:
-            raise failures[0]
-
-    def _tell_finished(self, error: BaseException | None, failures: list) -> None:
-        for observer in self.observers:
-            try:
-                observer.run_finished(self._k, self.time, error)
-            except Exception as exc:
-                if error is None and not failures:
-                    failures.append(exc)
-                logger.exception("observer %r failed at the end of the run", observer)
-
-    def _step_index(self, stop: float) -> int:
-        ratio = (stop - self.start) / self.step_size
-        n = round(ratio)
-        if abs(ratio - n) <= 1e-9 * max(1.0, abs(ratio)):
-            return int(n)
-        n = math.floor(ratio)
-        logger.warning("stop=%r is not t0 + k*h; the run ends at the last communication point %r",
-                       stop, self.start + n * self.step_size)
-        return int(n)
+        if failure is not None:
+            raise failure
 
     # ------------------------------------------------------------------ faults
-    def _fault(self, action, exc: FMICallException, t: float | None) -> CosimulationError:
-        return self._instances.fault(action, exc, t)
-
     def _guard(self, instance: FmuInstance, function: str, call: Callable, *args) -> Any:
         """Call outside the hot loop, turning a failure into a CosimulationError of ``instance``."""
         return self._instances.guard(instance, function, self.time, call, *args)
@@ -496,7 +464,7 @@ class Execution(Stepping):
         try:
             action()
         except FMICallException as exc:
-            raise self._fault(action, exc, self.time) from exc
+            raise self._instances.fault(action, exc, self.time) from exc
         except AlgebraicLoopError as exc:
             raise exc.at(self.time, context) from None
 
@@ -520,14 +488,9 @@ class Execution(Stepping):
         instrumentation = (sum(calls.values()) - compiled) * cost_per_call()
         if compiled:
             instrumentation += compiled * self.compiled.timing_cost()
-        return TimingReport(
-            steps=self._steps_run,
-            wall=self._wall,
-            fmu={name: i.timer.seconds for name, i in self._instances.items()},
-            calls=calls,
-            loops=self.loop_statistics(),
-            instrumentation=instrumentation,
-        )
+        return TimingReport(steps=self._steps_run, wall=self._wall, calls=calls, loops=self.loop_statistics(),
+                            fmu={name: i.timer.seconds for name, i in self._instances.items()},
+                            instrumentation=instrumentation)
 
     def __repr__(self) -> str:
         return (f"Execution({self.system!r}, start={self.start}, step={self.step_size}, "

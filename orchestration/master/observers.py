@@ -20,13 +20,18 @@ import time as _time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Iterable, TextIO
 
+from .errors import SystemDescriptionError
 from .refs import VariableRef
 
 if TYPE_CHECKING:  # pragma: no cover
     from .exchange import Signals
     from .system import System
 
-__all__ = ["Observer", "RunInfo", "ProgressObserver", "ProgressLog", "needs_every_point"]
+#: The end-of-run failures of observers are the execution's to report.
+logger = logging.getLogger(__name__.rpartition(".")[0] + ".execution")
+
+__all__ = ["Observer", "RunInfo", "ProgressObserver", "ProgressLog", "needs_every_point", "observed_variables",
+           "tell_finished"]
 
 
 @dataclass(frozen=True)
@@ -90,6 +95,36 @@ def needs_every_point(observer: Observer) -> bool:
     """Whether ``observer`` must be told of every communication point: it overrides
     :meth:`Observer.communication_point` and keeps :attr:`Observer.every_step`."""
     return observer.every_step and type(observer).communication_point is not Observer.communication_point
+
+
+def observed_variables(observers: Iterable[Observer], system: "System") -> list[VariableRef]:
+    """Every variable the observers read, checked: SystemDescriptionError for an unknown one or
+    one the master cannot read (an FMI 3.0 array or clock)."""
+    observed: list[VariableRef] = []
+    for observer in observers:
+        for ref in observer.variables(system):
+            ref = VariableRef.parse(ref)
+            system.variable(ref)  # SystemDescriptionError if unknown
+            why = system.component(ref.instance).unsupported(ref.name)
+            if why is not None:
+                raise SystemDescriptionError(f"{observer!r} cannot read {ref}: it is {why}")
+            observed.append(ref)
+    return observed
+
+
+def tell_finished(observers: Iterable[Observer], step: int, time: float,
+                  error: BaseException | None) -> Exception | None:
+    """Tell every observer the run finished (each one, whatever the others raise); the first
+    observer's failure of a run that had none, to raise (every failure is logged)."""
+    failure = None
+    for observer in observers:
+        try:
+            observer.run_finished(step, time, error)
+        except Exception as exc:
+            if error is None and failure is None:
+                failure = exc
+            logger.exception("observer %r failed at the end of the run", observer)
+    return failure
 
 
 class ProgressObserver(Observer):
