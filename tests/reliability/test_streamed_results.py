@@ -309,9 +309,11 @@ def test_sigterm_while_simulate_draws_its_figures_keeps_the_complete_csv_and_exi
                                 "--stop", "1", "--out", str(out)], env=environment(),
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 120
-    while not (out / "fsmc.csv").exists() and time.monotonic() < deadline and process.poll() is None:
+    # the first figure written: the run is over (its CSV complete) and the figures are being drawn (a
+    # signal as the CSV was renamed fell still inside the run, which reports itself interrupted)
+    while not list(out.glob("fig*.png")) and time.monotonic() < deadline and process.poll() is None:
         time.sleep(0.01)
-    process.send_signal(signal.SIGTERM)   # the steps are done: the figures are being drawn
+    process.send_signal(signal.SIGTERM)
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 128 + signal.SIGTERM, stderr.decode()
     assert data_rows(out / "fsmc.csv") == 1001 and not (out / "fsmc.partial.csv").exists()
