@@ -20,7 +20,7 @@ from typing import Mapping, Sequence
 
 from fmus.packaging.names import RUNTIMES, fmu_file_name
 
-from orchestration.master import System, VariableRef
+from orchestration.master import Component, System, VariableRef
 from orchestration.master.values import parse_text, start_value
 from plant.parameters import PlantParameters
 
@@ -76,11 +76,8 @@ def closed_loop(fmu_dir: str | Path, controller: str = "fsmc", settings: Sequenc
     version ``fmi`` and ``runtime`` (see :func:`fmu_paths`): any choice gives the same numbers."""
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be 'fsmc' or 'smc', got {controller!r}")
-    system = System("dual_arm_closed_loop")
-    for name, path in fmu_paths(fmu_dir, fmi, runtime).items():
-        system.add_instance(name, path)
-    for source, target in CONNECTIONS:
-        system.connect(source, target)
+    files = tuple((name, str(path), _identity(path)) for name, path in fmu_paths(fmu_dir, fmi, runtime).items())
+    system = _connected(files).copy()
     system.set_start("controller.fuzzy", controller == "fsmc")
     check_settings(settings, tuple(INSTANCES))
     for s in settings:
@@ -90,6 +87,26 @@ def closed_loop(fmu_dir: str | Path, controller: str = "fsmc", settings: Sequenc
             system.set_start(s.key, value)
         except (KeyError, ValueError, TypeError) as exc:
             raise ValueError(f"{s.given}: {exc}") from None
+    return system
+
+
+def _identity(path: Path) -> tuple:
+    """What tells one file from another, or from itself rewritten: device, inode, size and
+    modification time."""
+    status = path.stat()
+    return status.st_dev, status.st_ino, status.st_size, status.st_mtime_ns
+
+
+@functools.lru_cache(maxsize=8)
+def _connected(files: tuple[tuple[str, str, tuple], ...]) -> System:
+    """The instances of ``files`` ((instance, path, identity), ...) connected, without start
+    values: made once while the files stay the same (a study's worker describes the same loop for
+    every run), and copied (:meth:`System.copy`) for each loop of them."""
+    system = System("dual_arm_closed_loop")
+    for name, path, _ in files:
+        system.add_instance(name, path)
+    for source, target in CONNECTIONS:
+        system.connect(source, target)
     return system
 
 
@@ -106,16 +123,25 @@ def plant_parameters(system: System, instance: str = "plant") -> PlantParameters
     figures take mu, g and d2 from here.
     """
     starts = system.start_values
-    defaults = _default_plant()
     values = {}
+    for name, vector, refs, defaults in _plant_fields(system.component(instance)):
+        found = tuple(starts.get(ref, default) for ref, default in zip(refs, defaults))
+        if None not in found:
+            values[name] = found if vector else found[0]
+    return dataclasses.replace(_default_plant(), **values)
+
+
+@functools.lru_cache(maxsize=8)
+def _plant_fields(component: Component) -> tuple[tuple[str, bool, tuple[VariableRef, ...], tuple], ...]:
+    """Per field of PlantParameters: its name, whether it is a vector, the variables of
+    ``component`` that hold it (``name``, or ``name[1]`` .. ``name[n]``) and their FMU defaults
+    (None for a variable the FMU does not have)."""
+    defaults = _default_plant()
+    fields = []
     for f in dataclasses.fields(PlantParameters):
         default = getattr(defaults, f.name)
         names = [f"{f.name}[{i}]" for i in range(1, len(default) + 1)] if isinstance(default, tuple) else [f.name]
-        found = []
-        for name in names:
-            ref = VariableRef(instance, name)
-            variable = system.find_variable(ref)
-            found.append(starts[ref] if ref in starts else None if variable is None else start_value(variable))
-        if None not in found:
-            values[f.name] = tuple(found) if isinstance(default, tuple) else found[0]
-    return dataclasses.replace(defaults, **values)
+        variables = [component.variables.get(name) for name in names]
+        fields.append((f.name, isinstance(default, tuple), tuple(VariableRef(component.name, name) for name in names),
+                       tuple(None if v is None else start_value(v) for v in variables)))
+    return tuple(fields)

@@ -111,6 +111,18 @@ class System:
         self._no_feedthrough: set[str] = set()
         self._dependencies: dict[VariableRef, frozenset[str]] = {}
 
+    def copy(self) -> "System":
+        """An independent copy: its start values, connections and dependency statements are its
+        own to change; the instances (their FMU files and parsed modelDescriptions, which are
+        only read) are shared."""
+        other = System(self.name)
+        other._components = dict(self._components)
+        other._starts = dict(self._starts)
+        other._sources = dict(self._sources)
+        other._no_feedthrough = set(self._no_feedthrough)
+        other._dependencies = dict(self._dependencies)
+        return other
+
     # ------------------------------------------------------------------ instances
     def add_instance(self, name: str, fmu_path: str | os.PathLike, *, validate: bool = True,
                      feedthrough: bool = True) -> Component:

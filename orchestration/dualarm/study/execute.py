@@ -42,7 +42,8 @@ def metrics(result: np.ndarray, plant: PlantParameters | None, errors_from: floa
     if plant is None or not result.size:
         return {}
     out = {"end_time": float(result["time"][-1])}
-    result = result[result["time"] >= errors_from]
+    if errors_from > result["time"][0]:
+        result = result[result["time"] >= errors_from]
     if not result.size:   # ended before errors_from
         return out
     s = summarize(result, plant)

@@ -71,6 +71,23 @@ def test_a_valid_connection_is_recorded(system):
     assert system.connections == (connection,)
 
 
+def test_a_copy_changes_apart_from_the_original(system):
+    system.connect("src.y", "gain.u")
+    system.set_start("gain.k", 2.0)
+    system.set_feedthrough("int", False)
+    copy = system.copy()
+    assert (copy.instances, copy.connections, copy.start_values, copy.without_feedthrough) == \
+        (system.instances, system.connections, system.start_values, system.without_feedthrough)
+    copy.set_start("gain.k", 3.0)
+    copy.connect("gain.y", "int.u")
+    copy.set_feedthrough("src", False)
+    copy.set_dependencies("gain.y", ["gain.u"])
+    assert system.start_values == {VariableRef("gain", "k"): 2.0}
+    assert system.connections == (system.connections[0],) and system.source_of("int.u") is None
+    assert system.without_feedthrough == ("int",) and system.dependencies("gain.y") is None
+    assert copy.component("gain") is system.component("gain")   # the parsed FMUs are shared
+
+
 @pytest.mark.parametrize(
     "source, target, error, words",
     [
