@@ -89,6 +89,14 @@ class DualArmPlant(AdapterSlave):
                               self._native.address)
 
     def compute_outputs(self):
+        # the compiled plant evaluates its outputs (at initialization: the entry point's own
+        # evaluation is for Step mode) as output_vector does, bit for bit; where it fails, the
+        # Python path raises with its message
+        if self._native is not None:
+            code, outputs = self._native.evaluate(self.time)
+            if code == 0:
+                self.values.reals[self._outputs] = outputs
+                return
         self.values.reals[self._outputs] = self.model.output_vector(self.time, self.state)
 
     def advance(self, t, h):

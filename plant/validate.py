@@ -20,6 +20,7 @@ the same values with the same message. The templates' fields are ``{name}`` (``"
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Any, NamedTuple
 
@@ -84,6 +85,7 @@ def _length(default: Any) -> int:
     return len(default) if isinstance(default, tuple) else 0
 
 
+@functools.cache
 def checks(cls) -> tuple[Check, ...]:
     """Every check of the dataclass ``cls``, in the order :func:`validate` makes them: its
     ``RULES`` with the vector rules expanded element by element."""
