@@ -60,6 +60,20 @@ def test_the_runtime_and_the_version_are_chosen_per_instance(fmu_dir, fmi3_fmus,
         fmu_paths(fmu_dir, runtime={"robot": "c"})
 
 
+def test_the_closed_loop_reads_an_fmu_file_again_once_it_is_rewritten(fmu_dir, standalone_fmus, tmp_path):
+    for name, path in fmu_paths(fmu_dir).items():
+        (tmp_path / path.name).write_bytes(path.read_bytes())
+    first, again = closed_loop(tmp_path, "smc"), closed_loop(tmp_path, "fsmc")
+    assert again.component("plant") is first.component("plant")   # described once while the files stay
+    assert again.connections == first.connections and again.start_values != first.start_values
+    # another plant under the same name (the standalone one: another GUID) is read as it now is
+    (tmp_path / "DualArmPlant.fmu").write_bytes((fmu_dir / "DualArmPlant-c.fmu").read_bytes())
+    rewritten = closed_loop(tmp_path, "smc").component("plant")
+    assert rewritten.model_description.guid != first.component("plant").model_description.guid
+    assert rewritten.model_description.guid == closed_loop(fmu_dir, "smc", runtime="c").component(
+        "plant").model_description.guid
+
+
 def test_a_missing_standalone_fmu_is_named_with_the_command_that_builds_it(tmp_path):
     with pytest.raises(FileNotFoundError, match=rf"DualArmPlant-c-fmi3\.fmu .*`dualarm build --fmi both --runtime both "
                                                 rf"--out {tmp_path}`"):
