@@ -147,17 +147,20 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .figures import write_study_figures
-    from .report import format_report
-    from .execute import execute
-    from .runner import connect, run_all
-    from .scheduler import check_scheduler
-    from .shipping import FmuShipment, digest, read_fmus
-    from .table import StudyTable
+    from .runner import connect, run_all, start_fork_server
 
     study = study_of(args)
     study.check_size(args.max_runs)
     check_run(study.stop, study.step, args.max_steps)
+    if args.scheduler is None:   # the local cluster's: it imports Dask on the other core while this process goes on
+        start_fork_server()
+    from .execute import execute
+    from .figures import write_study_figures
+    from .report import format_report
+    from .scheduler import check_scheduler
+    from .shipping import FmuShipment, digest, read_fmus
+    from .table import StudyTable
+
     idle = idle_warning(study)
     if idle:
         logger.warning(idle)

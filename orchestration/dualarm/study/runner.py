@@ -30,6 +30,7 @@ import dataclasses
 import logging
 import math
 import multiprocessing
+import multiprocessing.forkserver
 import os
 import time
 from contextlib import contextmanager
@@ -37,6 +38,7 @@ from typing import Callable, Iterator, Sequence
 
 import dask
 from distributed import Client, KilledWorker, LocalCluster, as_completed
+from distributed.utils import get_mp_context
 
 from orchestration.master.interrupt import Interrupted, deferred_interrupt
 
@@ -47,7 +49,7 @@ from .rows import row
 from .shipping import FmuShipment, run_in_worker
 
 __all__ = ["ALLOWED_FAILURES", "WORKER_SATURATION", "TASKS_AHEAD", "TASK_STEPS", "TASKS_PER_THREAD",
-           "SCHEDULER_SETTINGS", "default_workers", "local_cluster", "connect", "runs_per_task", "run_all", "Outcome"]
+           "SCHEDULER_SETTINGS", "FORK_SERVER_PRELOAD", "default_workers", "local_cluster", "start_fork_server", "connect", "runs_per_task", "run_all", "Outcome"]
 
 logger = logging.getLogger("dualarm.study")
 
@@ -67,6 +69,11 @@ TASKS_AHEAD = 3
 TASK_STEPS = 20_000
 #: Tasks per worker thread at least, so that the workers finish together.
 TASKS_PER_THREAD = 8
+#: What the fork server of the local cluster's workers imports once, for every worker it forks:
+#: the main module (else each worker runs it again as it starts: the command line's, a few tenths
+#: of a second), Dask's distributed and numpy, and what a run imports.
+FORK_SERVER_PRELOAD = ["__main__", "distributed", "numpy", "orchestration.dualarm.study.shipping",
+                       "orchestration.dualarm.study.execute"]
 #: The scheduler settings the study relies on (``distributed.scheduler.*``), as the Scheduler
 #: object has them.
 SCHEDULER_SETTINGS = {"allowed-failures": ("allowed_failures", ALLOWED_FAILURES),
@@ -87,14 +94,14 @@ def local_cluster(workers: int | None = None, **options) -> LocalCluster:
     workers run no statistical profiler (Dask's dashboard shows no profile of them).
 
     The worker processes are forked from a fork server (where the platform has one) that imported
-    Dask and numpy once: a worker, and the replacement of one that died, starts without importing
-    them, nor the command line's modules, again as a spawned process does. The nannies read that
+    :data:`FORK_SERVER_PRELOAD` once: a worker, and the replacement of one that died, starts
+    without importing Dask, numpy, the command line's modules and a run's again, as a spawned
+    process does (:func:`start_fork_server` starts it ahead of the cluster). The nannies read that
     setting (``distributed.worker.multiprocessing-method``) at every (re)start, and pass the
     configuration on as it is then, so it and the profiler's are set for the process, not only
     while the cluster is made.
     """
-    if "forkserver" in multiprocessing.get_all_start_methods():
-        dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"})
+    _fork_workers()
     # no statistical profiler in the workers: it samples the running run's stack every 10 ms and keeps a
     # profile a second for 1,000 s, which a worker's RSS showed as growth; for the process, as the fork server:
     # a nanny restarting its worker passes on the configuration as it is then
@@ -105,6 +112,25 @@ def local_cluster(workers: int | None = None, **options) -> LocalCluster:
         # loopback, not on Dask's default 8787, which another cluster may hold
         return LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1, processes=True,
                             dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR, **options)
+
+
+def _fork_workers() -> bool:
+    """Have the nannies fork their workers from a fork server, where the platform has one, that
+    imports :data:`FORK_SERVER_PRELOAD` before it forks the first."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return False
+    dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"})
+    # Dask sets its own list (its packages, not the main module) at its first call: this one replaces it
+    get_mp_context().set_forkserver_preload(FORK_SERVER_PRELOAD)
+    return True
+
+
+def start_fork_server() -> None:
+    """Start the fork server of :func:`local_cluster`'s workers now, so that it imports what they
+    need while this process goes on with its own imports and checks, rather than when the cluster
+    starts."""
+    if _fork_workers():
+        multiprocessing.forkserver.ensure_running()
 
 
 @contextmanager
