@@ -70,9 +70,9 @@ TASK_STEPS = 20_000
 #: Tasks per worker thread at least, so that the workers finish together.
 TASKS_PER_THREAD = 8
 #: What the fork server of the local cluster's workers imports once, for every worker it forks:
-#: the main module (else each worker runs it again as it starts: the command line's, a few tenths
-#: of a second), Dask's distributed and numpy, and what a run imports.
-FORK_SERVER_PRELOAD = ["__main__", "distributed", "numpy", "orchestration.dualarm.study.shipping",
+#: Dask's distributed and numpy, and what a run imports (each worker still imports the main module
+#: as it starts, as multiprocessing does: the dualarm command's imports nothing more).
+FORK_SERVER_PRELOAD = ["distributed", "numpy", "orchestration.dualarm.study.shipping",
                        "orchestration.dualarm.study.execute"]
 #: The scheduler settings the study relies on (``distributed.scheduler.*``), as the Scheduler
 #: object has them.
@@ -120,7 +120,7 @@ def _fork_workers() -> bool:
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return False
     dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"})
-    # Dask sets its own list (its packages, not the main module) at its first call: this one replaces it
+    # Dask sets its own list (its packages) at its first call: this one replaces it
     get_mp_context().set_forkserver_preload(FORK_SERVER_PRELOAD)
     return True
 
