@@ -9,8 +9,11 @@ run (its first run loads the FMUs' Python). Then, in this one sitting:
 
 - **the stepping-only bound**: on every worker at once (both cores busy, as in the study), the
   Execution of a run initialized beforehand and timed only while it steps, the median of a few
-  runs, before and after the study (the faster of the two sittings); the bound is what the
-  workers would do if a run were its steps alone, ``sum(60 / t_step)`` runs/min;
+  runs; the bound is what the workers would do if a run were its steps alone,
+  ``sum(60 / t_step)`` runs/min. It is measured in three sittings: before and after the runs,
+  and after the whole command (on a cluster of its own): each rate below is taken against the
+  faster of the two sittings beside it, so that the machine's load changing meanwhile does not
+  favour it;
 - **the set-up per run**: on every worker, in turns with those runs, a study's run of the same
   (:func:`~orchestration.dualarm.study.execute.execute`: describing the loop, resetting and
   initializing it, the steps, the metrics) minus the steps, medians (target: at most 3 ms);
@@ -18,11 +21,13 @@ run (its first run loads the FMUs' Python). Then, in this one sitting:
   through :func:`~orchestration.dualarm.study.runner.run_all`, as ``dualarm study`` runs it:
   runs/min and its ratio to the bound;
 - **the whole command**: ``dualarm study --workers N --fmus DIR`` with the same runs, end to end
-  in this process (its own cluster started and closed, the table and the figure written):
-  runs/min and its ratio to the bound (issue 21's target: at least 0.7 for 400 runs of 3 s on 2
-  workers);
+  in this process (its own cluster started and closed, the table and the figure written; the
+  interpreter's start and the imports are not in it): runs/min and its ratio to the bound
+  (issue 21's target: at least 0.7 for 400 runs of 3 s on 2 workers); and the same command alone,
+  ``python -m orchestration.dualarm study`` in a process of its own, timed from its start to its
+  exit;
 - **worker RSS over a long study**: ``--long`` runs of ``--long-stop`` simulated seconds on the
-  first cluster, every worker's resident set sampled as the rows come back: the growth per
+  last cluster, every worker's resident set sampled as the rows come back: the growth per
   1,000 runs after the first tenth (the workers' loaded loops kept, nothing should grow).
 
 Figures depend on the machine's load: measure on a quiet one.
@@ -36,6 +41,7 @@ import io
 import os
 import platform
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -44,7 +50,6 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from fmus.packaging import build_all  # noqa: E402
-from orchestration.dualarm import cli  # noqa: E402
 from orchestration.dualarm.closed_loop import closed_loop, fmu_paths  # noqa: E402
 from orchestration.dualarm.study.design import Run, Study, parse_grid  # noqa: E402
 from orchestration.dualarm.study.execute import RECORDED, execute  # noqa: E402
@@ -90,24 +95,35 @@ def check(rows: list[dict]) -> None:
         raise RuntimeError(f"{len(bad)} runs failed: {bad[0]['message']}")
 
 
-def runs_and_bound(client, shipment: FmuShipment, fmu_dir: str, runs: int, stop: float, runtime: str) -> dict:
-    """The study's runs/min through run_all, the bound, the set-up per run."""
-    before = client.run(worker_times, fmu_dir, stop, runtime)   # every worker at once
+def sitting(client, fmu_dir: str, stop: float, runtime: str) -> dict:
+    """Every worker's (steps, run) of :func:`worker_times`, measured on all of them at once."""
+    return client.run(worker_times, fmu_dir, stop, runtime)
+
+
+def bound(*sittings: dict) -> tuple[float, float, float]:
+    """(runs/min, seconds of steps a run, set-up a run) of the workers in the faster of the
+    ``sittings`` each (the machine's load may change from one to the next): the bound is what the
+    workers would do if a run were its steps alone, ``sum(60 / t_step)``."""
+    times = [min((s[worker] for s in sittings if worker in s), key=lambda t: t[0]) for worker in sittings[0]]
+    return (sum(60.0 / step for step, _ in times), statistics.mean(step for step, _ in times),
+            statistics.mean(run - step for step, run in times))
+
+
+def runs_rate(client, shipment: FmuShipment, runs: int, stop: float, runtime: str) -> tuple[float, int]:
+    """(runs/min, workers) of a study's runs through run_all."""
     rows: list[dict] = []
     outcome = run_all(client, study_of(runs, stop).runs(), shipment, rows.append,
                       task=functools.partial(execute, runtime=runtime))
     check(rows)
-    after = client.run(worker_times, fmu_dir, stop, runtime)
-    # the faster sitting of each worker's, before or after the study: the machine's load may change meanwhile
-    times = {worker: min(before[worker], after.get(worker, before[worker])) for worker in before}
-    bound = sum(60.0 / step for step, _ in times.values())
-    return {"bound": bound, "step": statistics.mean(step for step, _ in times.values()),
-            "set_up": statistics.mean(run - step for step, run in times.values()),
-            "rate": 60.0 * len(rows) / outcome.elapsed, "workers": outcome.workers}
+    return 60.0 * len(rows) / outcome.elapsed, outcome.workers
 
 
 def whole_command(fmu_dir: str, workers: int, runs: int, stop: float, runtime: str) -> float:
     """runs/min of ``dualarm study`` end to end (its cluster, its table and figure included)."""
+    # imported here: the workers of the clusters this script starts run its top level again (on Python 3.11
+    # multiprocessing imports the main module in every process it starts), which then imports only what
+    # their fork server has imported already, as the dualarm command's does
+    from orchestration.dualarm import cli
     with tempfile.TemporaryDirectory() as out:
         started = time.perf_counter()
         with contextlib.redirect_stdout(io.StringIO()):
@@ -118,6 +134,18 @@ def whole_command(fmu_dir: str, workers: int, runs: int, stop: float, runtime: s
     if code != 0:
         raise RuntimeError(f"dualarm study exited {code}")
     return 60.0 * runs / elapsed
+
+
+def fresh_command(fmu_dir: str, workers: int, runs: int, stop: float, runtime: str) -> float:
+    """runs/min of ``python -m orchestration.dualarm study`` in a process of its own, from its
+    start to its exit (the interpreter's start and the imports included)."""
+    with tempfile.TemporaryDirectory() as out:
+        started = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "orchestration.dualarm", "study", "--workers", str(workers),
+                        "--fmus", fmu_dir, "--runtime", runtime, "--controller", "smc",
+                        "--grid", f"plant.mu=0.2:0.6:{runs}", "--stop", repr(stop), "--out", out],
+                       check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        return 60.0 * runs / (time.perf_counter() - started)
 
 
 def long_study(client, shipment: FmuShipment, runs: int, stop: float, runtime: str) -> dict:
@@ -160,24 +188,40 @@ def main(argv=None) -> None:
             measure(tmp, runtime, args)
 
 
+def warm(client, shipment: FmuShipment, workers: int, runtime: str) -> None:
+    """A short run on every worker: its first loads the FMUs' Python."""
+    run_all(client, study_of(2 * workers, 0.01).runs(), shipment, lambda row: None, batch=1,
+            task=functools.partial(execute, runtime=runtime))
+
+
 def measure(tmp: str, runtime: str, args) -> None:
-    """One runtime's figures: the study through run_all and the bound, the long study, the whole command."""
+    """One runtime's figures, in this order: the bound, the study through run_all, the bound, the
+    whole command (its own cluster), the bound, the long study. Each rate is taken against the
+    bound of the faster sitting beside it."""
     shipment = FmuShipment(read_fmus(fmu_paths(tmp, runtime=runtime)))
     with local_cluster(args.workers) as cluster, Client(cluster) as client:
-        run_all(client, study_of(2 * args.workers, 0.01).runs(), shipment, lambda row: None, batch=1,
-                task=functools.partial(execute, runtime=runtime))  # warm
-        measured = runs_and_bound(client, shipment, tmp, args.runs, args.stop, runtime)
-        long = long_study(client, shipment, args.long, args.long_stop, runtime) if args.long else None
+        warm(client, shipment, args.workers, runtime)
+        before = sitting(client, tmp, args.stop, runtime)
+        rate, workers = runs_rate(client, shipment, args.runs, args.stop, runtime)
+        between = sitting(client, tmp, args.stop, runtime)
     command = whole_command(tmp, args.workers, args.runs, args.stop, runtime)
-    bound = measured["bound"]
+    fresh = fresh_command(tmp, args.workers, args.runs, args.stop, runtime)
+    with local_cluster(args.workers) as cluster, Client(cluster) as client:
+        warm(client, shipment, args.workers, runtime)
+        after = sitting(client, tmp, args.stop, runtime)
+        long = long_study(client, shipment, args.long, args.long_stop, runtime) if args.long else None
+    runs_bound, step, set_up = bound(before, between)
+    command_bound, _, _ = bound(between, after)
     print(f"{runtime} runtime ({'pythonfmu' if runtime == 'python' else 'standalone'} FMUs):")
-    print(f"  stepping-only bound: {bound:7.1f} runs/min ({1e3 * measured['step']:.1f} ms of steps a run, "
-          f"{1e6 * measured['step'] / (args.stop / 1e-3):.1f} us a step, every worker at once)")
-    print(f"  the runs (run_all): {measured['rate']:7.1f} runs/min = {measured['rate'] / bound:.2f} of the bound, "
-          f"on {measured['workers']} workers")
-    print(f"  the whole command:  {command:7.1f} runs/min = {command / bound:.2f} of the bound "
+    print(f"  stepping-only bound: {runs_bound:7.1f} runs/min ({1e3 * step:.1f} ms of steps a run, "
+          f"{1e6 * step / (args.stop / 1e-3):.1f} us a step, every worker at once); beside the whole command "
+          f"{command_bound:7.1f}")
+    print(f"  the runs (run_all): {rate:7.1f} runs/min = {rate / runs_bound:.2f} of the bound, on {workers} workers")
+    print(f"  the whole command:  {command:7.1f} runs/min = {command / command_bound:.2f} of the bound "
           f"(its cluster, table and figure included; target >= 0.7)")
-    print(f"  set-up per run: {1e3 * measured['set_up']:.2f} ms (a study's run in a worker minus its steps, "
+    print(f"  the command alone:  {fresh:7.1f} runs/min = {fresh / command_bound:.2f} of the bound "
+          f"(a process of its own: Python's start and the imports too)")
+    print(f"  set-up per run: {1e3 * set_up:.2f} ms (a study's run in a worker minus its steps, "
           f"medians taken in turns; target <= 3 ms)")
     if long is not None:
         print(f"  worker RSS over {args.long} runs of {args.long_stop:g} s ({long['rate']:.0f} runs/min): "
