@@ -25,6 +25,7 @@ from orchestration.master.values import coerce_value
 from ..closed_loop import closed_loop, fmu_paths
 from ..options import add_fmu_kind_arguments
 from ..settings import DEFAULT_CONTROLLER, parse_settings
+from . import forking
 from .design import MAX_RUNS, Study, controllers_of, parse_grid
 from .onsets import idle_warning
 from .progress import StudyProgress
@@ -133,30 +134,29 @@ def check_grid_values(study: Study, fmu_dir: Path, fmi: int = 2, runtime: str = 
 
 def run(args: argparse.Namespace) -> int:
     """Run the study of ``args``; the exit status."""
+    if args.scheduler is not None and args.workers is not None:
+        raise ValueError("--workers sizes the local cluster: with --scheduler, the cluster's workers run the study")
+    study = study_of(args)
+    study.check_size(args.max_runs)
+    check_run(study.stop, study.step, args.max_steps)
+    if args.scheduler is None:   # the local cluster's workers' fork server imports on the other core meanwhile
+        forking.start()
     # Dask and pyarrow are imported here (and in _run), not by `dualarm simulate` and the other commands
     import dask
 
     from .scheduler import tls_settings
 
-    if args.scheduler is not None and args.workers is not None:
-        raise ValueError("--workers sizes the local cluster: with --scheduler, the cluster's workers run the study")
     tls = tls_settings(args.scheduler, {"--tls-ca-file": args.tls_ca_file, "--tls-cert": args.tls_cert,
                                         "--tls-key": args.tls_key})
     with dask.config.set(tls):   # what the study's client (and the check of its scheduler) connects with
-        return _run(args)
+        return _run(args, study)
 
 
-def _run(args: argparse.Namespace) -> int:
-    from .runner import connect, run_all, start_fork_server
-
-    study = study_of(args)
-    study.check_size(args.max_runs)
-    check_run(study.stop, study.step, args.max_steps)
-    if args.scheduler is None:   # the local cluster's: it imports Dask on the other core while this process goes on
-        start_fork_server()
+def _run(args: argparse.Namespace, study: Study) -> int:
     from .execute import execute
     from .figures import write_study_figures
     from .report import format_report
+    from .runner import connect, run_all
     from .scheduler import check_scheduler
     from .shipping import FmuShipment, digest, read_fmus
     from .table import StudyTable

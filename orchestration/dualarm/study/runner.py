@@ -29,8 +29,6 @@ import collections
 import dataclasses
 import logging
 import math
-import multiprocessing
-import multiprocessing.forkserver
 import os
 import time
 from contextlib import contextmanager
@@ -43,13 +41,14 @@ from distributed.utils import get_mp_context
 from orchestration.master.interrupt import Interrupted, deferred_interrupt
 
 from .design import Run
+from . import forking
 from .execute import execute
 from .progress import StudyProgress
 from .rows import row
 from .shipping import FmuShipment, run_in_worker
 
 __all__ = ["ALLOWED_FAILURES", "WORKER_SATURATION", "TASKS_AHEAD", "TASK_STEPS", "TASKS_PER_THREAD",
-           "SCHEDULER_SETTINGS", "FORK_SERVER_PRELOAD", "default_workers", "local_cluster", "start_fork_server", "connect", "runs_per_task", "run_all", "Outcome"]
+           "SCHEDULER_SETTINGS", "default_workers", "local_cluster", "connect", "runs_per_task", "run_all", "Outcome"]
 
 logger = logging.getLogger("dualarm.study")
 
@@ -69,11 +68,6 @@ TASKS_AHEAD = 3
 TASK_STEPS = 20_000
 #: Tasks per worker thread at least, so that the workers finish together.
 TASKS_PER_THREAD = 8
-#: What the fork server of the local cluster's workers imports once, for every worker it forks:
-#: Dask's distributed and numpy, and what a run imports (each worker still imports the main module
-#: as it starts, as multiprocessing does: the dualarm command's imports nothing more).
-FORK_SERVER_PRELOAD = ["distributed", "numpy", "orchestration.dualarm.study.shipping",
-                       "orchestration.dualarm.study.execute"]
 #: The scheduler settings the study relies on (``distributed.scheduler.*``), as the Scheduler
 #: object has them.
 SCHEDULER_SETTINGS = {"allowed-failures": ("allowed_failures", ALLOWED_FAILURES),
@@ -94,9 +88,9 @@ def local_cluster(workers: int | None = None, **options) -> LocalCluster:
     workers run no statistical profiler (Dask's dashboard shows no profile of them).
 
     The worker processes are forked from a fork server (where the platform has one) that imported
-    :data:`FORK_SERVER_PRELOAD` once: a worker, and the replacement of one that died, starts
-    without importing Dask, numpy, the command line's modules and a run's again, as a spawned
-    process does (:func:`start_fork_server` starts it ahead of the cluster). The nannies read that
+    :data:`.forking.PRELOAD` once: a worker, and the replacement of one that died, starts without
+    importing Dask, numpy and a run's modules again, as a spawned process does
+    (:func:`.forking.start` starts it ahead of the cluster). The nannies read that
     setting (``distributed.worker.multiprocessing-method``) at every (re)start, and pass the
     configuration on as it is then, so it and the profiler's are set for the process, not only
     while the cluster is made.
@@ -114,23 +108,13 @@ def local_cluster(workers: int | None = None, **options) -> LocalCluster:
                             dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR, **options)
 
 
-def _fork_workers() -> bool:
+def _fork_workers() -> None:
     """Have the nannies fork their workers from a fork server, where the platform has one, that
-    imports :data:`FORK_SERVER_PRELOAD` before it forks the first."""
-    if "forkserver" not in multiprocessing.get_all_start_methods():
-        return False
-    dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"})
-    # Dask sets its own list (its packages) at its first call: this one replaces it
-    get_mp_context().set_forkserver_preload(FORK_SERVER_PRELOAD)
-    return True
-
-
-def start_fork_server() -> None:
-    """Start the fork server of :func:`local_cluster`'s workers now, so that it imports what they
-    need while this process goes on with its own imports and checks, rather than when the cluster
-    starts."""
-    if _fork_workers():
-        multiprocessing.forkserver.ensure_running()
+    imports :data:`.forking.PRELOAD` before it forks the first."""
+    if forking.available():
+        dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"})
+        get_mp_context()          # Dask sets its own modules to preload at its first call, once:
+        forking.set_preload()     # these replace them
 
 
 @contextmanager

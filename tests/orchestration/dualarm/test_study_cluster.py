@@ -304,3 +304,17 @@ def test_ctrl_c_stops_the_study_and_its_own_cluster_cleanly(fmu_dir, tmp_path):
     assert len(processes) >= 2   # the command and its worker process (at least)
     _, alive = psutil.wait_procs([psutil.Process(p) for p in processes if psutil.pid_exists(p)], timeout=10)
     assert not [p for p in alive if p.status() != psutil.STATUS_ZOMBIE]
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="no fork server on Windows")
+def test_a_worker_forked_from_the_fork_server_starts_with_what_a_run_imports():
+    """The fork server ``dualarm study`` starts ahead of its cluster imports a run's modules once,
+    for every worker it forks: a forked process has them before it imports anything."""
+    script = ("import multiprocessing, sys\n"
+              "from orchestration.dualarm.study import forking\n"
+              "forking.start()\n"
+              "assert 'distributed' not in sys.modules   # this process has imported no Dask\n"
+              "check = \"import sys; sys.exit(0 if all(m in sys.modules for m in %r) else 3)\" % (forking.PRELOAD,)\n"
+              "child = multiprocessing.get_context('forkserver').Process(target=exec, args=(check,))\n"
+              "child.start(); child.join(); sys.exit(child.exitcode)\n")
+    assert subprocess.run([sys.executable, "-c", script], cwd=ROOT, timeout=60).returncode == 0
