@@ -119,11 +119,14 @@ def runs_rate(client, shipment: FmuShipment, runs: int, stop: float, runtime: st
 
 
 def whole_command(fmu_dir: str, workers: int, runs: int, stop: float, runtime: str) -> float:
-    """runs/min of ``dualarm study`` end to end (its cluster, its table and figure included)."""
+    """runs/min of ``dualarm study`` end to end (its cluster, its table and figure included), in
+    this process with the command's modules imported before the clock starts, for either runtime
+    alike (:func:`fresh_command` counts the imports)."""
     # imported here: the workers of the clusters this script starts run its top level again (on Python 3.11
     # multiprocessing imports the main module in every process it starts), which then imports only what
     # their fork server has imported already, as the dualarm command's does
     from orchestration.dualarm import cli
+    from orchestration.dualarm.study import figures, report, scheduler, table  # noqa: F401
     with tempfile.TemporaryDirectory() as out:
         started = time.perf_counter()
         with contextlib.redirect_stdout(io.StringIO()):
