@@ -121,6 +121,7 @@ class Reader:
     """
 
     def __init__(self, signals: Signals, refs: Sequence[VariableRef]):
+        self.signals = signals
         self.refs = tuple(refs)
         self.types = tuple(signals.type_of(r) for r in self.refs)
         groups: dict[str, list[int]] = {}

@@ -140,9 +140,13 @@ class TimeSeriesRecorder(Observer):
                                                   for ref, storage in zip(self._refs, self._storages)])
 
     def simulation_initialized(self, values: "Signals") -> None:
-        self._reader = values.reader(self._refs)
-        self._buffers = self._reader.allocate(self._chunk)
-        self._time = np.empty(self._chunk)
+        reader = self._reader
+        # an execution reset and run again keeps its signals: the reader and the chunk's buffers are kept too
+        # (the chunk is scratch: the rows handed on are copies)
+        if reader is None or reader.signals is not values or reader.refs != tuple(self._refs):
+            self._reader = values.reader(self._refs)
+            self._buffers = self._reader.allocate(self._chunk)
+            self._time = np.empty(self._chunk)
         self._n = self._handed = 0
         self._handed_last = None
         self._kept = []
