@@ -64,7 +64,9 @@ def test_runs_go_in_batches_and_a_batch_whose_workers_died_is_rerun_one_run_at_a
     assert by_mu[0.5]["status"] == "failed" and by_mu[0.5]["message"].startswith(
         "KilledWorker: 2 worker processes died running it")
     assert [mu for mu, r in by_mu.items() if r["status"] != "ok"] == [0.5]   # its batch's others are ok
-    assert outcome.workers == len({r["worker"] for r in rows}) >= 2   # the replacements of dead ones counted too
+    # the workers whose rows came back, the one that died last running 0.5 counted too (which of them ran the
+    # other runs, the replacement of the first to die or not, is the scheduler's choice)
+    assert outcome.workers == len({r["worker"] for r in rows}) and by_mu[0.5]["worker"].startswith("tcp://")
 
 
 def test_the_summary_counts_the_workers_that_took_part(client, shipment):
