@@ -41,27 +41,30 @@ EXPERIMENT_SYMBOL = "fmus_experiment"
 #: The binaries/ folders an FMU's shim may be in: FMI 2.0's platform name, then FMI 3.0's.
 _PLATFORMS = (get_platform(), f"{platform.machine().lower().replace('amd64', 'x86_64')}-linux")
 
-_shims: dict[str, ctypes.CDLL | None] = {}
+#: The shim by (resources folder, model identifier): found once for the instances of an FMU (pythonfmu
+#: makes a new one at every reset).
+_shims: dict[tuple[str, str], ctypes.CDLL | None] = {}
 
 
 def _shim(resources: str | None, model_identifier: str) -> ctypes.CDLL | None:
     """The FMU's shim for the FMU whose resources folder is ``resources``, or None."""
     if not resources:
         return None
-    root = os.path.dirname(os.path.normpath(resources))
-    libraries = [os.path.join(root, "binaries", folder, f"{model_identifier}.{get_lib_extension()}")
-                 for folder in _PLATFORMS]
-    library = next((path for path in libraries if os.path.isfile(path)), libraries[0])
-    if library not in _shims:
+    key = (resources, model_identifier)
+    if key not in _shims:
+        root = os.path.dirname(os.path.normpath(resources))
+        libraries = [os.path.join(root, "binaries", folder, f"{model_identifier}.{get_lib_extension()}")
+                     for folder in _PLATFORMS]
+        library = next((path for path in libraries if os.path.isfile(path)), None)
         shim = None
-        if os.path.isfile(library):
+        if library is not None:
             try:
                 shim = ctypes.CDLL(library)
                 getattr(shim, REPORT_SYMBOL)
             except (OSError, AttributeError):
                 shim = None
-        _shims[library] = shim
-    return _shims[library]
+        _shims[key] = shim
+    return _shims[key]
 
 
 def status_reporter(resources: str | None, model_identifier: str) -> Callable[[int], None] | None:

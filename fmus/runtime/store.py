@@ -16,6 +16,7 @@ The model's state is then in C memory too (:class:`PackedState`).
 from __future__ import annotations
 
 import ctypes
+import weakref
 from typing import Any
 
 from .table import VariableTable
@@ -70,19 +71,14 @@ class ValueStore:
 
     def __init__(self, table: VariableTable):
         n = max(1, len(table))
-        self.reals = (ctypes.c_double * n)()
-        self.ints = (ctypes.c_int * n)()
-        self.kinds = (ctypes.c_ubyte * n)()
+        kinds, reals, ints, self._types = _first_store(table)
+        self.reals = (ctypes.c_double * n).from_buffer_copy(reals)
+        self.ints = (ctypes.c_int * n).from_buffer_copy(ints)
+        self.kinds = (ctypes.c_ubyte * n).from_buffer_copy(kinds)
         self.control = (ctypes.c_int * 3)(0, 1, 0)
         self.clock = (ctypes.c_double * 4)()
         self.native = NativeModel()
         self._offered = None
-        self._types = tuple(v.type for v in table)
-        for vr, v in enumerate(table):
-            self.kinds[vr] = (_KIND[v.type] | (KIND_FREE_INPUT if vr in table.free_inputs[v.type] else 0)
-                              | (KIND_FEEDTHROUGH if vr in table.feedthrough else 0))
-        for vr, x in enumerate(table.start_values):
-            self[vr] = x
 
     def __len__(self) -> int:
         return len(self._types)
@@ -132,6 +128,29 @@ class ValueStore:
         native.outputs_after_step = int(outputs_after_step)
         native.time_tolerance = time_tolerance
         self._offered = (model, in_vr, out_vr, buffers)   # after the fields: the old memory may go now
+
+
+_first_stores: "weakref.WeakKeyDictionary[VariableTable, tuple]" = weakref.WeakKeyDictionary()
+
+
+def _first_store(table: VariableTable) -> tuple[bytes, bytes, bytes, tuple[str, ...]]:
+    """The kinds, the Real and the Integer/Boolean values of a new store of ``table`` (its start
+    values), and the type of each variable: made once per table (an FMU class's), copied for each
+    instance (pythonfmu makes a new one at every reset)."""
+    first = _first_stores.get(table)
+    if first is None:
+        n = max(1, len(table))
+        kinds, reals, ints = (ctypes.c_ubyte * n)(), (ctypes.c_double * n)(), (ctypes.c_int * n)()
+        for vr, v in enumerate(table):
+            kinds[vr] = (_KIND[v.type] | (KIND_FREE_INPUT if vr in table.free_inputs[v.type] else 0)
+                         | (KIND_FEEDTHROUGH if vr in table.feedthrough else 0))
+        for vr, (v, x) in enumerate(zip(table, table.start_values)):
+            if v.type == REAL:
+                reals[vr] = x
+            else:
+                ints[vr] = x
+        first = _first_stores[table] = (bytes(kinds), bytes(reals), bytes(ints), tuple(v.type for v in table))
+    return first
 
 
 class PackedState:
