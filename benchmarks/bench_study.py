@@ -60,7 +60,7 @@ from orchestration.master import Execution, TimeSeriesRecorder  # noqa: E402
 from distributed import Client  # noqa: E402
 
 
-def worker_times(fmu_dir: str, stop: float, runtime: str = "python", repeat: int = 5) -> tuple[float, float]:
+def worker_times(fmu_dir: str, stop: float, runtime: str = "python", repeat: int = 9) -> tuple[float, float]:
     """(steps, run): the seconds a run of ``stop`` s spends stepping (its loop set up beforehand,
     as a study's worker keeps it, timed from its first step to its last) and the wall time of a
     study's run of it (:func:`~orchestration.dualarm.study.execute.execute`, which a worker runs),

@@ -85,6 +85,9 @@ def _length(default: Any) -> int:
     return len(default) if isinstance(default, tuple) else 0
 
 
+_fields = functools.cache(dataclasses.fields)
+
+
 @functools.cache
 def checks(cls) -> tuple[Check, ...]:
     """Every check of the dataclass ``cls``, in the order :func:`validate` makes them: its
@@ -161,7 +164,7 @@ def validate(instance) -> None:
     """
     cls = type(instance)
     values: dict[str, Any] = {}
-    for f in dataclasses.fields(cls):
+    for f in _fields(cls):
         values[f.name] = _coerce(f.name, getattr(instance, f.name), f.default)
         object.__setattr__(instance, f.name, values[f.name])
     for check in checks(cls):

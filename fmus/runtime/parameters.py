@@ -6,6 +6,7 @@ on a default; vector fields (4- or 5-tuples) become ``name[1]`` .. ``name[n]``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 from .variables import BOOLEAN, FIXED, INTEGER, PARAMETER, REAL, Variable, vector
 
@@ -44,10 +45,19 @@ def parameter_variables(defaults, spec: dict[str, tuple[str | None, str]],
 
 def read_parameters(slave, cls):
     """Build the dataclass ``cls`` from the slave's current parameter values."""
-    values = {}
+    values = slave.values
+    return cls(**{name: tuple(values[vr] for vr in place) if isinstance(place, tuple) else values[place]
+                  for name, place in _places(slave.table, cls)})
+
+
+@functools.lru_cache(maxsize=None)
+def _places(table, cls) -> tuple[tuple[str, int | tuple[int, ...]], ...]:
+    """Where each field of ``cls`` is in ``table``: the value reference of a scalar, those of a
+    vector's elements (found once per FMU class: its slaves read them at every set-up)."""
+    places = []
     for f in dataclasses.fields(cls):
         try:
-            values[f.name] = tuple(slave.get_vector(f.name))
+            places.append((f.name, table.refs(f.name)))
         except KeyError:
-            values[f.name] = slave.get(f.name)
-    return cls(**values)
+            places.append((f.name, table.ref(f.name)))
+    return tuple(places)
