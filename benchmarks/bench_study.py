@@ -11,24 +11,25 @@ run (its first run loads the FMUs' Python). Then, in this one sitting:
 - **the stepping-only bound**: on every worker at once (both cores busy, as in the study), the
   Execution of a run initialized beforehand and timed only while it steps, the median of a few
   runs; the bound is what the workers would do if a run were its steps alone,
-  ``sum(60 / t_step)`` runs/min. It is measured in three sittings: before and after the runs,
-  and after the whole command (on a cluster of its own): each rate below is taken against the
-  faster of the two sittings beside it, so that the machine's load changing meanwhile does not
+  ``sum(60 / t_step)`` runs/min. It is measured before the runs and after each run of them, of
+  the whole command and of the command alone (on a cluster of its own): each rate below is taken
+  against the faster of the two sittings beside it, so that the machine's speed changing
+  meanwhile (it does, by half, from one minute to the next on the 2-core machine) does not
   favour it;
 - **the set-up per run**: on every worker, in turns with those runs, a study's run of the same
   (:func:`~orchestration.dualarm.study.execute.execute`: describing the loop, resetting and
   initializing it, the steps, the metrics) minus the steps, medians (target: at most 3 ms);
 - **the runs**: a study of ``--runs`` SMC runs of ``--stop`` simulated seconds (a grid of plant.mu)
   through :func:`~orchestration.dualarm.study.runner.run_all`, as ``dualarm study`` runs it:
-  runs/min and its ratio to the bound;
+  runs/min and its ratio to the bound, the best of ``--repeat`` runs;
 - **the whole command**: ``dualarm study --workers N --fmus DIR`` with the same runs, end to end
   in this process (its own cluster started and closed, the table and the figure written; the
-  interpreter's start and the imports are not in it), the best of ``--repeat`` runs: runs/min and
-  its ratio to the bound (issue 21's target: at least 0.7 for 400 runs of 3 s on 2 workers); and
-  the same command alone, ``python -m orchestration.dualarm study`` in a process of its own, timed
-  from its start to its exit, the best of ``--repeat``;
-- **worker RSS over a long study**: ``--long`` runs of ``--long-stop`` simulated seconds on the
-  last cluster, every worker's resident set sampled as the rows come back: the growth per
+  interpreter's start and the imports are not in it): runs/min and its ratio to the bound, the
+  best of ``--repeat`` runs (issue 21's target: at least 0.7 for 400 runs of 3 s on 2 workers);
+  and the same command alone, ``python -m orchestration.dualarm study`` in a process of its own,
+  timed from its start to its exit, the best of ``--repeat``;
+- **worker RSS over a long study**: ``--long`` runs of ``--long-stop`` simulated seconds on a
+  cluster of its own, every worker's resident set sampled as the rows come back: the growth per
   1,000 runs after the first tenth (the workers' loaded loops kept, nothing should grow).
 
 Figures depend on the machine's load: measure on a quiet one.
@@ -180,7 +181,7 @@ def main(argv=None) -> None:
     parser.add_argument("--long", type=int, default=3000, help="runs of the long study (default 3000; 0: none)")
     parser.add_argument("--long-stop", type=float, default=0.05, help="simulated seconds a long-study run")
     parser.add_argument("--repeat", type=int, default=3,
-                        help="runs of the whole command (and of the command alone), the best kept (default 3)")
+                        help="runs of each rate (run_all, the whole command, the command alone), the best kept (default 3)")
     parser.add_argument("--runtime", choices=("python", "c", "both"), default="both",
                         help="the FMUs' runtime: pythonfmu's, the standalone ones, or both in turn (default both)")
     args = parser.parse_args(argv)
@@ -200,39 +201,63 @@ def warm(client, shipment: FmuShipment, workers: int, runtime: str) -> None:
             task=functools.partial(execute, runtime=runtime))
 
 
+def fresh_sitting(shipment: FmuShipment, tmp: str, args, runtime: str) -> dict:
+    """A sitting of the bound on a cluster of its own, warmed up first."""
+    with local_cluster(args.workers) as cluster, Client(cluster) as client:
+        warm(client, shipment, args.workers, runtime)
+        return sitting(client, tmp, args.stop, runtime)
+
+
+def interleaved(command, shipment: FmuShipment, tmp: str, args, runtime: str, last: dict) -> tuple[float, float, dict]:
+    """(runs/min, fraction of the bound) of the best of ``--repeat`` runs of ``command``, each
+    between two sittings of the bound and taken against the faster of them; the last sitting."""
+    best = (0.0, 0.0)
+    for _ in range(args.repeat):
+        rate = command(tmp, args.workers, args.runs, args.stop, runtime)
+        sat = fresh_sitting(shipment, tmp, args, runtime)
+        best = max(best, (rate / bound(last, sat)[0], rate), key=lambda b: b[0])
+        last = sat
+    return best[1], best[0], last
+
+
 def measure(tmp: str, runtime: str, args) -> None:
-    """One runtime's figures, in this order: the bound, the study through run_all, the bound, the
-    whole command (its own cluster), the bound, the long study. Each rate is taken against the
-    bound of the faster sitting beside it."""
+    """One runtime's figures: the study through run_all, the whole command and the command alone,
+    each the best of ``--repeat`` runs, each run between two sittings of the bound (the whole
+    command's and the command alone's on clusters of their own) and taken against the faster of
+    them; then the long study. The bound printed is the faster of the first and the last sitting
+    beside the runs."""
     shipment = FmuShipment(read_fmus(fmu_paths(tmp, runtime=runtime)))
     with local_cluster(args.workers) as cluster, Client(cluster) as client:
         warm(client, shipment, args.workers, runtime)
-        before = sitting(client, tmp, args.stop, runtime)
-        rate, workers = runs_rate(client, shipment, args.runs, args.stop, runtime)
-        between = sitting(client, tmp, args.stop, runtime)
-    command = max(whole_command(tmp, args.workers, args.runs, args.stop, runtime) for _ in range(args.repeat))
-    fresh = max(fresh_command(tmp, args.workers, args.runs, args.stop, runtime) for _ in range(args.repeat))
-    with local_cluster(args.workers) as cluster, Client(cluster) as client:
-        warm(client, shipment, args.workers, runtime)
-        after = sitting(client, tmp, args.stop, runtime)
-        long = long_study(client, shipment, args.long, args.long_stop, runtime) if args.long else None
-    runs_bound, step, set_up = bound(before, between)
-    command_bound, _, _ = bound(between, after)
+        last = first = sitting(client, tmp, args.stop, runtime)
+        best = (0.0, 0.0, 0)
+        for _ in range(args.repeat):
+            rate, workers = runs_rate(client, shipment, args.runs, args.stop, runtime)
+            sat = sitting(client, tmp, args.stop, runtime)
+            best = max(best, (rate / bound(last, sat)[0], rate, workers), key=lambda b: b[0])
+            last = sat
+        ratio, rate, workers = best
+    command, command_ratio, last = interleaved(whole_command, shipment, tmp, args, runtime, last)
+    fresh, fresh_ratio, _ = interleaved(fresh_command, shipment, tmp, args, runtime, last)
+    runs_bound, step, set_up = bound(first, last)
     print(f"{runtime} runtime ({'pythonfmu' if runtime == 'python' else 'standalone'} FMUs):")
     print(f"  stepping-only bound: {runs_bound:7.1f} runs/min ({1e3 * step:.1f} ms of steps a run, "
-          f"{1e6 * step / (args.stop / 1e-3):.1f} us a step, every worker at once); beside the whole command "
-          f"{command_bound:7.1f}")
-    print(f"  the runs (run_all): {rate:7.1f} runs/min = {rate / runs_bound:.2f} of the bound, on {workers} workers")
-    print(f"  the whole command:  {command:7.1f} runs/min = {command / command_bound:.2f} of the bound "
+          f"{1e6 * step / (args.stop / 1e-3):.1f} us a step, every worker at once)")
+    print(f"  the runs (run_all): {rate:7.1f} runs/min = {ratio:.2f} of the bound beside it, on {workers} workers")
+    print(f"  the whole command:  {command:7.1f} runs/min = {command_ratio:.2f} of the bound beside it "
           f"(its cluster, table and figure included; target >= 0.7)")
-    print(f"  the command alone:  {fresh:7.1f} runs/min = {fresh / command_bound:.2f} of the bound "
+    print(f"  the command alone:  {fresh:7.1f} runs/min = {fresh_ratio:.2f} of the bound beside it "
           f"(a process of its own: Python's start and the imports too)")
     print(f"  set-up per run: {1e3 * set_up:.2f} ms (a study's run in a worker minus its steps, "
           f"medians taken in turns; target <= 3 ms)")
-    if long is not None:
+    if args.long:
+        with local_cluster(args.workers) as cluster, Client(cluster) as client:
+            warm(client, shipment, args.workers, runtime)
+            long = long_study(client, shipment, args.long, args.long_stop, runtime)
         print(f"  worker RSS over {args.long} runs of {args.long_stop:g} s ({long['rate']:.0f} runs/min): "
               f"{long['first']:.1f} MiB -> {long['last']:.1f} MiB, {long['slope_kb']:+.1f} kB a 1,000 runs "
               f"after the first tenth")
+
 
 if __name__ == "__main__":
     main()
