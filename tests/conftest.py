@@ -85,3 +85,20 @@ def cosimulation(fmu_dir):
         return cache[key]
 
     return run
+
+
+@pytest.fixture(scope="session")
+def tiny_fmus(tmp_path_factory):
+    """The tiny FMUs (tests/tiny_fmus), built once for the session."""
+    from tiny_fmus import build_tiny_fmus
+
+    return build_tiny_fmus(tmp_path_factory.mktemp("tiny_fmus"))
+
+
+@pytest.fixture(scope="session")
+def tiny_ssp(tiny_fmus, tmp_path_factory):
+    """The tiny chain as an .ssp whose DefaultExperiment runs from 0 to 0.5 s."""
+    from orchestration.master import write_ssp
+    from tiny_fmus import chain
+
+    return write_ssp(chain(tiny_fmus), tmp_path_factory.mktemp("ssp") / "chain.ssp", default_experiment=(0.0, 0.5))

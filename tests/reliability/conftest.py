@@ -1,5 +1,5 @@
-"""Fixtures of the reliability catalogue: the FMU each careless-host case runs on, per runtime; the
-tiny FMUs and their chain as an .ssp (the result-file and output cases)."""
+"""Fixtures of the reliability catalogue: the FMU each careless-host case runs on, per runtime (the
+tiny FMUs and their chain as an .ssp are tests/conftest.py's)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -18,20 +18,3 @@ def careless_host_fmu(fmu_dir, request):
         return Path(fmu_dir) / "DualArmPlant.fmu" if fmi == 2 else request.getfixturevalue("fmi3_fmus")["DualArmPlant"]
 
     return fmu
-
-
-@pytest.fixture(scope="module")
-def tiny_fmus(tmp_path_factory):
-    """The tiny FMUs (tests/tiny_fmus), built once for the module."""
-    from tiny_fmus import build_tiny_fmus
-
-    return build_tiny_fmus(tmp_path_factory.mktemp("tiny_fmus"))
-
-
-@pytest.fixture(scope="module")
-def tiny_ssp(tiny_fmus, tmp_path_factory):
-    """The tiny chain as an .ssp whose DefaultExperiment runs from 0 to 0.5 s."""
-    from orchestration.master import write_ssp
-    from tiny_fmus import chain
-
-    return write_ssp(chain(tiny_fmus), tmp_path_factory.mktemp("ssp") / "chain.ssp", default_experiment=(0.0, 0.5))

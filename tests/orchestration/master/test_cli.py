@@ -13,20 +13,9 @@ import pytest
 from orchestration.dualarm import cli as dualarm
 from orchestration.master import Execution, Observer, System, TimeSeriesRecorder, read_csv, write_ssp
 from orchestration.master import cli
-from tiny_fmus import build_tiny_fmus, chain
+from tiny_fmus import chain
 
 H = 0.05
-
-
-@pytest.fixture(scope="session")
-def fmus(tmp_path_factory):
-    return build_tiny_fmus(tmp_path_factory.mktemp("tiny_fmus_cli"))
-
-
-@pytest.fixture(scope="session")
-def ssp(fmus, tmp_path_factory):
-    """The chain as an .ssp whose DefaultExperiment runs from 0 to 0.5 s."""
-    return write_ssp(chain(fmus), tmp_path_factory.mktemp("ssp") / "chain.ssp", default_experiment=(0.0, 0.5))
 
 
 def python_result(system, stop, start=0.0, algorithm="gauss-seidel", variables=None, **options):
@@ -56,18 +45,18 @@ def run(*argv):
 # ---------------------------------------------------------------- the result is the API's
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
-def test_the_csv_is_what_execution_and_a_recorder_give_in_python(fmus, ssp, tmp_path, capsys, algorithm):
+def test_the_csv_is_what_execution_and_a_recorder_give_in_python(tiny_fmus, tiny_ssp, tmp_path, capsys, algorithm):
     out = tmp_path / "run.csv"
-    assert run(ssp, "--step", H, "--algorithm", algorithm, "--out", out) == 0
-    assert_csv_is(out, python_result(chain(fmus), 0.5, algorithm=algorithm))
+    assert run(tiny_ssp, "--step", H, "--algorithm", algorithm, "--out", out) == 0
+    assert_csv_is(out, python_result(chain(tiny_fmus), 0.5, algorithm=algorithm))
     assert capsys.readouterr().out.startswith("chain.ssp: 10 steps to t = 0.5 s in ")
 
 
-def test_set_converts_the_text_to_each_variables_type(fmus, ssp, tmp_path):
+def test_set_converts_the_text_to_each_variables_type(tiny_fmus, tiny_ssp, tmp_path):
     out = tmp_path / "run.csv"
-    assert run(ssp, "--step", H, "--set", "g1.k=5", "--set", "g2.sign=-1", "--set", "g2.enable=false",
+    assert run(tiny_ssp, "--step", H, "--set", "g1.k=5", "--set", "g2.sign=-1", "--set", "g2.enable=false",
                "--set", "g1.tag=a b=c", "--set", "src.offset=0.1", "--out", out) == 0
-    system = chain(fmus)
+    system = chain(tiny_fmus)
     for name, value in [("g1.k", 5.0), ("g2.sign", -1), ("g2.enable", False), ("g1.tag", "a b=c"),
                         ("src.offset", 0.1)]:
         system.set_start(name, value)
@@ -76,16 +65,16 @@ def test_set_converts_the_text_to_each_variables_type(fmus, ssp, tmp_path):
     assert set(expected["g1.tag_out"]) == {"a b=c"} and not expected["g2.y"].any()
 
 
-def test_record_chooses_the_columns_and_their_order(fmus, ssp, tmp_path):
+def test_record_chooses_the_columns_and_their_order(tiny_fmus, tiny_ssp, tmp_path):
     out = tmp_path / "run.csv"
-    assert run(ssp, "--step", H, "--record", "int.x", "--record", "g1.u", "--record", "src.label", "--out", out) == 0
+    assert run(tiny_ssp, "--step", H, "--record", "int.x", "--record", "g1.u", "--record", "src.label", "--out", out) == 0
     assert read_csv(out).dtype.names == ("time", "int.x", "g1.u", "src.label")
-    assert_csv_is(out, python_result(chain(fmus), 0.5, variables=["int.x", "g1.u", "src.label"]))
+    assert_csv_is(out, python_result(chain(tiny_fmus), 0.5, variables=["int.x", "g1.u", "src.label"]))
 
 
-def ssd_beside_its_fmus(ssp, folder):
+def ssd_beside_its_fmus(tiny_ssp, folder):
     """The .ssp unpacked: SystemStructure.ssd with the FMUs in resources/ beside it."""
-    with zipfile.ZipFile(ssp) as archive:
+    with zipfile.ZipFile(tiny_ssp) as archive:
         archive.extractall(folder)
     return folder / "SystemStructure.ssd"
 
@@ -94,32 +83,32 @@ def ssd_beside_its_fmus(ssp, folder):
 @pytest.mark.parametrize("experiment, times", [((0.0, 0.25), (0.0, 0.25)), ((0.1, 0.3), (0.1, 0.3)),
                                                (None, (0.0, 1.0))],
                          ids=["stop", "start-and-stop", "none: 0 to 1 s"])
-def test_start_and_stop_default_to_the_ssds_default_experiment(fmus, tmp_path, kind, experiment, times):
-    path = write_ssp(chain(fmus), tmp_path / "chain.ssp", default_experiment=experiment)
+def test_start_and_stop_default_to_the_ssds_default_experiment(tiny_fmus, tmp_path, kind, experiment, times):
+    path = write_ssp(chain(tiny_fmus), tmp_path / "chain.ssp", default_experiment=experiment)
     if kind == "ssd":
         path = ssd_beside_its_fmus(path, tmp_path / "unpacked")
     assert cli.default_experiment(path) == (times[0], None if experiment is None else times[1])
     out = tmp_path / "run.csv"
     assert run(path, "--step", H, "--out", out) == 0
-    assert_csv_is(out, python_result(chain(fmus), times[1], start=times[0]))
+    assert_csv_is(out, python_result(chain(tiny_fmus), times[1], start=times[0]))
 
 
-def test_the_result_file_is_named_after_the_system_in_the_current_folder(ssp, tmp_path, monkeypatch):
+def test_the_result_file_is_named_after_the_system_in_the_current_folder(tiny_ssp, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    assert run(ssp, "--stop", 0.1, "--step", H) == 0
+    assert run(tiny_ssp, "--stop", 0.1, "--step", H) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["chain.csv"]
 
 
-def test_python_m_orchestration_master_runs_a_system(fmus, ssp, tmp_path):
-    process = subprocess.run([sys.executable, "-m", "orchestration.master", str(ssp), "--step", str(H)],
+def test_python_m_orchestration_master_runs_a_system(tiny_fmus, tiny_ssp, tmp_path):
+    process = subprocess.run([sys.executable, "-m", "orchestration.master", str(tiny_ssp), "--step", str(H)],
                              cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert process.returncode == 0, process.stderr
     assert process.stdout.startswith("chain.ssp: 10 steps to t = 0.5 s in ") and "x real time" in process.stdout
-    assert_csv_is(tmp_path / "chain.csv", python_result(chain(fmus), 0.5))
+    assert_csv_is(tmp_path / "chain.csv", python_result(chain(tiny_fmus), 0.5))
 
 
-def test_dualarm_cosim_is_the_same_command(ssp, tmp_path):
-    argv = [str(ssp), "--step", str(H), "--set", "g1.k=4", "--record", "int.x"]
+def test_dualarm_cosim_is_the_same_command(tiny_ssp, tmp_path):
+    argv = [str(tiny_ssp), "--step", str(H), "--set", "g1.k=4", "--record", "int.x"]
     assert cli.main([*argv, "--out", str(tmp_path / "master.csv")]) == 0
     assert dualarm.main(["cosim", *argv, "--out", str(tmp_path / "dualarm.csv")]) == 0
     assert (tmp_path / "master.csv").read_bytes() == (tmp_path / "dualarm.csv").read_bytes()
@@ -161,7 +150,7 @@ REFUSALS = [
 
 
 @pytest.mark.parametrize("argv, message", REFUSALS, ids=[" ".join(a[1:]) or a[0] for a, _ in REFUSALS])
-def test_bad_input_is_one_line_naming_it_exit_2_and_no_fmu_is_loaded(ssp, tmp_path, capsys, monkeypatch,
+def test_bad_input_is_one_line_naming_it_exit_2_and_no_fmu_is_loaded(tiny_ssp, tmp_path, capsys, monkeypatch,
                                                                      argv, message):
     (tmp_path / "chain.fmu").write_bytes(b"")
     (tmp_path / "broken.ssp").write_text("not an archive")
@@ -171,25 +160,25 @@ def test_bad_input_is_one_line_naming_it_exit_2_and_no_fmu_is_loaded(ssp, tmp_pa
 
     monkeypatch.setattr(cli, "Execution", no_execution)
     out = tmp_path / "out.csv"
-    assert run(*[a.format(tmp=tmp_path, ssp=ssp) for a in argv], "--out", out) == 2
+    assert run(*[a.format(tmp=tmp_path, ssp=tiny_ssp) for a in argv], "--out", out) == 2
     lines = capsys.readouterr().err.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"{cli.PROG}: error: ") and message in lines[0], lines
     assert not out.exists()
 
 
-def test_a_usage_error_is_argparses(ssp, capsys):
+def test_a_usage_error_is_argparses(tiny_ssp, capsys):
     with pytest.raises(SystemExit) as info:
-        run(ssp, "--step", "0")
+        run(tiny_ssp, "--step", "0")
     assert info.value.code == 2
     assert "--step: expected a positive finite number, got '0'" in capsys.readouterr().err
 
 
 # ---------------------------------------------------------------- failed and interrupted runs
 
-def test_a_failed_run_keeps_its_rows_in_the_partial_file_says_until_when_and_exits_2(fmus, ssp, tmp_path, capsys):
+def test_a_failed_run_keeps_its_rows_in_the_partial_file_says_until_when_and_exits_2(tiny_fmus, tiny_ssp, tmp_path, capsys):
     out = tmp_path / "run.csv"
     out.write_text("an earlier run's result")
-    assert run(ssp, "--step", H, "--set", "src.fail_time=0.2", "--out", out) == 2
+    assert run(tiny_ssp, "--step", H, "--set", "src.fail_time=0.2", "--out", out) == 2
     err = capsys.readouterr().err
     assert f"{cli.PROG}: chain.ssp: the run failed: instance 'src': fmi2DoStep failed at t=0.15" in err
     assert f"at t = 0.15 s of 0.5 s; the 4 rows computed are in {tmp_path / 'run.partial.csv'}" in err
@@ -197,9 +186,9 @@ def test_a_failed_run_keeps_its_rows_in_the_partial_file_says_until_when_and_exi
     assert read_csv(tmp_path / "run.partial.csv")["time"].tolist() == [k * H for k in range(4)]
 
 
-def test_ctrl_c_inside_an_fmu_stops_at_the_next_point_keeps_the_rows_and_exits_130(ssp, tmp_path, capsys):
+def test_ctrl_c_inside_an_fmu_stops_at_the_next_point_keeps_the_rows_and_exits_130(tiny_ssp, tmp_path, capsys):
     out = tmp_path / "run.csv"
-    assert run(ssp, "--step", H, "--set", "src.interrupt_time=0.1", "--out", out) == 128 + signal.SIGINT
+    assert run(tiny_ssp, "--step", H, "--set", "src.interrupt_time=0.1", "--out", out) == 128 + signal.SIGINT
     assert ("chain.ssp: interrupted by SIGINT at t = 0.1 s of 0.5 s; the 3 rows computed are in "
             in capsys.readouterr().err)
     assert read_csv(tmp_path / "run.partial.csv")["time"].tolist() == [k * H for k in range(3)]
@@ -217,12 +206,12 @@ class SendSignal(Observer):
             os.kill(os.getpid(), self.signum)
 
 
-def test_sigterm_is_handled_like_ctrl_c_and_exits_143(ssp, tmp_path, capsys, monkeypatch):
+def test_sigterm_is_handled_like_ctrl_c_and_exits_143(tiny_ssp, tmp_path, capsys, monkeypatch):
     if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
         pytest.skip("SIGTERM is handled by someone else in this process")
     monkeypatch.setattr(cli, "progress_observers", lambda: [SendSignal(3, signal.SIGTERM)])
     out = tmp_path / "run.csv"
-    assert run(ssp, "--step", H, "--out", out) == 128 + signal.SIGTERM
+    assert run(tiny_ssp, "--step", H, "--out", out) == 128 + signal.SIGTERM
     assert "chain.ssp: interrupted by SIGTERM at t = 0.15 s of 0.5 s; the 4 rows computed are in " in (
         capsys.readouterr().err)
     assert len(read_csv(tmp_path / "run.partial.csv")) == 4
@@ -301,13 +290,13 @@ def test_loop_options_are_the_executions_loop_settings(c_fmus, tmp_path, executi
     assert_csv_is(out, expected)
 
 
-def test_no_feedthrough_is_set_feedthrough_false(fmus, ssp, tmp_path):
+def test_no_feedthrough_is_set_feedthrough_false(tiny_fmus, tiny_ssp, tmp_path):
     out = tmp_path / "run.csv"
-    assert run(ssp, "--step", H, "--no-feedthrough", "g1", "--out", out) == 0
-    system = chain(fmus)
+    assert run(tiny_ssp, "--step", H, "--no-feedthrough", "g1", "--out", out) == 0
+    system = chain(tiny_fmus)
     system.set_feedthrough("g1", False)
     expected = python_result(system, 0.5)
-    assert not np.array_equal(expected["g2.y"], python_result(chain(fmus), 0.5)["g2.y"])  # it changes the run
+    assert not np.array_equal(expected["g2.y"], python_result(chain(tiny_fmus), 0.5)["g2.y"])  # it changes the run
     assert_csv_is(out, expected)
 
 
@@ -316,10 +305,10 @@ def test_no_feedthrough_is_set_feedthrough_false(fmus, ssp, tmp_path):
 def test_the_exported_closed_loop_through_dualarm_cosim_is_dualarm_simulate_bit_for_bit(fmu_dir, tmp_path,
                                                                                        monkeypatch):
     monkeypatch.setattr(dualarm, "write_figures", lambda *args, **kwargs: [])  # 15 s of drawing, not tested here
-    ssp = tmp_path / "closed-loop.ssp"
-    assert dualarm.main(["export-ssp", "--fmus", str(fmu_dir), "--out", str(ssp)]) == 0
+    tiny_ssp = tmp_path / "closed-loop.ssp"
+    assert dualarm.main(["export-ssp", "--fmus", str(fmu_dir), "--out", str(tiny_ssp)]) == 0
     run = ["--stop", "0.2", "--step", "0.001"]
-    assert dualarm.main(["cosim", str(ssp), *run, "--out", str(tmp_path / "cosim.csv")]) == 0
+    assert dualarm.main(["cosim", str(tiny_ssp), *run, "--out", str(tmp_path / "cosim.csv")]) == 0
     assert dualarm.main(["simulate", "--fmus", str(fmu_dir), *run, "--out", str(tmp_path / "simulate")]) == 0
     cosim, simulate = read_csv(tmp_path / "cosim.csv"), read_csv(tmp_path / "simulate" / "fsmc.csv")
     assert len(simulate) == 201 and cosim.dtype.names == simulate.dtype.names
