@@ -48,6 +48,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Callable
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -208,16 +209,18 @@ def fresh_sitting(shipment: FmuShipment, tmp: str, args, runtime: str) -> dict:
         return sitting(client, tmp, args.stop, runtime)
 
 
-def interleaved(command, shipment: FmuShipment, tmp: str, args, runtime: str, last: dict) -> tuple[float, float, dict]:
-    """(runs/min, fraction of the bound) of the best of ``--repeat`` runs of ``command``, each
-    between two sittings of the bound and taken against the faster of them; the last sitting."""
-    best = (0.0, 0.0)
-    for _ in range(args.repeat):
-        rate = command(tmp, args.workers, args.runs, args.stop, runtime)
-        sat = fresh_sitting(shipment, tmp, args, runtime)
-        best = max(best, (rate / bound(last, sat)[0], rate), key=lambda b: b[0])
+def best_between(rate: Callable[[], tuple], sit: Callable[[], dict], last: dict, repeat: int) -> tuple[tuple, dict]:
+    """The best of ``repeat`` calls of ``rate`` (runs/min, then anything else it gives), each
+    between two sittings of the bound (``last``, then ``sit()`` after it) and taken against the
+    faster of them: ((fraction of the bound, runs/min, ...), the last sitting)."""
+    best = None
+    for _ in range(repeat):
+        runs_per_minute, *other = rate()
+        sat = sit()
+        taken = (runs_per_minute / bound(last, sat)[0], runs_per_minute, *other)
+        best = taken if best is None or taken[0] > best[0] else best
         last = sat
-    return best[1], best[0], last
+    return best, last
 
 
 def measure(tmp: str, runtime: str, args) -> None:
@@ -229,17 +232,16 @@ def measure(tmp: str, runtime: str, args) -> None:
     shipment = FmuShipment(read_fmus(fmu_paths(tmp, runtime=runtime)))
     with local_cluster(args.workers) as cluster, Client(cluster) as client:
         warm(client, shipment, args.workers, runtime)
-        last = first = sitting(client, tmp, args.stop, runtime)
-        best = (0.0, 0.0, 0)
-        for _ in range(args.repeat):
-            rate, workers = runs_rate(client, shipment, args.runs, args.stop, runtime)
-            sat = sitting(client, tmp, args.stop, runtime)
-            best = max(best, (rate / bound(last, sat)[0], rate, workers), key=lambda b: b[0])
-            last = sat
-        ratio, rate, workers = best
-    command, command_ratio, last = interleaved(whole_command, shipment, tmp, args, runtime, last)
-    fresh, fresh_ratio, _ = interleaved(fresh_command, shipment, tmp, args, runtime, last)
+        first = sitting(client, tmp, args.stop, runtime)
+        (ratio, rate, workers), last = best_between(
+            lambda: runs_rate(client, shipment, args.runs, args.stop, runtime),
+            lambda: sitting(client, tmp, args.stop, runtime), first, args.repeat)
     runs_bound, step, set_up = bound(first, last)
+    sit = functools.partial(fresh_sitting, shipment, tmp, args, runtime)
+    (command_ratio, command), last = best_between(
+        lambda: (whole_command(tmp, args.workers, args.runs, args.stop, runtime),), sit, last, args.repeat)
+    (fresh_ratio, fresh), _ = best_between(
+        lambda: (fresh_command(tmp, args.workers, args.runs, args.stop, runtime),), sit, last, args.repeat)
     print(f"{runtime} runtime ({'pythonfmu' if runtime == 'python' else 'standalone'} FMUs):")
     print(f"  stepping-only bound: {runs_bound:7.1f} runs/min ({1e3 * step:.1f} ms of steps a run, "
           f"{1e6 * step / (args.stop / 1e-3):.1f} us a step, every worker at once)")
